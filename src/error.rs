@@ -1,0 +1,60 @@
+//! Errors that name the offending parameter and the rule it broke.
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A parameter outside its domain: `--lb must be finite and > 0 (got -1)`.
+    #[error("{name} {rule} (got {value})")]
+    Invalid {
+        name: String,
+        value: String,
+        rule: String,
+    },
+    #[error("cannot read {path}: {reason}")]
+    Read { path: PathBuf, reason: String },
+    #[error("cannot write {path}: {reason}")]
+    Write { path: PathBuf, reason: String },
+    #[error("{0}")]
+    Other(String),
+}
+
+impl Error {
+    pub fn invalid(name: &str, value: impl std::fmt::Display, rule: &str) -> Self {
+        Error::Invalid {
+            name: name.into(),
+            value: value.to_string(),
+            rule: rule.into(),
+        }
+    }
+    pub fn read(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
+        Error::Read {
+            path: path.into(),
+            reason: reason.to_string(),
+        }
+    }
+    pub fn write(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
+        Error::Write {
+            path: path.into(),
+            reason: reason.to_string(),
+        }
+    }
+}
+
+/// `value` must be finite and strictly positive.
+pub fn check_positive(name: &str, value: f64) -> Result<f64, Error> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::invalid(name, value, "must be finite and > 0"))
+    }
+}
+
+/// `value` must be finite.
+pub fn check_finite(name: &str, value: f64) -> Result<f64, Error> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Error::invalid(name, value, "must be finite"))
+    }
+}

@@ -1,0 +1,563 @@
+//! The elastic energy of a sheared network (MODEL.md, "Energy" and "Shear protocol").
+//!
+//! The state is the **nonaffine displacement** `w` of the free nodes from their affinely sheared
+//! reference positions: node `k` sits at `A(gamma) p_k + w_k` with `A(gamma) x = x + gamma y e_x`,
+//! boundary nodes at `w = 0`. Bond vectors are `A b0 + w_j - w_i` with the exact reference
+//! vector `b0`, so no absolute coordinate is ever differenced: this keeps the round-off floor of
+//! the gradient far below what absolute positions allow, and makes the quasi-static affine step
+//! simply a change of `gamma` at fixed `w`.
+//!
+//! One implementation serves planar (2 DOF per free node, `z = 0`) and spatial (3 DOF) runs:
+//! the kernels are 3D, and a planar model keeps only the `x, y` components.
+
+pub mod kernels;
+
+use crate::network::{Network, NodeKind};
+use crate::sparse::SymCsc;
+use kernels::{M3, V3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Degrees of freedom per free node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Dims {
+    /// `x, y` only: the network cannot leave its plane.
+    Planar,
+    /// `x, y, z`.
+    Spatial,
+}
+
+impl Dims {
+    pub fn per_node(self) -> usize {
+        match self {
+            Dims::Planar => 2,
+            Dims::Spatial => 3,
+        }
+    }
+}
+
+/// Material parameters in units `L = mu = 1` (MODEL.md, "Units").
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Material {
+    pub mu: f64,
+    pub kappa: f64,
+}
+
+impl Material {
+    /// `mu = 1`, `kappa = l_b^2`.
+    pub fn from_lb(lb: f64) -> Self {
+        Material {
+            mu: 1.0,
+            kappa: lb * lb,
+        }
+    }
+}
+
+/// Stretching and bending energy, absolute, in units of `mu L`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Energies {
+    pub stretch: f64,
+    pub bend: f64,
+}
+
+impl Energies {
+    pub fn total(&self) -> f64 {
+        self.stretch + self.bend
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct BondTerm {
+    /// Free-node indices of the ends (`None`: boundary node).
+    i: Option<u32>,
+    j: Option<u32>,
+    b0: [f64; 2],
+    l0: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct BendTerm {
+    a: u32,
+    b: u32,
+}
+
+/// Per-term results of one evaluation, kept to avoid allocation in the hot loop.
+#[derive(Default)]
+struct Scratch {
+    /// Deformed bond vectors, stretching energy and its gradient per bond.
+    bond_vec: Vec<V3>,
+    bond_ext: Vec<f64>,
+    bond_e: Vec<f64>,
+    bond_g: Vec<V3>,
+    bend_e: Vec<f64>,
+    bend_g: Vec<[V3; 2]>,
+    bond_h: Vec<M3>,
+    bend_h: Vec<[M3; 3]>,
+}
+
+/// The energy of one network with one material, as a function of `(w, gamma)`.
+pub struct Model {
+    pub dims: Dims,
+    pub material: Material,
+    /// Current shear strain.
+    pub gamma: f64,
+    lx: f64,
+    /// Free-node index of every network node.
+    free: Vec<Option<u32>>,
+    /// Network node of every free node.
+    nodes: Vec<usize>,
+    bonds: Vec<BondTerm>,
+    bends: Vec<BendTerm>,
+    hess: HessianPattern,
+    scratch: Scratch,
+}
+
+const CHUNK: usize = 2048;
+
+impl Model {
+    pub fn new(net: &Network, material: Material, dims: Dims) -> Self {
+        let mut free = vec![None; net.nodes.len()];
+        let mut nodes = Vec::new();
+        for (k, n) in net.nodes.iter().enumerate() {
+            if n.kind != NodeKind::Boundary {
+                free[k] = Some(nodes.len() as u32);
+                nodes.push(k);
+            }
+        }
+        let bonds: Vec<BondTerm> = net
+            .bonds
+            .iter()
+            .map(|b| BondTerm {
+                i: free[b.i],
+                j: free[b.j],
+                b0: b.b0,
+                l0: b.l0,
+            })
+            .collect();
+        let bends: Vec<BendTerm> = net
+            .bends
+            .iter()
+            .map(|t| BendTerm {
+                a: t.a as u32,
+                b: t.b as u32,
+            })
+            .collect();
+        let hess = HessianPattern::new(nodes.len(), dims.per_node(), &bonds, &bends);
+        Model {
+            dims,
+            material,
+            gamma: 0.0,
+            lx: net.lx,
+            free,
+            nodes,
+            bonds,
+            bends,
+            hess,
+            scratch: Scratch::default(),
+        }
+    }
+
+    /// Number of degrees of freedom.
+    pub fn dim(&self) -> usize {
+        self.nodes.len() * self.dims.per_node()
+    }
+
+    pub fn free_nodes(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Network node index of free node `f`.
+    pub fn node_of(&self, f: usize) -> usize {
+        self.nodes[f]
+    }
+
+    /// Free-node index of network node `k`, if it is free.
+    pub fn free_index(&self, k: usize) -> Option<usize> {
+        self.free[k].map(|f| f as usize)
+    }
+
+    pub fn cell_width(&self) -> f64 {
+        self.lx
+    }
+
+    #[inline]
+    fn w(&self, x: &[f64], f: Option<u32>) -> V3 {
+        node_w(self.dims, x, f)
+    }
+
+    /// Stretching and bending energy at `x`, summed with compensation in term order.
+    pub fn energies(&mut self, x: &[f64]) -> Energies {
+        self.evaluate(x, false);
+        Energies {
+            stretch: crate::numerics::sum(self.scratch.bond_e.iter().copied()),
+            bend: crate::numerics::sum(self.scratch.bend_e.iter().copied()),
+        }
+    }
+
+    /// Per-bond energy (stretching of the bond plus half the bending of each end node it
+    /// shares with a neighbour bond), for visualisation.
+    pub fn bond_energies(&mut self, x: &[f64]) -> Vec<f64> {
+        self.evaluate(x, false);
+        let mut e = self.scratch.bond_e.clone();
+        for (t, be) in self.bends.iter().zip(&self.scratch.bend_e) {
+            e[t.a as usize] += 0.5 * be;
+            e[t.b as usize] += 0.5 * be;
+        }
+        e
+    }
+
+    /// Total energy and its gradient at `x`.
+    pub fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        assert_eq!(g.len(), self.dim());
+        self.evaluate(x, true);
+        g.iter_mut().for_each(|v| *v = 0.0);
+        let d = self.dims.per_node();
+        let add = |g: &mut [f64], f: Option<u32>, v: V3| {
+            if let Some(f) = f {
+                let k = d * f as usize;
+                for c in 0..d {
+                    g[k + c] += v[c];
+                }
+            }
+        };
+        for (b, gb) in self.bonds.iter().zip(&self.scratch.bond_g) {
+            add(g, b.i, -gb);
+            add(g, b.j, *gb);
+        }
+        for (t, [g1, g2]) in self.bends.iter().zip(&self.scratch.bend_g) {
+            let (ba, bb) = (&self.bonds[t.a as usize], &self.bonds[t.b as usize]);
+            add(g, ba.i, -g1);
+            add(g, ba.j, g1 - g2);
+            add(g, bb.j, *g2);
+        }
+        crate::numerics::sum(self.scratch.bond_e.iter().copied())
+            + crate::numerics::sum(self.scratch.bend_e.iter().copied())
+    }
+
+    /// Total energy at `x`.
+    pub fn energy(&mut self, x: &[f64]) -> f64 {
+        self.energies(x).total()
+    }
+
+    /// Per-term values (and gradients), in parallel over fixed chunks: each term writes its
+    /// own slot, so the result does not depend on the thread count.
+    fn evaluate(&mut self, x: &[f64], grad: bool) {
+        assert_eq!(x.len(), self.dim());
+        let nb = self.bonds.len();
+        let s = &mut self.scratch;
+        s.bond_vec.resize(nb, V3::zeros());
+        s.bond_ext.resize(nb, 0.0);
+        s.bond_e.resize(nb, 0.0);
+        s.bond_g.resize(nb, V3::zeros());
+        s.bend_e.resize(self.bends.len(), 0.0);
+        s.bend_g.resize(self.bends.len(), [V3::zeros(); 2]);
+        let (mu, kappa, gamma) = (self.material.mu, self.material.kappa, self.gamma);
+        let dims = self.dims;
+        let bonds = &self.bonds;
+        let s = &mut self.scratch;
+        s.bond_vec
+            .par_chunks_mut(CHUNK)
+            .zip(s.bond_ext.par_chunks_mut(CHUNK))
+            .zip(s.bond_e.par_chunks_mut(CHUNK))
+            .zip(s.bond_g.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (((vec, xt), e), g))| {
+                for k in 0..vec.len() {
+                    let b = &bonds[c * CHUNK + k];
+                    let d = node_w(dims, x, b.j) - node_w(dims, x, b.i);
+                    let (bv, ext) = kernels::deformed_bond(b.b0, b.l0, gamma, d);
+                    let (ek, gk) = kernels::stretch(mu, b.l0, &bv, ext);
+                    vec[k] = bv;
+                    xt[k] = ext;
+                    e[k] = ek;
+                    g[k] = gk;
+                }
+            });
+        let bond_vec = &s.bond_vec;
+        let bends = &self.bends;
+        s.bend_e
+            .par_chunks_mut(CHUNK)
+            .zip(s.bend_g.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (e, g))| {
+                for k in 0..e.len() {
+                    let t = &bends[c * CHUNK + k];
+                    let (a, b) = (t.a as usize, t.b as usize);
+                    let (ek, g1, g2) =
+                        kernels::bend(kappa, bonds[a].l0, bonds[b].l0, &bond_vec[a], &bond_vec[b]);
+                    e[k] = ek;
+                    if grad {
+                        g[k] = [g1, g2];
+                    }
+                }
+            });
+    }
+
+    /// Sparse Hessian (upper triangle) at `x`. The sparsity pattern is fixed by the topology,
+    /// so a factorisation's symbolic analysis can be reused across calls.
+    pub fn hessian(&mut self, x: &[f64]) -> &SymCsc {
+        self.evaluate(x, false);
+        let (mu, kappa) = (self.material.mu, self.material.kappa);
+        let bonds = &self.bonds;
+        let s = &mut self.scratch;
+        s.bond_h.resize(bonds.len(), M3::zeros());
+        s.bend_h.resize(self.bends.len(), [M3::zeros(); 3]);
+        let (bond_vec, bond_ext) = (&s.bond_vec, &s.bond_ext);
+        s.bond_h
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, h)| {
+                for k in 0..h.len() {
+                    let i = c * CHUNK + k;
+                    h[k] = kernels::stretch_hessian(mu, bonds[i].l0, &bond_vec[i], bond_ext[i]);
+                }
+            });
+        let bends = &self.bends;
+        s.bend_h
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, h)| {
+                for k in 0..h.len() {
+                    let t = &bends[c * CHUNK + k];
+                    let (a, b) = (t.a as usize, t.b as usize);
+                    let (h11, h12, h22) = kernels::bend_hessian(
+                        kappa,
+                        bonds[a].l0,
+                        bonds[b].l0,
+                        &bond_vec[a],
+                        &bond_vec[b],
+                    );
+                    h[k] = [h11, h12, h22];
+                }
+            });
+        self.hess
+            .assemble(&self.scratch.bond_h, &self.scratch.bend_h);
+        &self.hess.matrix
+    }
+
+    /// Absolute 3D positions of all network nodes at state `x` (x wrapped into the cell), for
+    /// exports: `A(gamma) p_ref + w`.
+    pub fn positions(&self, net: &Network, x: &[f64]) -> Vec<[f64; 3]> {
+        net.nodes
+            .iter()
+            .enumerate()
+            .map(|(k, n)| {
+                let w = self.w(x, self.free[k]);
+                let px = n.pos[0] + self.gamma * n.pos[1] + w[0];
+                [
+                    crate::network::topology::wrap(px, self.lx),
+                    n.pos[1] + w[1],
+                    w[2],
+                ]
+            })
+            .collect()
+    }
+
+    /// The `z` displacement of every free node (zero for planar models).
+    pub fn z(&self, x: &[f64]) -> Vec<f64> {
+        (0..self.nodes.len())
+            .map(|f| self.w(x, Some(f as u32))[2])
+            .collect()
+    }
+
+    /// Lifts a planar state to a spatial one (`z = 0`), or projects a spatial one to the plane.
+    pub fn convert(x: &[f64], from: Dims, to: Dims) -> Vec<f64> {
+        let (a, b) = (from.per_node(), to.per_node());
+        let n = x.len() / a;
+        let mut y = vec![0.0; n * b];
+        for f in 0..n {
+            for c in 0..a.min(b) {
+                y[f * b + c] = x[f * a + c];
+            }
+        }
+        y
+    }
+}
+
+/// Nonaffine displacement of free node `f` (zero for a boundary node).
+#[inline]
+fn node_w(dims: Dims, x: &[f64], f: Option<u32>) -> V3 {
+    match (f, dims) {
+        (None, _) => V3::zeros(),
+        (Some(f), Dims::Planar) => V3::new(x[2 * f as usize], x[2 * f as usize + 1], 0.0),
+        (Some(f), Dims::Spatial) => {
+            let k = 3 * f as usize;
+            V3::new(x[k], x[k + 1], x[k + 2])
+        }
+    }
+}
+
+/// The fixed sparsity pattern of the Hessian and, for every term, where its 3x3 node blocks go.
+struct HessianPattern {
+    d: usize,
+    /// For each term-node pair, the value offsets of its block (see `block_slot`).
+    bond_slots: Vec<[Slot; 3]>,
+    bend_slots: Vec<[Slot; 6]>,
+    matrix: SymCsc,
+}
+
+/// Where block `(a, b)` of free nodes lands: `base[cb] + ca` is the value index of entry
+/// `(d a + ca, d b + cb)` for `a < b` (all `ca`) or `a == b` (`ca <= cb`, `diag`). `transpose`
+/// when the term's local pair is `(b, a)`; not `valid` when either node is a boundary node.
+#[derive(Clone, Copy, Debug)]
+struct Slot {
+    base: [u32; 3],
+    transpose: bool,
+    diag: bool,
+    valid: bool,
+}
+
+const NO_SLOT: Slot = Slot {
+    base: [0; 3],
+    transpose: false,
+    diag: false,
+    valid: false,
+};
+
+impl HessianPattern {
+    fn new(nfree: usize, d: usize, bonds: &[BondTerm], bends: &[BendTerm]) -> Self {
+        // Node pairs that interact (upper triangle, including the diagonal).
+        let mut pairs: Vec<Vec<u32>> = vec![Vec::new(); nfree];
+        let mut link = |p: Option<u32>, q: Option<u32>| {
+            if let (Some(p), Some(q)) = (p, q) {
+                let (a, b) = if p <= q { (p, q) } else { (q, p) };
+                pairs[b as usize].push(a);
+            }
+        };
+        for f in 0..nfree as u32 {
+            link(Some(f), Some(f));
+        }
+        for b in bonds {
+            link(b.i, b.j);
+        }
+        for t in bends {
+            let (ba, bb) = (&bonds[t.a as usize], &bonds[t.b as usize]);
+            let nodes = [ba.i, ba.j, bb.j];
+            for p in 0..3 {
+                for q in p + 1..3 {
+                    link(nodes[p], nodes[q]);
+                }
+            }
+        }
+        for p in pairs.iter_mut() {
+            p.sort_unstable();
+            p.dedup();
+        }
+        // Columns in node order; within node column b, rows of node a < b blocks then the
+        // diagonal block's upper triangle.
+        let n = nfree * d;
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        let mut block_base: Vec<Vec<[u32; 3]>> = Vec::with_capacity(nfree);
+        col_ptr.push(0);
+        for (b, rows) in pairs.iter().enumerate() {
+            let mut bases = vec![[0u32; 3]; rows.len()];
+            for cb in 0..d {
+                for (k, &a) in rows.iter().enumerate() {
+                    bases[k][cb] = row_idx.len() as u32;
+                    let top = if a as usize == b { cb + 1 } else { d };
+                    for ca in 0..top {
+                        row_idx.push(d * a as usize + ca);
+                    }
+                }
+                col_ptr.push(row_idx.len());
+            }
+            block_base.push(bases);
+        }
+        let slot = |p: Option<u32>, q: Option<u32>| -> Slot {
+            match (p, q) {
+                (Some(p), Some(q)) => {
+                    let (a, b, transpose) = if p <= q { (p, q, false) } else { (q, p, true) };
+                    let k = pairs[b as usize]
+                        .binary_search(&a)
+                        .expect("pair in pattern");
+                    Slot {
+                        base: block_base[b as usize][k],
+                        transpose,
+                        diag: a == b,
+                        valid: true,
+                    }
+                }
+                _ => NO_SLOT,
+            }
+        };
+        let bond_slots = bonds
+            .iter()
+            .map(|b| [slot(b.i, b.i), slot(b.i, b.j), slot(b.j, b.j)])
+            .collect();
+        let bend_slots = bends
+            .iter()
+            .map(|t| {
+                let (ba, bb) = (&bonds[t.a as usize], &bonds[t.b as usize]);
+                let (i, j, k) = (ba.i, ba.j, bb.j);
+                assert!(ba.j == bb.i, "bending triplet of non-consecutive bonds");
+                assert!(
+                    i.is_none() || i != k,
+                    "bending triplet with equal end nodes"
+                );
+                [
+                    slot(i, i),
+                    slot(i, j),
+                    slot(i, k),
+                    slot(j, j),
+                    slot(j, k),
+                    slot(k, k),
+                ]
+            })
+            .collect();
+        let nnz = row_idx.len();
+        HessianPattern {
+            d,
+            bond_slots,
+            bend_slots,
+            matrix: SymCsc {
+                n,
+                col_ptr,
+                row_idx,
+                values: vec![0.0; nnz],
+            },
+        }
+    }
+
+    #[inline]
+    fn add(values: &mut [f64], d: usize, s: &Slot, m: &M3) {
+        if !s.valid {
+            return;
+        }
+        for cb in 0..d {
+            let top = if s.diag { cb + 1 } else { d };
+            for ca in 0..top {
+                let v = if s.transpose {
+                    m[(cb, ca)]
+                } else {
+                    m[(ca, cb)]
+                };
+                values[s.base[cb] as usize + ca] += v;
+            }
+        }
+    }
+
+    /// Sums the per-term blocks into the matrix, sequentially in term order (deterministic).
+    fn assemble(&mut self, bond_h: &[M3], bend_h: &[[M3; 3]]) {
+        let d = self.d;
+        let v = &mut self.matrix.values;
+        v.iter_mut().for_each(|x| *x = 0.0);
+        for (s, k) in self.bond_slots.iter().zip(bond_h) {
+            // Bond Hessian in node space: [[K, -K], [-K, K]].
+            Self::add(v, d, &s[0], k);
+            Self::add(v, d, &s[1], &(-k));
+            Self::add(v, d, &s[2], k);
+        }
+        for (s, [h11, h12, h22]) in self.bend_slots.iter().zip(bend_h) {
+            // b1 = x_j - x_i, b2 = x_k - x_j.
+            let h21 = h12.transpose();
+            Self::add(v, d, &s[0], h11); // ii
+            Self::add(v, d, &s[1], &(h12 - h11)); // ij
+            Self::add(v, d, &s[2], &(-h12)); // ik
+            Self::add(v, d, &s[3], &(h11 - h12 - h21 + h22)); // jj
+            Self::add(v, d, &s[4], &(h12 - h22)); // jk
+            Self::add(v, d, &s[5], h22); // kk
+        }
+    }
+}

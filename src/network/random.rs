@@ -1,0 +1,1 @@
+//! Random (Mikado) networks (MODEL.md, "Random networks"). Written in the next step.

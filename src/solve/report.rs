@@ -1,0 +1,85 @@
+//! Solver settings and the report every solver returns.
+
+use serde::{Deserialize, Serialize};
+
+/// Stopping criteria with the same meaning for every solver.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// Converged when the max force (max-norm of the gradient) is at most
+    /// `max(ftol, floor_factor * floor)`.
+    pub ftol: f64,
+    pub floor_factor: f64,
+    pub max_iter: usize,
+    /// Wall-clock budget in seconds.
+    pub max_seconds: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            ftol: 1e-8,
+            floor_factor: 10.0,
+            max_iter: 100_000,
+            max_seconds: 600.0,
+        }
+    }
+}
+
+impl Settings {
+    /// The tolerance actually applied, given the gradient floor.
+    pub fn effective_tol(&self, floor: f64) -> f64 {
+        self.ftol.max(self.floor_factor * floor)
+    }
+}
+
+/// Why a solver stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    Converged,
+    MaxIterations,
+    TimeLimit,
+    /// No step along the search direction lowered the energy.
+    LineSearchFailed,
+    /// Progress stalled: steps no longer change the energy or the force.
+    Stagnated,
+    /// The energy or gradient became NaN or infinite.
+    NonFinite,
+    /// The linear algebra failed (e.g. a factorisation).
+    LinearAlgebra,
+}
+
+impl StopReason {
+    pub fn name(self) -> &'static str {
+        match self {
+            StopReason::Converged => "converged",
+            StopReason::MaxIterations => "max_iterations",
+            StopReason::TimeLimit => "time_limit",
+            StopReason::LineSearchFailed => "line_search_failed",
+            StopReason::Stagnated => "stagnated",
+            StopReason::NonFinite => "non_finite",
+            StopReason::LinearAlgebra => "linear_algebra",
+        }
+    }
+}
+
+/// What a solver did and where it ended.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub solver: String,
+    pub converged: bool,
+    pub stop_reason: StopReason,
+    pub iterations: usize,
+    /// Energy (and gradient) evaluations.
+    pub evaluations: usize,
+    pub hessian_evaluations: usize,
+    pub factorizations: usize,
+    pub energy: f64,
+    /// Max-norm of the gradient at the final state.
+    pub max_force: f64,
+    pub ftol: f64,
+    /// Round-off floor of the gradient at the start, and the tolerance it implied.
+    pub gradient_floor: f64,
+    pub effective_tol: f64,
+    pub seconds: f64,
+}
