@@ -5,7 +5,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use wrinkling::io::{lammps, vtk};
 use wrinkling::model::{Dims, Material, Model};
-use wrinkling::network::{triangular, Network, NodeKind};
+use wrinkling::network::{build, triangular, Network, NetworkKind, Node, NodeKind, RawFilament};
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("wrinkling-io-{name}-{}", std::process::id()));
@@ -18,7 +18,10 @@ fn temp_dir(name: &str) -> PathBuf {
 /// node displaced in-plane by up to 0.01 and (spatial) out of plane by up to 0.02, against
 /// half-bonds of 0.125, so every bond is stretched and every triplet bent.
 fn setup(dims: Dims) -> (Network, Model, Vec<f64>) {
-    let net = triangular::generate(6, 1.5, 1.5).unwrap();
+    state(triangular::generate(6, 1.5, 1.5).unwrap(), dims)
+}
+
+fn state(net: Network, dims: Dims) -> (Network, Model, Vec<f64>) {
     let mut model = Model::new(&net, Material::from_lb(0.05), dims);
     model.gamma = 0.03;
     let d = dims.per_node();
@@ -31,15 +34,69 @@ fn setup(dims: Dims) -> (Network, Model, Vec<f64>) {
     (net, model, x)
 }
 
+/// Tilted rods from `y = 0` to `y = L_y` with irregularly spaced attachment points: every
+/// rest length differs (one bond type per segment), and the rods wrap around `x`.
+fn irregular_network() -> Network {
+    let (lx, ly) = (1.5, 1.5);
+    let mut nodes = Vec::new();
+    let mut rods = Vec::new();
+    for r in 0..5 {
+        let a = (35.0 + 27.0 * r as f64).to_radians();
+        let dir = [a.cos(), a.sin()];
+        let x0 = 0.29 * r as f64;
+        let top = ly / dir[1];
+        let mut stops = Vec::new();
+        let mut s = 0.0;
+        let mut k = 0;
+        while s < top - 0.05 {
+            let kind = if s == 0.0 {
+                NodeKind::Boundary
+            } else {
+                NodeKind::Crosslink
+            };
+            stops.push((s, nodes.len()));
+            nodes.push(Node {
+                pos: [(x0 + s * dir[0]).rem_euclid(lx), s * dir[1]],
+                kind,
+            });
+            k += 1;
+            s += 0.05 + 0.3 * ((k * (r + 3)) as f64 * 0.77).sin().abs();
+        }
+        stops.push((top, nodes.len()));
+        nodes.push(Node {
+            pos: [(x0 + top * dir[0]).rem_euclid(lx), ly],
+            kind: NodeKind::Boundary,
+        });
+        rods.push(RawFilament {
+            dir,
+            stops,
+            period: None,
+        });
+    }
+    build(NetworkKind::Random, lx, ly, nodes, rods)
+}
+
+/// The exported cases: the triangular network in both dimensions, the irregular one in 3D.
+fn cases() -> Vec<(&'static str, Network, Model, Vec<f64>)> {
+    let (n, m, x) = setup(Dims::Spatial);
+    let (n2, m2, x2) = setup(Dims::Planar);
+    let (n3, m3, x3) = state(irregular_network(), Dims::Spatial);
+    vec![
+        ("triangular-spatial", n, m, x),
+        ("triangular-planar", n2, m2, x2),
+        ("irregular-spatial", n3, m3, x3),
+    ]
+}
+
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
 
 #[test]
 fn lammps_data_round_trip_reproduces_the_energy() {
-    for dims in [Dims::Spatial, Dims::Planar] {
-        let (net, mut model, x) = setup(dims);
-        let dir = temp_dir(&format!("roundtrip-{dims:?}"));
+    for (name, net, mut model, x) in cases() {
+        let dims = model.dims;
+        let dir = temp_dir(&format!("roundtrip-{name}"));
         let files = lammps::write(&dir.join("state.lmp"), &net, &mut model, &x).unwrap();
         assert_eq!(files.script, dir.join("in.state"));
         let data = lammps::read_data(&files.data).unwrap();
@@ -62,14 +119,34 @@ fn lammps_data_round_trip_reproduces_the_energy() {
                 assert!(a.pos[c] > data.box_lo[c] && a.pos[c] < data.box_hi[c]);
             }
         }
-        // Triangular: all half-bonds have (nearly) one length, so only a few types.
-        assert!(data.bond_coeffs.len() <= 4, "{}", data.bond_coeffs.len());
+        // One bond type per distinct rest length, one angle type per distinct l1 + l2.
+        let distinct = |v: Vec<f64>| {
+            let mut b: Vec<u64> = v.iter().map(|v| v.to_bits()).collect();
+            b.sort_unstable();
+            b.dedup();
+            b.len()
+        };
+        let l0 = |k: usize| net.bonds[k].l0;
+        assert_eq!(
+            data.bond_coeffs.len(),
+            distinct((0..net.bonds.len()).map(l0).collect())
+        );
+        let kappa = model.material.kappa;
+        let angle_k = net.bends.iter().map(|t| kappa / (l0(t.a) + l0(t.b)));
+        assert_eq!(data.angle_coeffs.len(), distinct(angle_k.collect()));
+        println!(
+            "{name}: {} bonds, {} bond types, {} angles, {} angle types",
+            net.bonds.len(),
+            data.bond_coeffs.len(),
+            net.bends.len(),
+            data.angle_coeffs.len()
+        );
 
         let ours = model.energies(&x);
         let theirs = data.energies();
         assert!(ours.stretch > 0.0 && ours.bend > 0.0);
         println!(
-            "{dims:?}: stretch {} vs {} (rel {:.1e}), bend {} vs {} (rel {:.1e})",
+            "{name}: stretch {} vs {} (rel {:.1e}), bend {} vs {} (rel {:.1e})",
             ours.stretch,
             theirs.stretch,
             rel(theirs.stretch, ours.stretch),
@@ -94,7 +171,7 @@ fn lammps_data_round_trip_reproduces_the_energy() {
 #[test]
 fn truncated_or_corrupt_data_files_are_errors() {
     let (net, mut model, x) = setup(Dims::Spatial);
-    let dir = temp_dir("truncated");
+    let dir = temp_dir("cut");
     let path = dir.join("state.lmp");
     lammps::write(&path, &net, &mut model, &x).unwrap();
     let text = fs::read_to_string(&path).unwrap();
@@ -269,6 +346,9 @@ fn run_lammps(lmp: &Path, script: &Path) -> [f64; 3] {
         "LAMMPS failed:\n{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    for w in stdout.lines().filter(|l| l.contains("WARNING")) {
+        println!("LAMMPS {w}");
+    }
     let lines: Vec<&str> = stdout.lines().collect();
     let h = lines
         .iter()
@@ -290,14 +370,13 @@ fn lammps_run_0_agrees_with_our_energy() {
         println!("NOTE: LAMMPS (lmp) not on PATH; skipping the LAMMPS comparison");
         return;
     };
-    for dims in [Dims::Spatial, Dims::Planar] {
-        let (net, mut model, x) = setup(dims);
-        let dir = temp_dir(&format!("lammps-{dims:?}"));
+    for (name, net, mut model, x) in cases() {
+        let dir = temp_dir(&format!("lammps-{name}"));
         let files = lammps::write(&dir.join("state.lmp"), &net, &mut model, &x).unwrap();
         let [pe, ebond, eangle] = run_lammps(&lmp, &files.script);
         let ours = model.energies(&x);
         println!(
-            "{dims:?}: LAMMPS pe {pe} ebond {ebond} eangle {eangle}; ours {} {} {}; rel {:.1e} {:.1e} {:.1e}",
+            "{name}: LAMMPS pe {pe} ebond {ebond} eangle {eangle}; ours {} {} {}; rel {:.1e} {:.1e} {:.1e}",
             ours.total(),
             ours.stretch,
             ours.bend,

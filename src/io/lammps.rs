@@ -16,9 +16,12 @@
 //! several filaments gets the first one), types are [`TYPE_CROSSLINK`], [`TYPE_MIDPOINT`] and
 //! [`TYPE_BOUNDARY`]. `x` is periodic with box `0..L_x`; positions are wrapped and LAMMPS
 //! recovers each bond by the minimum image, which [`Geometry::new`] guarantees is the right one
-//! (every bond's `x` extent is below `L_x / 2`). `y` and `z` are not periodic; the data file's
-//! box contains all nodes with a margin of `L_y / 10`, and the script shrink-wraps them
-//! (`boundary p s s`) so that a minimisation run in LAMMPS cannot lose atoms.
+//! (every bond's `x` extent is below `L_x / 2`). Image flags are all zero: no consistent
+//! choice exists (a ring filament of a triangular network winds once around `x`), so LAMMPS
+//! warns "Inconsistent image flags", which is harmless here. `y` and `z` are not periodic; the
+//! data file's box contains all nodes with a margin of [`BOX_MARGIN`] (more than the default
+//! lj neighbour skin, 0.3), and the script shrink-wraps with that box as minimum
+//! (`boundary p m m`), so a minimisation run in LAMMPS cannot lose atoms.
 //!
 //! Every number is written in Rust's shortest round-trip form, so reading a file back gives the
 //! same `f64` bits. Our data files end with the comment line [`END_MARKER`]; the reader demands
@@ -39,6 +42,8 @@ pub const TYPE_CROSSLINK: u32 = 1;
 pub const TYPE_MIDPOINT: u32 = 2;
 /// Atom type of a boundary node (clamped by the input script).
 pub const TYPE_BOUNDARY: u32 = 3;
+/// Margin of the data file's `y` and `z` box around the nodes, in units of `L`.
+pub const BOX_MARGIN: f64 = 0.5;
 /// The last line of every data file written here.
 pub const END_MARKER: &str = "# end of wrinkling data file";
 
@@ -76,10 +81,12 @@ pub fn write(
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .ok_or_else(|| Error::write(data, "not a file name"))?;
+    // Longest bond, deformed or at rest (LAMMPS estimates its own need from the rest lengths).
     let max_bond = geo
         .bond_vectors
         .iter()
         .map(|b| norm(*b))
+        .chain(net.bonds.iter().map(|b| b.l0))
         .fold(0.0f64, f64::max);
     let text = input_script(&name, model.dims, max_bond, energies);
     write_atomic(&script, text.as_bytes())?;
@@ -152,7 +159,7 @@ fn data_file(net: &Network, model: &Model, geo: &Geometry, e: Energies) -> Strin
     if geo.positions.is_empty() {
         (ylo, yhi) = (0.0, net.ly);
     }
-    let margin = 0.1 * net.ly;
+    let margin = BOX_MARGIN;
 
     let mut s = String::new();
     // Writing to a String cannot fail.
@@ -205,9 +212,11 @@ fn data_file(net: &Network, model: &Model, geo: &Geometry, e: Energies) -> Strin
     for t in 1..=3 {
         let _ = writeln!(s, "{t} 1");
     }
-    let _ = writeln!(s, "\nBond Coeffs # harmonic\n");
-    for (t, [k, r0]) in bond_types.values.iter().enumerate() {
-        let _ = writeln!(s, "{} {k} {r0}", t + 1);
+    if !bond_types.values.is_empty() {
+        let _ = writeln!(s, "\nBond Coeffs # harmonic\n");
+        for (t, [k, r0]) in bond_types.values.iter().enumerate() {
+            let _ = writeln!(s, "{} {k} {r0}", t + 1);
+        }
     }
     if !angle_types.values.is_empty() {
         let _ = writeln!(s, "\nAngle Coeffs # harmonic\n");
@@ -249,7 +258,7 @@ fn data_file(net: &Network, model: &Model, geo: &Geometry, e: Energies) -> Strin
 fn input_script(data_name: &str, dims: Dims, max_bond: f64, e: Energies) -> String {
     // Ghost atoms must reach every atom of a bending triplet (two bonds) across the periodic
     // boundary; without a pair style LAMMPS would otherwise keep only the neighbour skin.
-    let cutoff = 2.5 * max_bond + 0.1;
+    let cutoff = 3.0 * max_bond + 0.3;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -267,7 +276,7 @@ fn input_script(data_name: &str, dims: Dims, max_bond: f64, e: Energies) -> Stri
     let _ = writeln!(s, "dimension       3");
     let _ = writeln!(
         s,
-        "boundary        p s s   # x periodic; y, z shrink-wrapped (no atom is ever lost)"
+        "boundary        p m m   # x periodic; y, z shrink-wrapped, at least the data file's box"
     );
     let _ = writeln!(s, "bond_style      harmonic");
     let _ = writeln!(s, "angle_style     harmonic");
@@ -275,7 +284,14 @@ fn input_script(data_name: &str, dims: Dims, max_bond: f64, e: Energies) -> Stri
         s,
         "comm_modify     cutoff {cutoff}   # ghosts must span two bonds (longest bond {max_bond})"
     );
-    let _ = writeln!(s, "read_data       {data_name}");
+    let _ = writeln!(
+        s,
+        "atom_modify     sort 0 0.0   # no pair style, hence no bin size to sort atoms by"
+    );
+    let _ = writeln!(
+        s,
+        "read_data       {data_name}   # warns 'Inconsistent image flags': harmless, bonds use the minimum image"
+    );
     let _ = writeln!(s);
     let _ = writeln!(s, "group           boundary type {TYPE_BOUNDARY}");
     let _ = writeln!(
@@ -406,12 +422,13 @@ const SECTIONS: [&str; 6] = [
 
 /// Parses the text of a data file written by [`write`]; the error is a one-line reason.
 pub fn parse_data(text: &str) -> Result<LammpsData, String> {
-    let has_end = text
-        .lines()
-        .rev()
-        .find(|l| !l.trim().is_empty())
-        .map(str::trim)
-        == Some(END_MARKER);
+    // Checked first: a cut file most often fails here, and this names the cause plainly.
+    let last = text.lines().rev().find(|l| !l.trim().is_empty());
+    if last.map(str::trim) != Some(END_MARKER) {
+        return Err(format!(
+            "no final `{END_MARKER}` line: the file is truncated or not written by wrinkling"
+        ));
+    }
     // (1-based line number, content without comment), blank lines dropped; line 1 is the title.
     let mut lines = text
         .lines()
@@ -600,9 +617,6 @@ pub fn parse_data(text: &str) -> Result<LammpsData, String> {
     data.atoms = atoms.into_iter().flatten().collect();
     data.bonds = bonds.into_iter().flatten().collect();
     data.angles = angles.into_iter().flatten().collect();
-    if !has_end {
-        return Err(format!("no final `{END_MARKER}` line (truncated?)"));
-    }
     Ok(data)
 }
 

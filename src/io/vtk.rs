@@ -44,7 +44,8 @@ pub fn write(path: &Path, net: &Network, model: &mut Model, x: &[f64]) -> Result
         .map(|(bond, b)| {
             let p = geo.positions[bond.i];
             let end_x = p[0] + b[0];
-            if (0.0..net.lx).contains(&end_x) {
+            // Equal to node j's `x` up to rounding, or off by a whole cell width.
+            if (end_x - geo.positions[bond.j][0]).abs() < 0.5 * net.lx {
                 bond.j
             } else {
                 extra.push(([end_x, p[1] + b[1], p[2] + b[2]], bond.j));
