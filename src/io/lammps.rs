@@ -485,13 +485,8 @@ pub fn parse_data(text: &str) -> Result<LammpsData, String> {
     let n_angle_t = counts.get("angle types").copied().unwrap_or(0);
     let mut bx = [[0.0; 2]; 3];
     for (axis, b) in bounds.iter().enumerate() {
-        bx[axis] = b.ok_or_else(|| {
-            format!(
-                "header has no {}lo {}hi line",
-                "xyz".as_bytes()[axis] as char,
-                "xyz".as_bytes()[axis] as char
-            )
-        })?;
+        let c = ['x', 'y', 'z'][axis];
+        bx[axis] = b.ok_or_else(|| format!("header has no `{c}lo {c}hi` line"))?;
     }
 
     let mut data = LammpsData {
