@@ -9,6 +9,7 @@
 //! (minimisers over any [`solve::Problem`]) -> protocol and analysis -> figures.
 //! The model, its units and every choice the paper leaves open are fixed in `MODEL.md`.
 
+pub mod analysis;
 pub mod error;
 pub mod io;
 pub mod model;
@@ -17,5 +18,6 @@ pub mod numerics;
 pub mod protocol;
 pub mod solve;
 pub mod sparse;
+pub mod theory;
 
 pub use error::Error;
