@@ -11,7 +11,7 @@
 
 use std::f64::consts::PI;
 
-use nalgebra::{DMatrix, SymmetricEigen};
+use nalgebra::DMatrix;
 
 use crate::error::{check_finite, check_positive};
 use crate::Error;
@@ -128,7 +128,9 @@ pub fn trial_mode_quotient(a: f64, n: u32) -> Result<f64, Error> {
 /// and never buckles: the result is `+inf`. Eq. (1) is *not* a one-mode Galerkin result but the
 /// Rayleigh quotient of [`trial_mode_quotient`]'s tilted mode, which lies in the closure of the
 /// sine basis; the Galerkin value decreases monotonically in `m_max` (nested subspaces) to
-/// `0.793 x` eq. (1) at `a = 1`.
+/// `0.79263 x` eq. (1) at `a = 1` (error falling like `m_max^-5`; `m_max = 16` is within 1e-5).
+/// Computed in reduced units (`L_y = 1`) as the largest singular value of the odd-even block
+/// of `N` (see `coupling_block`), which equals `nu_max`.
 pub fn plate_threshold(a: f64, n: u32, m_max: usize) -> Result<f64, Error> {
     check_positive("a", a)?;
     if n == 0 {
@@ -140,35 +142,28 @@ pub fn plate_threshold(a: f64, n: u32, m_max: usize) -> Result<f64, Error> {
     if m_max == 1 {
         return Ok(f64::INFINITY);
     }
-    // Reduced units: L_y = 1, so p = pi and k = 2 pi n a.
     let k = 2.0 * PI * n as f64 * a;
-    let d: Vec<f64> = (1..=m_max)
-        .map(|m| (m as f64 * PI).powi(2) + k * k)
-        .collect();
-    let size = 2 * m_max;
-    let mut mat = DMatrix::<f64>::zeros(size, size);
-    for i in 0..m_max {
-        for j in 0..m_max {
-            let (m, mp) = ((i + 1) as f64, (j + 1) as f64);
-            if (i + j) % 2 == 0 {
-                continue; // m + m' even: coupling integral vanishes (also m = m').
-            }
-            // D^{-1/2} with D_m = d_m^2, so the scaling is 1/(d_m d_m').
-            let jmm = 2.0 * m * mp / (m * m - mp * mp) / (d[i] * d[j]);
-            mat[(i, m_max + j)] = -jmm; // alpha-beta block: -J
-            mat[(m_max + i, j)] = jmm; // beta-alpha block: J
-        }
-    }
-    let eig = SymmetricEigen::new(mat);
-    let nu_max = eig
-        .eigenvalues
-        .iter()
-        .cloned()
-        .fold(f64::NEG_INFINITY, f64::max);
+    let nu_max = coupling_block(k, m_max).singular_values().max();
     if nu_max <= 0.0 {
         return Ok(f64::INFINITY);
     }
     Ok(1.0 / (4.0 * k * nu_max))
+}
+
+/// Odd-even block `X` of the scaled coupling `D^{-1/2} J D^{-1/2}` (reduced units `L_y = 1`,
+/// `p = pi`): `J_mm'` vanishes unless `m + m'` is odd, so `[[0, -J], [J, 0]]` is, up to
+/// permutation, built from `X` (rows odd `m`, columns even `m'`) and its eigenvalues are
+/// `+-` the singular values of `X`, each twice. The largest singular value is `nu_max`.
+fn coupling_block(k: f64, m_max: usize) -> DMatrix<f64> {
+    let d = |m: usize| (m as f64 * PI).powi(2) + k * k;
+    let odd: Vec<usize> = (1..=m_max).step_by(2).collect();
+    let even: Vec<usize> = (2..=m_max).step_by(2).collect();
+    DMatrix::from_fn(odd.len(), even.len(), |i, j| {
+        let (m, mp) = (odd[i], even[j]);
+        let (mf, mpf) = (m as f64, mp as f64);
+        // D_m = d_m^2, so D^{-1/2} scales entry (m, m') by 1/(d_m d_m').
+        2.0 * mf * mpf / (mf * mf - mpf * mpf) / (d(m) * d(mp))
+    })
 }
 
 /// [`plate_threshold`] with `m_max` doubled from 8 until the relative change is below `rtol`
@@ -457,6 +452,35 @@ mod tests {
     }
 
     #[test]
+    fn block_svd_equals_full_symmetric_eigenproblem() {
+        // The 2M real symmetric matrix [[0, -J~], [J~, 0]] of the derivation, diagonalised
+        // directly, has the same largest eigenvalue as the odd-even block's singular value.
+        use nalgebra::SymmetricEigen;
+        for (a, n, m_max) in [(1.0, 1, 2), (1.0, 1, 7), (0.8, 2, 12), (1.3, 1, 15)] {
+            let k = 2.0 * PI * n as f64 * a;
+            let d = |m: usize| (m as f64 * PI).powi(2) + k * k;
+            let mut full = DMatrix::<f64>::zeros(2 * m_max, 2 * m_max);
+            for i in 0..m_max {
+                for j in 0..m_max {
+                    if (i + j) % 2 == 1 {
+                        let (m, mp) = ((i + 1) as f64, (j + 1) as f64);
+                        let jt = 2.0 * m * mp / (m * m - mp * mp) / (d(i + 1) * d(j + 1));
+                        full[(i, m_max + j)] = -jt;
+                        full[(m_max + i, j)] = jt;
+                    }
+                }
+            }
+            let eig = SymmetricEigen::new(full).eigenvalues;
+            let top = eig.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let bottom = eig.iter().cloned().fold(f64::INFINITY, f64::min);
+            let via_block = 1.0 / (4.0 * k * top);
+            let v = plate_threshold(a, n, m_max).unwrap();
+            assert!(close(v, via_block, 1e-12), "{v} vs {via_block}");
+            assert!(close(top, -bottom, 1e-12)); // spectrum symmetric: sign of gamma irrelevant
+        }
+    }
+
+    #[test]
     fn plate_two_mode_hand_value_and_one_mode_infinite() {
         // m = 1 alone: no shear coupling, never buckles.
         assert_eq!(plate_threshold(1.0, 1, 1).unwrap(), f64::INFINITY);
@@ -478,8 +502,12 @@ mod tests {
         assert!((ratio - 0.793).abs() < 1e-3, "ratio {ratio} at m_max {m}");
         // Monotone decrease with m_max (nested Galerkin spaces), bounded below by the limit.
         let mut prev = f64::INFINITY;
-        for mm in [2, 3, 4, 6, 8, 16, 32] {
+        for mm in [2, 3, 4, 6, 8, 16, 32, 64, 128] {
             let v = plate_threshold(1.0, 1, mm).unwrap();
+            println!(
+                "m_max = {mm}: {v:.9} (ratio {:.6})",
+                v / eq1_reduced(1.0).unwrap()
+            );
             assert!(v <= prev * (1.0 + 1e-12) && v >= conv * (1.0 - 1e-9));
             prev = v;
         }
