@@ -35,6 +35,9 @@ use crate::error::{check_positive, Error};
 /// lies near `L / l_c ~ 6`), so there is nothing to shear.
 pub const ETA_MIN: f64 = 6.0;
 
+/// Largest accepted relative excess of the realised `eta` over the target (issue 2).
+pub const ETA_TOLERANCE: f64 = 0.02;
+
 /// Refuse networks whose expected raw cross-link count exceeds this (memory, not physics).
 const MAX_CROSSLINKS: f64 = 5e7;
 
@@ -134,6 +137,21 @@ fn generate_in(
         rods_in_cell: mk.rods.len(),
         raw_crosslinks: mk.crossings.len(),
     };
+    // One rod (and the pruned rods it revives) moves eta by a step that grows as the cell
+    // holds fewer rods: at low eta in a small cell the first network to reach the target can
+    // overshoot it. Refuse rather than hand out a network of the wrong density.
+    if report.eta > eta_target * (1.0 + ETA_TOLERANCE) {
+        return Err(Error::invalid(
+            "eta",
+            eta_target,
+            &format!(
+                "is not realisable within {}% with seed {seed} in a {lx} x {ly} cell (the first \
+                 pruned network to reach it has eta {:.3}; use a larger cell or another seed)",
+                100.0 * ETA_TOLERANCE,
+                report.eta
+            ),
+        ));
+    }
     Ok((net, report))
 }
 
@@ -325,7 +343,7 @@ impl Mikado {
             // Horizontal (theta = 0 exactly): kept only strictly inside, never along a boundary.
             return false;
         }
-        if !(hi > lo) {
+        if hi <= lo {
             return false;
         }
         let (xa, xb) = (c[0] + lo * dx, c[0] + hi * dx);
@@ -473,7 +491,10 @@ impl Mikado {
                 }
             }
         }
-        let joined: Vec<usize> = comp.into_iter().filter(|&x| self.stamp[x] == epoch).collect();
+        let joined: Vec<usize> = comp
+            .into_iter()
+            .filter(|&x| self.stamp[x] == epoch)
+            .collect();
         if joined.is_empty() {
             return;
         }
@@ -501,10 +522,11 @@ impl Mikado {
             }
         }
         for &x in &joined {
-            let (amin, amax) = self.attachments(x).fold(
-                (f64::INFINITY, f64::NEG_INFINITY),
-                |(lo, hi), (s, _)| (lo.min(s), hi.max(s)),
-            );
+            let (amin, amax) = self
+                .attachments(x)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (s, _)| {
+                    (lo.min(s), hi.max(s))
+                });
             let r = &mut self.rods[x];
             r.amin = amin;
             r.amax = amax;
@@ -603,18 +625,30 @@ mod tests {
 
     #[test]
     fn realised_eta_within_two_percent() {
-        for &(eta, seed) in &[(32.0, 1u64), (32.0, 7), (47.0, 1), (47.0, 2), (54.0, 3), (54.0, 11)] {
+        let cases = [32.0, 47.0, 54.0]
+            .into_iter()
+            .flat_map(|eta| (1..=8u64).map(move |seed| (eta, seed)));
+        for (eta, seed) in cases {
             let (net, rep) = generate_with_report(eta, 1.5, 1.5, seed).unwrap();
             let st = net.stats();
             assert_eq!(st.eta, rep.eta);
-            assert!(st.eta >= eta * (1.0 - 1e-12), "eta {eta} seed {seed}: {}", st.eta);
+            assert!(
+                st.eta >= eta * (1.0 - 1e-12),
+                "eta {eta} seed {seed}: {}",
+                st.eta
+            );
             assert!(
                 (st.eta - eta).abs() / eta < 0.02,
                 "eta {eta} seed {seed}: realised {}",
                 st.eta
             );
             // Pruning removes rod length faster than cross-links.
-            assert!(rep.raw_eta < st.eta, "raw {} pruned {}", rep.raw_eta, st.eta);
+            assert!(
+                rep.raw_eta < st.eta,
+                "raw {} pruned {}",
+                rep.raw_eta,
+                st.eta
+            );
         }
     }
 
@@ -679,8 +713,11 @@ mod tests {
 
     #[test]
     fn topology_and_geometry() {
-        for &(eta, seed, lx, ly) in &[(47.0, 1u64, 1.5, 1.5), (32.0, 4, 0.7, 2.0), (20.0, 2, 3.0, 0.8)]
-        {
+        for &(eta, seed, lx, ly) in &[
+            (47.0, 1u64, 1.5, 1.5),
+            (32.0, 4, 0.7, 2.0),
+            (20.0, 2, 3.0, 0.8),
+        ] {
             let net = generate(eta, lx, ly, seed).unwrap();
             let on = attachment_counts(&net);
             for (k, node) in net.nodes.iter().enumerate() {
@@ -695,7 +732,10 @@ mod tests {
                 assert!(node.pos[0] >= 0.0 && node.pos[0] < lx);
             }
             for f in &net.filaments {
-                assert!(f.len() >= 3 && f.len() % 2 == 1, "filament with < 2 attachments");
+                assert!(
+                    f.len() >= 3 && f.len() % 2 == 1,
+                    "filament with < 2 attachments"
+                );
                 // Chain ends are attachment points, so no free ends survive.
                 for &end in &[f[0], f[f.len() - 1]] {
                     assert_ne!(net.nodes[end].kind, NodeKind::Midpoint);
@@ -712,7 +752,7 @@ mod tests {
             // Cross-links appear twice (in the narrow cell some pairs cross twice).
             let st = net.stats();
             assert!(st.crosslinks > 0 && st.boundary_nodes > 0);
-            assert!((st.eta - eta).abs() / eta < 0.02);
+            assert!(st.eta >= eta * (1.0 - 1e-12));
         }
     }
 
@@ -763,35 +803,54 @@ mod tests {
     }
 
     #[test]
+    fn low_eta_is_accepted_only_within_tolerance() {
+        // eta = 10 in the standard cell: ~50 rods, one rod moves eta by several percent.
+        let mut refused = 0;
+        for seed in 0..40u64 {
+            match generate(10.0, 1.5, 1.5, seed) {
+                Ok(net) => {
+                    let eta = net.stats().eta;
+                    assert!(
+                        (10.0..=10.0 * (1.0 + ETA_TOLERANCE)).contains(&eta),
+                        "{eta}"
+                    );
+                }
+                Err(e) => {
+                    assert!(e.to_string().starts_with("eta is not realisable"), "{e}");
+                    refused += 1;
+                }
+            }
+        }
+        assert!(refused > 0 && refused < 40, "refused {refused} of 40");
+    }
+
+    #[test]
     fn sincos_matches_libm() {
         for k in 0..=1000 {
             let th = std::f64::consts::PI * k as f64 / 1000.0;
             let (c, s) = sincos(th);
-            assert!((c - th.cos()).abs() < 4e-16 && (s - th.sin()).abs() < 4e-16, "{th}");
+            assert!(
+                (c - th.cos()).abs() < 4e-16 && (s - th.sin()).abs() < 4e-16,
+                "{th}"
+            );
         }
     }
 
     #[test]
     fn rejects_bad_input() {
-        for (eta, lx, ly) in [
-            (0.0, 1.5, 1.5),
-            (-3.0, 1.5, 1.5),
-            (f64::NAN, 1.5, 1.5),
-            (f64::INFINITY, 1.5, 1.5),
-            (5.0, 1.5, 1.5),
-            (47.0, 0.0, 1.5),
-            (47.0, 1.5, -1.0),
-            (47.0, f64::NAN, 1.5),
-            (1e6, 1.5, 1.5),
+        for (eta, lx, ly, name) in [
+            (0.0, 1.5, 1.5, "eta"),
+            (-3.0, 1.5, 1.5, "eta"),
+            (f64::NAN, 1.5, 1.5, "eta"),
+            (f64::INFINITY, 1.5, 1.5, "eta"),
+            (5.0, 1.5, 1.5, "eta"),
+            (1e6, 1.5, 1.5, "eta"),
+            (47.0, 0.0, 1.5, "lx"),
+            (47.0, f64::NAN, 1.5, "lx"),
+            (47.0, 1.5, -1.0, "ly"),
+            (47.0, 1.5, f64::INFINITY, "ly"),
         ] {
             let err = generate(eta, lx, ly, 1).unwrap_err().to_string();
-            let name = if !(eta.is_finite() && eta >= 6.0 && eta < 1e5) {
-                "eta"
-            } else if !(lx > 0.0) {
-                "lx"
-            } else {
-                "ly"
-            };
             assert!(err.starts_with(name), "{err}");
         }
     }
@@ -815,10 +874,26 @@ mod tests {
             short.iter().filter(|&&l| l < 1e-4).count(),
             short.iter().filter(|&&l| l < 1e-5).count()
         );
+        for eta in [6.0, 10.0, 20.0, 32.0, 47.0, 54.0] {
+            let t = std::time::Instant::now();
+            let mut refused = 0;
+            let mut dev = 0.0f64;
+            for seed in 0..200u64 {
+                match generate(eta, 1.5, 1.5, seed) {
+                    Ok(net) => dev = dev.max(net.stats().eta / eta - 1.0),
+                    Err(_) => refused += 1,
+                }
+            }
+            println!(
+                "eta {eta}: {refused}/200 seeds refused; accepted: max (realised/target - 1) \
+                 {dev:.2e}; {:.4} s each",
+                t.elapsed().as_secs_f64() / 200.0
+            );
+        }
         let t = std::time::Instant::now();
-        let big = generate(54.0, 1.5, 1.5, 2).unwrap();
+        let big = generate(54.0, 6.0, 6.0, 2).unwrap();
         println!(
-            "eta 54: {} filaments, {:.4} s",
+            "eta 54 in 6 x 6: {} filaments, {:.4} s",
             big.filaments.len(),
             t.elapsed().as_secs_f64()
         );
