@@ -191,7 +191,7 @@ struct Rod {
     /// Unwrapped `x` extent of the clipped rod.
     x0: f64,
     x1: f64,
-    crossings: Vec<usize>,
+    links: Vec<Link>,
     /// In the pruned (load-bearing) set.
     alive: bool,
     /// Span of the alive attachment points while alive.
@@ -205,6 +205,14 @@ impl Rod {
     }
 }
 
+/// A crossing as seen from one of its rods: the other rod and the arc length on this one.
+#[derive(Clone, Copy)]
+struct Link {
+    c: usize,
+    other: usize,
+    s: f64,
+}
+
 /// An intersection of rods `rods[0]` (older) and `rods[1]` at arc lengths `s[0]`, `s[1]`.
 struct Crossing {
     rods: [usize; 2],
@@ -214,13 +222,6 @@ struct Crossing {
 }
 
 impl Crossing {
-    fn other(&self, rod: usize) -> usize {
-        if self.rods[0] == rod {
-            self.rods[1]
-        } else {
-            self.rods[0]
-        }
-    }
     fn s_on(&self, rod: usize) -> f64 {
         if self.rods[0] == rod {
             self.s[0]
@@ -358,7 +359,7 @@ impl Mikado {
             top,
             x0: xa.min(xb),
             x1: xa.max(xb),
-            crossings: Vec::new(),
+            links: Vec::new(),
             alive: false,
             amin: 0.0,
             amax: 0.0,
@@ -425,17 +426,15 @@ impl Mikado {
                 s: [s, t],
                 alive: false,
             });
-            self.rods[a].crossings.push(c);
-            self.rods[b].crossings.push(c);
+            self.rods[a].links.push(Link { c, other: b, s });
+            self.rods[b].links.push(Link { c, other: a, s: t });
         }
     }
 
     /// Whether rod `i` already has an attachment point at exactly arc length `s`.
     fn occupied(&self, i: usize, s: f64) -> bool {
         let r = &self.rods[i];
-        (r.bottom && s == r.lo)
-            || (r.top && s == r.hi)
-            || r.crossings.iter().any(|&c| self.crossings[c].s_on(i) == s)
+        (r.bottom && s == r.lo) || (r.top && s == r.hi) || r.links.iter().any(|l| l.s == s)
     }
 
     /// Updates the pruned set after rod `new` was added. The pruned set can only grow, and a
@@ -451,8 +450,8 @@ impl Mikado {
         while head < comp.len() {
             let x = comp[head];
             head += 1;
-            for &c in &self.rods[x].crossings {
-                let y = self.crossings[c].other(x);
+            for l in &self.rods[x].links {
+                let y = l.other;
                 if !self.rods[y].alive && self.stamp[y] != epoch {
                     self.stamp[y] = epoch;
                     comp.push(y);
@@ -464,12 +463,9 @@ impl Mikado {
         for &x in &comp {
             let r = &self.rods[x];
             let n = r.boundaries()
-                + r.crossings
+                + r.links
                     .iter()
-                    .filter(|&&c| {
-                        let y = self.crossings[c].other(x);
-                        self.rods[y].alive || self.stamp[y] == epoch
-                    })
+                    .filter(|l| self.rods[l.other].alive || self.stamp[l.other] == epoch)
                     .count();
             self.count[x] = n;
             if n < 2 {
@@ -481,8 +477,8 @@ impl Mikado {
                 continue;
             }
             self.stamp[x] = 0;
-            for &c in &self.rods[x].crossings {
-                let y = self.crossings[c].other(x);
+            for l in &self.rods[x].links {
+                let y = l.other;
                 if self.stamp[y] == epoch {
                     self.count[y] -= 1;
                     if self.count[y] < 2 {
@@ -503,9 +499,8 @@ impl Mikado {
         }
         // New cross-links; they extend the spans of rods that were already alive.
         for &x in &joined {
-            for k in 0..self.rods[x].crossings.len() {
-                let c = self.rods[x].crossings[k];
-                let y = self.crossings[c].other(x);
+            for k in 0..self.rods[x].links.len() {
+                let Link { c, other: y, .. } = self.rods[x].links[k];
                 if self.crossings[c].alive || !self.rods[y].alive {
                     continue;
                 }
@@ -540,10 +535,10 @@ impl Mikado {
         let bottom = r.bottom.then_some((r.lo, Attachment::Bottom));
         let top = r.top.then_some((r.hi, Attachment::Top));
         bottom.into_iter().chain(top).chain(
-            r.crossings
+            r.links
                 .iter()
-                .filter(|&&c| self.crossings[c].alive)
-                .map(move |&c| (self.crossings[c].s_on(x), Attachment::Cross(c))),
+                .filter(|l| self.crossings[l.c].alive)
+                .map(|l| (l.s, Attachment::Cross(l.c))),
         )
     }
 
@@ -682,11 +677,7 @@ mod tests {
                 if !alive[x] {
                     continue;
                 }
-                let n = r.boundaries()
-                    + r.crossings
-                        .iter()
-                        .filter(|&&c| alive[mk.crossings[c].other(x)])
-                        .count();
+                let n = r.boundaries() + r.links.iter().filter(|l| alive[l.other]).count();
                 if n < 2 {
                     alive[x] = false;
                     changed = true;
