@@ -12,7 +12,7 @@
 //! Choices the model leaves open (all deterministic, documented where they act):
 //! - The pruned set is the 2-core of the rod/cross-link graph (boundary cuts count as
 //!   attachments). Adding a rod only ever enlarges it, and only by rods connected to the new rod
-//!   through currently pruned rods, so it is maintained incrementally (see [`Mikado::settle`]).
+//!   through currently pruned rods, so it is maintained incrementally (see `Mikado::settle`).
 //! - Stopping is only tested once the raw (unpruned) density has reached half the target: before
 //!   that a handful of rods can form a tiny cluster whose pruned `eta` is arbitrarily large.
 //! - An intersection that falls at exactly the arc position (bit-equal) of an earlier
@@ -20,7 +20,11 @@
 //!   have probability zero) is not made a cross-link, so no segment has zero length. So every
 //!   cross-link lies on exactly two rods and `eta` counts it once.
 //! - Short segments are kept however short (MODEL.md).
-//! - Rod directions use a fixed polynomial [`sincos`] instead of the platform `sin`/`cos`, whose
+//! - A realisation whose `eta` overshoots the target by more than [`ETA_TOLERANCE`] (2%) is
+//!   refused with an error: one rod moves `eta` by a step that grows as the cell holds fewer
+//!   rods. In the 1.5 x 1.5 cell this never happens for `eta >= 32` (200 seeds each) but does
+//!   for some seeds at `eta = 20` and most at `eta = 6`.
+//! - Rod directions use a fixed polynomial (`sincos`) instead of the platform `sin`/`cos`, whose
 //!   last bit differs between C libraries: the network is the same bits on every machine.
 
 use rand::{RngExt, SeedableRng};
