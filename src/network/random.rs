@@ -819,6 +819,35 @@ mod tests {
         assert!(refused > 0 && refused < 40, "refused {refused} of 40");
     }
 
+    /// Bit pattern of a network: positions, kinds, chains and bond vectors.
+    fn fingerprint(net: &Network) -> String {
+        let mut h = blake3::Hasher::new();
+        for n in &net.nodes {
+            h.update(&n.pos[0].to_bits().to_le_bytes());
+            h.update(&n.pos[1].to_bits().to_le_bytes());
+            h.update(&[n.kind as u8]);
+        }
+        for f in &net.filaments {
+            h.update(&(f.len() as u64).to_le_bytes());
+            for &k in f {
+                h.update(&(k as u64).to_le_bytes());
+            }
+        }
+        for b in &net.bonds {
+            h.update(&b.b0[0].to_bits().to_le_bytes());
+            h.update(&b.b0[1].to_bits().to_le_bytes());
+        }
+        h.finalize().to_hex()[..16].to_string()
+    }
+
+    #[test]
+    fn same_bits_as_recorded() {
+        // Recorded on x86_64 Linux when the generator was written: a change here means the
+        // realisation of a pinned seed changed (or differs on this platform).
+        let net = generate(47.0, 1.5, 1.5, 1).unwrap();
+        assert_eq!(fingerprint(&net), "092bf21de196871e");
+    }
+
     #[test]
     fn sincos_matches_libm() {
         for k in 0..=1000 {
