@@ -1,7 +1,99 @@
-//! Placeholder until issue #3 lands this solver.
+//! Nonlinear conjugate gradients, Polak-Ribiere+ with a strong-Wolfe line search: the method
+//! the paper relaxed every state with (MODEL.md, "Relaxation"), kept as the reference.
+//!
+//! `beta = max(0, g_new . (g_new - g_old) / g_old . g_old)`; the direction restarts as steepest
+//! descent every `n` iterations (`n` = number of unknowns) and whenever it is not a descent
+//! direction. Every accepted step satisfies sufficient decrease, so the energy never increases
+//! along the iterates.
 
-use super::{Problem, Report, Settings};
+use super::linesearch::{dot, LineSearch, Outcome, Run, WolfeParams};
+use super::{Problem, Report, Settings, StopReason};
+use crate::numerics::max_abs;
 
-pub fn minimize(_p: &mut dyn Problem, _x: &mut [f64], _settings: &Settings) -> Report {
-    todo!("solver cg is being written")
+/// Consecutive accepted steps without any energy decrease after which the run has stalled
+/// (the energy differences are below round-off).
+const STALL_STEPS: usize = 5;
+
+pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Report {
+    let n = x.len();
+    let mut run = Run::start("cg", p, x, settings);
+    let mut g = vec![0.0; n];
+    let mut d = vec![0.0; n];
+    let mut ls = LineSearch::new(n);
+    let mut f = p.gradient(x, &mut g);
+    run.evaluations += 1;
+    let mut fmax = max_abs(&g);
+    for (di, gi) in d.iter_mut().zip(&g) {
+        *di = -gi;
+    }
+    let mut gg = dot(&g, &g);
+    // Iterations since the last restart, and the previous step's (alpha, phi'(0)) for the
+    // initial step guess.
+    let mut since_restart = 0usize;
+    let mut last: Option<(f64, f64)> = None;
+    let mut stalled = 0usize;
+    let reason = loop {
+        if let Some(r) = run.check(f, fmax) {
+            break r;
+        }
+        let mut dphi0 = dot(&g, &d);
+        let mut steepest = since_restart == 0;
+        if !(dphi0 < 0.0) {
+            restart(&mut d, &g);
+            dphi0 = -gg;
+            steepest = true;
+        }
+        // Initial step (Nocedal & Wright 3.60): the same first-order decrease as the previous
+        // step; on the first iteration a step of at most 1 in the largest component.
+        let guess = |dphi0: f64| match last {
+            Some((a, dp)) => a * dp / dphi0,
+            None => (1.0 / fmax).min(1.0),
+        };
+        let alpha0 = guess(dphi0);
+        let mut r = ls.search(p, x, f, &d, dphi0, alpha0, &WolfeParams::CG);
+        run.evaluations += r.evaluations;
+        if !r.outcome.accepted() && !steepest {
+            restart(&mut d, &g);
+            dphi0 = -gg;
+            steepest = true;
+            r = ls.search(p, x, f, &d, dphi0, guess(dphi0), &WolfeParams::CG);
+            run.evaluations += r.evaluations;
+        }
+        match r.outcome {
+            Outcome::Wolfe | Outcome::Armijo => {}
+            Outcome::NonFinite => break StopReason::NonFinite,
+            _ => break StopReason::LineSearchFailed,
+        }
+        run.iterations += 1;
+        stalled = if r.energy < f { 0 } else { stalled + 1 };
+        last = Some((r.alpha, dphi0));
+        // Polak-Ribiere+ from the new and old gradients, before the old one is replaced.
+        let gg_new = dot(&ls.g, &ls.g);
+        let g_new_old = dot(&ls.g, &g);
+        x.copy_from_slice(&ls.x);
+        std::mem::swap(&mut g, &mut ls.g);
+        f = r.energy;
+        fmax = max_abs(&g);
+        let beta = ((gg_new - g_new_old) / gg).max(0.0);
+        gg = gg_new;
+        since_restart = if steepest { 1 } else { since_restart + 1 };
+        if since_restart >= n.max(1) || !beta.is_finite() {
+            restart(&mut d, &g);
+            since_restart = 0;
+        } else {
+            for (di, gi) in d.iter_mut().zip(&g) {
+                *di = beta * *di - gi;
+            }
+        }
+        if stalled >= STALL_STEPS && fmax > run.tol {
+            break StopReason::Stagnated;
+        }
+    };
+    run.report(reason, f, fmax)
+}
+
+fn restart(d: &mut [f64], g: &[f64]) {
+    for (di, gi) in d.iter_mut().zip(g) {
+        *di = -gi;
+    }
 }

@@ -1,1 +1,468 @@
-//! Line searches shared by the first-order solvers (placeholder until issue #3).
+//! Strong-Wolfe line search shared by CG and L-BFGS (the solver half of MODEL.md's
+//! "Relaxation"), plus the bookkeeping all first-order solvers share (evaluation counting,
+//! budgets, the final [`Report`]).
+//!
+//! The search is the classic bracketing phase followed by a zoom (Nocedal & Wright, ch. 3),
+//! with safeguarded cubic, then quadratic, then bisection trial steps. It never panics: a
+//! search that cannot satisfy the strong Wolfe conditions but found a point with sufficient
+//! decrease returns that point as [`Outcome::Armijo`], so the caller can still make monotone
+//! progress; otherwise it names why it failed and the caller's state is untouched.
+
+use super::{Problem, Report, Settings, StopReason};
+use std::time::Instant;
+
+/// Parameters of the strong Wolfe conditions
+/// `phi(a) <= phi(0) + c1 a phi'(0)` and `|phi'(a)| <= c2 |phi'(0)|`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WolfeParams {
+    pub c1: f64,
+    pub c2: f64,
+    /// Energy-and-gradient evaluations allowed per search.
+    pub max_evals: usize,
+}
+
+impl WolfeParams {
+    /// Tight curvature condition: CG needs near-exact searches for conjugacy.
+    pub const CG: WolfeParams = WolfeParams {
+        c1: 1e-4,
+        c2: 0.1,
+        max_evals: 40,
+    };
+    /// Loose curvature condition: a quasi-Newton step is usually accepted at `a = 1`.
+    pub const LBFGS: WolfeParams = WolfeParams {
+        c1: 1e-4,
+        c2: 0.9,
+        max_evals: 40,
+    };
+}
+
+/// How a search ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// Both strong Wolfe conditions hold at the returned step.
+    Wolfe,
+    /// Only sufficient decrease holds (the evaluation budget or the resolution of the step ran
+    /// out first); the energy still decreased.
+    Armijo,
+    /// `phi'(0) >= 0` (or is not finite): the direction does not descend.
+    NotDescent,
+    /// No trial step gave sufficient decrease.
+    NoDecrease,
+    /// No trial step gave sufficient decrease and some trial gave a non-finite value.
+    NonFinite,
+}
+
+impl Outcome {
+    /// Whether the workspace holds an accepted point (energy lower than at the start).
+    pub fn accepted(self) -> bool {
+        matches!(self, Outcome::Wolfe | Outcome::Armijo)
+    }
+}
+
+/// The result of one search. When [`Outcome::accepted`], `alpha`, `energy` and `dphi`
+/// describe the point in [`LineSearch::x`] / [`LineSearch::g`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SearchResult {
+    pub outcome: Outcome,
+    pub alpha: f64,
+    pub energy: f64,
+    /// Directional derivative `g(x + alpha d) . d`.
+    pub dphi: f64,
+    pub evaluations: usize,
+}
+
+/// Workspace of the line search: the trial point and its gradient, allocated once.
+pub struct LineSearch {
+    pub x: Vec<f64>,
+    pub g: Vec<f64>,
+}
+
+/// One evaluated trial step.
+#[derive(Clone, Copy, Debug)]
+struct Trial {
+    a: f64,
+    f: f64,
+    d: f64,
+}
+
+impl Trial {
+    fn finite(&self) -> bool {
+        self.f.is_finite() && self.d.is_finite()
+    }
+}
+
+impl LineSearch {
+    pub fn new(n: usize) -> Self {
+        LineSearch {
+            x: vec![0.0; n],
+            g: vec![0.0; n],
+        }
+    }
+
+    fn eval(&mut self, p: &mut dyn Problem, x: &[f64], dir: &[f64], a: f64) -> Trial {
+        for ((xt, &xi), &di) in self.x.iter_mut().zip(x).zip(dir) {
+            *xt = xi + a * di;
+        }
+        let f = p.gradient(&self.x, &mut self.g);
+        Trial { a, f, d: dot(&self.g, dir) }
+    }
+
+    /// Searches along `dir` from `x` (energy `f0`, directional derivative `dphi0`), starting
+    /// with step `alpha0`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn search(
+        &mut self,
+        p: &mut dyn Problem,
+        x: &[f64],
+        f0: f64,
+        dir: &[f64],
+        dphi0: f64,
+        alpha0: f64,
+        params: &WolfeParams,
+    ) -> SearchResult {
+        let mut evals = 0usize;
+        let fail = |outcome, evaluations| SearchResult {
+            outcome,
+            alpha: 0.0,
+            energy: f0,
+            dphi: dphi0,
+            evaluations,
+        };
+        if !(dphi0 < 0.0) || !f0.is_finite() {
+            return fail(Outcome::NotDescent, 0);
+        }
+        let alpha0 = if alpha0.is_finite() && alpha0 > 0.0 {
+            alpha0
+        } else {
+            1.0
+        };
+        let armijo = |t: &Trial| t.f <= f0 + params.c1 * t.a * dphi0;
+        let curvature = |t: &Trial| t.d.abs() <= -params.c2 * dphi0;
+        let done = |t: &Trial, outcome| SearchResult {
+            outcome,
+            alpha: t.a,
+            energy: t.f,
+            dphi: t.d,
+            evaluations: 0,
+        };
+        let mut saw_nonfinite = false;
+
+        // Bracketing: grow the step until it is too long (no sufficient decrease, or higher
+        // than the previous trial, or uphill); the minimiser then lies in between.
+        let mut prev = Trial {
+            a: 0.0,
+            f: f0,
+            d: dphi0,
+        };
+        let mut a = alpha0;
+        let (mut lo, mut hi);
+        loop {
+            let t = self.eval(p, x, dir, a);
+            evals += 1;
+            if !t.finite() {
+                saw_nonfinite = true;
+                lo = prev;
+                hi = t;
+                break;
+            }
+            if !armijo(&t) || (prev.a > 0.0 && t.f >= prev.f) {
+                lo = prev;
+                hi = t;
+                break;
+            }
+            if curvature(&t) {
+                return SearchResult {
+                    evaluations: evals,
+                    ..done(&t, Outcome::Wolfe)
+                };
+            }
+            if t.d >= 0.0 {
+                lo = t;
+                hi = prev;
+                break;
+            }
+            if evals >= params.max_evals {
+                // Still descending with sufficient decrease: take it.
+                return SearchResult {
+                    evaluations: evals,
+                    ..done(&t, Outcome::Armijo)
+                };
+            }
+            let width = t.a - prev.a;
+            let next = cubic_min(&prev, &t)
+                .unwrap_or(t.a + 4.0 * width)
+                .clamp(t.a + width, t.a + 4.0 * width);
+            prev = t;
+            a = next;
+        }
+
+        // Zoom: `lo` has sufficient decrease and the lowest energy so far, and the minimiser
+        // lies between `lo` and `hi`.
+        let mut last_is_lo = false;
+        while evals < params.max_evals {
+            let (l, h) = (lo.a.min(hi.a), lo.a.max(hi.a));
+            let w = h - l;
+            if w <= f64::EPSILON * h {
+                break;
+            }
+            let inside = |t: f64| t > l + 0.1 * w && t < h - 0.1 * w;
+            let mut a = 0.5 * (l + h);
+            if hi.finite() {
+                if let Some(c) = cubic_min(&lo, &hi).filter(|&c| inside(c)) {
+                    a = c;
+                } else if let Some(q) = quad_min(&lo, &hi).filter(|&q| inside(q)) {
+                    a = q;
+                }
+            }
+            let t = self.eval(p, x, dir, a);
+            evals += 1;
+            last_is_lo = false;
+            if !t.finite() {
+                saw_nonfinite = true;
+                hi = t;
+                continue;
+            }
+            if !armijo(&t) || t.f >= lo.f {
+                hi = t;
+            } else {
+                if curvature(&t) {
+                    return SearchResult {
+                        evaluations: evals,
+                        ..done(&t, Outcome::Wolfe)
+                    };
+                }
+                if t.d * (hi.a - lo.a) >= 0.0 {
+                    hi = lo;
+                }
+                lo = t;
+                last_is_lo = true;
+            }
+        }
+
+        if lo.a > 0.0 {
+            // Fall back to the best point with sufficient decrease.
+            if !last_is_lo {
+                let t = self.eval(p, x, dir, lo.a);
+                evals += 1;
+                lo = t;
+            }
+            return SearchResult {
+                evaluations: evals,
+                ..done(&lo, Outcome::Armijo)
+            };
+        }
+        let outcome = if saw_nonfinite {
+            Outcome::NonFinite
+        } else {
+            Outcome::NoDecrease
+        };
+        fail(outcome, evals)
+    }
+}
+
+/// Minimiser of the cubic through two trials (values and slopes), if it exists and is finite.
+fn cubic_min(a: &Trial, b: &Trial) -> Option<f64> {
+    let h = b.a - a.a;
+    if h == 0.0 {
+        return None;
+    }
+    let d1 = a.d + b.d - 3.0 * (a.f - b.f) / (a.a - b.a);
+    let disc = d1 * d1 - a.d * b.d;
+    if !(disc >= 0.0) {
+        return None;
+    }
+    let d2 = h.signum() * disc.sqrt();
+    let den = b.d - a.d + 2.0 * d2;
+    if den == 0.0 {
+        return None;
+    }
+    let t = b.a - h * (b.d + d2 - d1) / den;
+    t.is_finite().then_some(t)
+}
+
+/// Minimiser of the parabola through `a` (value and slope) and `b` (value), if convex.
+fn quad_min(a: &Trial, b: &Trial) -> Option<f64> {
+    let h = b.a - a.a;
+    let curv = b.f - a.f - a.d * h;
+    if !(curv > 0.0) {
+        return None;
+    }
+    let t = a.a - a.d * h * h / (2.0 * curv);
+    t.is_finite().then_some(t)
+}
+
+/// Plain dot product in index order (deterministic).
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Counts evaluations, watches the budgets and assembles the [`Report`] the same way for
+/// every first-order solver.
+pub struct Run {
+    solver: &'static str,
+    start: Instant,
+    pub evaluations: usize,
+    pub iterations: usize,
+    pub floor: f64,
+    pub tol: f64,
+    ftol: f64,
+    max_iter: usize,
+    max_seconds: f64,
+}
+
+impl Run {
+    /// Starts the clock and estimates the gradient floor at `x` (its evaluations are not
+    /// counted: they are the same fixed overhead for every solver).
+    pub fn start(
+        solver: &'static str,
+        p: &mut dyn Problem,
+        x: &[f64],
+        settings: &Settings,
+    ) -> Self {
+        let start = Instant::now();
+        let floor = p.gradient_floor(x);
+        Run {
+            solver,
+            start,
+            evaluations: 0,
+            iterations: 0,
+            floor,
+            tol: settings.effective_tol(floor),
+            ftol: settings.ftol,
+            max_iter: settings.max_iter,
+            max_seconds: settings.max_seconds,
+        }
+    }
+
+    /// The reason to stop before the next iteration at a state of energy `f` and max force
+    /// `fmax`, if any. Convergence takes precedence over the budgets.
+    pub fn check(&self, f: f64, fmax: f64) -> Option<StopReason> {
+        if !f.is_finite() || !fmax.is_finite() {
+            Some(StopReason::NonFinite)
+        } else if fmax <= self.tol {
+            Some(StopReason::Converged)
+        } else if self.iterations >= self.max_iter {
+            Some(StopReason::MaxIterations)
+        } else if self.start.elapsed().as_secs_f64() >= self.max_seconds {
+            Some(StopReason::TimeLimit)
+        } else {
+            None
+        }
+    }
+
+    /// The report for a final state of energy `f` and max force `fmax`.
+    pub fn report(&self, reason: StopReason, f: f64, fmax: f64) -> Report {
+        Report {
+            solver: self.solver.to_string(),
+            converged: reason == StopReason::Converged,
+            stop_reason: reason,
+            iterations: self.iterations,
+            evaluations: self.evaluations,
+            hessian_evaluations: 0,
+            factorizations: 0,
+            energy: f,
+            max_force: fmax,
+            ftol: self.ftol,
+            gradient_floor: self.floor,
+            effective_tol: self.tol,
+            seconds: self.start.elapsed().as_secs_f64(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `f(x) = sum c_i x_i^4 / 4 + x_i^2 / 2` — convex, non-quadratic.
+    struct Quartic;
+    impl Problem for Quartic {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn energy(&mut self, x: &[f64]) -> f64 {
+            x.iter().map(|v| 0.25 * v.powi(4) + 0.5 * v * v).sum()
+        }
+        fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+            for (gi, v) in g.iter_mut().zip(x) {
+                *gi = v.powi(3) + v;
+            }
+            self.energy(x)
+        }
+    }
+
+    fn run(alpha0: f64, params: &WolfeParams) -> (SearchResult, Vec<f64>) {
+        let mut p = Quartic;
+        let x = [2.0, -1.0];
+        let mut g = [0.0; 2];
+        let f0 = p.gradient(&x, &mut g);
+        let d = [-g[0], -g[1]];
+        let dphi0 = dot(&g, &d);
+        let mut ls = LineSearch::new(2);
+        let r = ls.search(&mut p, &x, f0, &d, dphi0, alpha0, params);
+        assert!(r.outcome.accepted());
+        // The workspace holds the accepted point and its gradient.
+        let mut g2 = [0.0; 2];
+        assert_eq!(p.gradient(&ls.x, &mut g2), r.energy);
+        assert_eq!(g2.to_vec(), ls.g);
+        assert_eq!(dot(&g2, &d), r.dphi);
+        assert!(r.energy <= f0 + params.c1 * r.alpha * dphi0);
+        (r, ls.x.clone())
+    }
+
+    #[test]
+    fn strong_wolfe_from_short_and_long_initial_steps() {
+        for alpha0 in [1e-6, 1e-2, 0.1, 1.0, 10.0, 1e4] {
+            for params in [WolfeParams::CG, WolfeParams::LBFGS] {
+                let (r, _) = run(alpha0, &params);
+                assert_eq!(r.outcome, Outcome::Wolfe, "alpha0 {alpha0}: {r:?}");
+                // Strong curvature condition, against the slope at 0 of the start point.
+                let g0 = [-(8.0 + 2.0), 2.0]; // -(x^3 + x) at (2, -1)
+                let dphi0 = -(g0[0] * g0[0] + g0[1] * g0[1]);
+                assert!(r.dphi.abs() <= -params.c2 * dphi0, "{r:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn not_descent_is_reported_without_evaluations() {
+        let mut p = Quartic;
+        let mut ls = LineSearch::new(2);
+        let r = ls.search(&mut p, &[1.0, 1.0], 1.5, &[1.0, 0.0], 2.0, 1.0, &WolfeParams::CG);
+        assert_eq!(r.outcome, Outcome::NotDescent);
+        assert_eq!(r.evaluations, 0);
+    }
+
+    /// Finite only inside the unit disc; the minimiser of the quadratic lies outside.
+    struct Walled;
+    impl Problem for Walled {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn energy(&mut self, x: &[f64]) -> f64 {
+            if x[0] > 1.0 {
+                f64::NAN
+            } else {
+                (x[0] - 3.0).powi(2)
+            }
+        }
+        fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+            g[0] = 2.0 * (x[0] - 3.0);
+            self.energy(x)
+        }
+    }
+
+    #[test]
+    fn non_finite_trials_are_backtracked() {
+        let mut p = Walled;
+        let mut ls = LineSearch::new(1);
+        // Start at 0.9, direction +1, first trial far into the NaN region.
+        let r = ls.search(&mut p, &[0.9], 4.41, &[1.0], -4.2, 100.0, &WolfeParams::CG);
+        assert!(r.outcome.accepted(), "{r:?}");
+        assert!(ls.x[0] <= 1.0 && r.energy < 4.41);
+        // At the wall itself nothing decreases.
+        let f1 = p.energy(&[1.0]);
+        let r = ls.search(&mut p, &[1.0], f1, &[1.0], -4.0, 1.0, &WolfeParams::CG);
+        assert_eq!(r.outcome, Outcome::NonFinite, "{r:?}");
+    }
+}
