@@ -77,6 +77,10 @@ pub struct LineSearch {
     pub g: Vec<f64>,
 }
 
+/// Relative resolution assumed for energy values: differences below `ENERGY_RESOLUTION |E|`
+/// are treated as round-off (a sum of many positive terms, each good to a few ulps).
+pub const ENERGY_RESOLUTION: f64 = 64.0 * f64::EPSILON;
+
 /// One evaluated trial step.
 #[derive(Clone, Copy, Debug)]
 struct Trial {
@@ -136,7 +140,25 @@ impl LineSearch {
         } else {
             1.0
         };
-        let armijo = |t: &Trial| t.f <= f0 + params.c1 * t.a * dphi0;
+        let origin = Trial {
+            a: 0.0,
+            f: f0,
+            d: dphi0,
+        };
+        // Energy differences below the resolution of the energy are judged by the trapezoid
+        // rule on the slopes, which the gradient resolves far better near a minimum (exact for
+        // a quadratic; the "approximate Wolfe" idea of Hager & Zhang). The computed energy
+        // must still not rise, so accepted steps stay monotone.
+        let eps_f = ENERGY_RESOLUTION * f0.abs();
+        let diff = |t: &Trial, r: &Trial| {
+            let df = t.f - r.f;
+            if df.abs() <= eps_f {
+                0.5 * (t.a - r.a) * (t.d + r.d)
+            } else {
+                df
+            }
+        };
+        let armijo = |t: &Trial| t.f <= f0 && diff(t, &origin) <= params.c1 * t.a * dphi0;
         let curvature = |t: &Trial| t.d.abs() <= -params.c2 * dphi0;
         let done = |t: &Trial, outcome| SearchResult {
             outcome,
@@ -165,7 +187,7 @@ impl LineSearch {
                 hi = t;
                 break;
             }
-            if !armijo(&t) || (prev.a > 0.0 && t.f >= prev.f) {
+            if !armijo(&t) || (prev.a > 0.0 && diff(&t, &prev) >= 0.0) {
                 lo = prev;
                 hi = t;
                 break;
@@ -207,7 +229,12 @@ impl LineSearch {
             }
             let inside = |t: f64| t > l + 0.1 * w && t < h - 0.1 * w;
             let mut a = 0.5 * (l + h);
-            if hi.finite() {
+            if hi.finite() && (hi.f - lo.f).abs() <= eps_f {
+                // Values unresolved: secant on the slopes.
+                if let Some(c) = secant_root(&lo, &hi).filter(|&c| inside(c)) {
+                    a = c;
+                }
+            } else if hi.finite() {
                 if let Some(c) = cubic_min(&lo, &hi).filter(|&c| inside(c)) {
                     a = c;
                 } else if let Some(q) = quad_min(&lo, &hi).filter(|&q| inside(q)) {
@@ -222,7 +249,7 @@ impl LineSearch {
                 hi = t;
                 continue;
             }
-            if !armijo(&t) || t.f >= lo.f {
+            if !armijo(&t) || diff(&t, &lo) >= 0.0 {
                 hi = t;
             } else {
                 if curvature(&t) {
@@ -244,6 +271,9 @@ impl LineSearch {
             if !last_is_lo {
                 let t = self.eval(p, x, dir, lo.a);
                 evals += 1;
+                if !t.finite() {
+                    return fail(Outcome::NonFinite, evals);
+                }
                 lo = t;
             }
             return SearchResult {
@@ -258,6 +288,16 @@ impl LineSearch {
         };
         fail(outcome, evals)
     }
+}
+
+/// Zero of the secant through the slopes of two trials, if they differ.
+fn secant_root(a: &Trial, b: &Trial) -> Option<f64> {
+    let den = b.d - a.d;
+    if den == 0.0 {
+        return None;
+    }
+    let t = a.a - a.d * (b.a - a.a) / den;
+    t.is_finite().then_some(t)
 }
 
 /// Minimiser of the cubic through two trials (values and slopes), if it exists and is finite.
