@@ -53,7 +53,11 @@ impl Quadratic {
     fn dense5() -> Self {
         let n = 5;
         let b: Vec<Vec<f64>> = (0..n)
-            .map(|i| (0..n).map(|j| (((i + 1) * (j + 2)) as f64 * 0.37).cos() * 3.0).collect())
+            .map(|i| {
+                (0..n)
+                    .map(|j| (((i + 1) * (j + 2)) as f64 * 0.37).cos() * 3.0)
+                    .collect()
+            })
             .collect();
         let a = (0..n)
             .map(|i| {
@@ -160,7 +164,11 @@ fn check_report(p: &mut dyn Problem, x: &[f64], r: &Report, name: &str, settings
     let mut g = vec![0.0; x.len()];
     let e = p.gradient(x, &mut g);
     if r.energy.is_finite() {
-        assert_eq!(e.to_bits(), r.energy.to_bits(), "{name}: energy of the final x");
+        assert_eq!(
+            e.to_bits(),
+            r.energy.to_bits(),
+            "{name}: energy of the final x"
+        );
         assert_eq!(max_abs(&g), r.max_force, "{name}: max force of the final x");
     }
     assert_eq!(r.ftol, settings.ftol);
@@ -196,7 +204,10 @@ fn tight(ftol: f64) -> Settings {
 fn quadratics_reach_their_minimum() {
     let settings = tight(1e-9);
     for (label, make) in [
-        ("diagonal, cond 1e3", (|| Quadratic::diagonal(10)) as fn() -> Quadratic),
+        (
+            "diagonal, cond 1e3",
+            (|| Quadratic::diagonal(10)) as fn() -> Quadratic,
+        ),
         ("dense SPD 5x5", Quadratic::dense5),
     ] {
         for (name, solver) in SOLVERS {
@@ -210,7 +221,10 @@ fn quadratics_reach_their_minimum() {
             q.gradient(&x, &mut g);
             let err: Vec<f64> = x.iter().zip(&q.c).map(|(a, b)| a - b).collect();
             assert!(norm(&err) <= norm(&g) / lmin, "{name} on {label}");
-            assert!(r.energy <= norm(&g).powi(2) / (2.0 * lmin), "{name} on {label}");
+            assert!(
+                r.energy <= norm(&g).powi(2) / (2.0 * lmin),
+                "{name} on {label}"
+            );
             println!(
                 "{label:20} {name:6} iterations {:6} evaluations {:6} {:.2e} s",
                 r.iterations, r.evaluations, r.seconds
@@ -227,7 +241,9 @@ fn rosenbrock_reaches_its_minimum() {
         let lmin = smallest_eigenvalue(&Rosenbrock(n).hessian(&ones));
         assert!(lmin > 0.0);
         for (name, solver) in SOLVERS {
-            let mut x: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { -1.2 } else { 1.0 }).collect();
+            let mut x: Vec<f64> = (0..n)
+                .map(|i| if i % 2 == 0 { -1.2 } else { 1.0 })
+                .collect();
             let (r, mut p) = solve_counted(solver, Rosenbrock(n), &mut x, &settings);
             check_report(&mut p, &x, &r, name, &settings);
             assert!(r.converged, "{name} on Rosenbrock {n}: {r:?}");
@@ -243,10 +259,15 @@ fn rosenbrock_reaches_its_minimum() {
                 r.iterations, r.evaluations, r.seconds
             );
             // Deterministic: the same run again gives the same bits.
-            let mut x2: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { -1.2 } else { 1.0 }).collect();
+            let mut x2: Vec<f64> = (0..n)
+                .map(|i| if i % 2 == 0 { -1.2 } else { 1.0 })
+                .collect();
             let r2 = solver(&mut Rosenbrock(n), &mut x2, &settings);
             assert_eq!(x, x2, "{name}: deterministic");
-            assert_eq!((r.iterations, r.evaluations), (r2.iterations, r2.evaluations));
+            assert_eq!(
+                (r.iterations, r.evaluations),
+                (r2.iterations, r2.evaluations)
+            );
         }
     }
 }
@@ -260,7 +281,7 @@ fn prefix_energies(solver: Solver, p: &mut dyn Problem, x0: &[f64], k_max: usize
         .map(|k| {
             let mut x = x0.to_vec();
             let settings = Settings {
-                ftol: 1e-12,
+                ftol: 0.0,
                 max_iter: k,
                 ..Settings::default()
             };
@@ -465,7 +486,11 @@ fn all_solvers_reach_the_same_network_minimum() {
     let (_, xa, ra, ga) = &results[0];
     for (name, xb, rb, gb) in &results[1..] {
         let d: Vec<f64> = xa.iter().zip(xb).map(|(a, b)| a - b).collect();
-        assert!(norm(&d) <= 2.0 * (ga + gb) / lmin, "{name} vs cg: |dx| = {}", norm(&d));
+        assert!(
+            norm(&d) <= 2.0 * (ga + gb) / lmin,
+            "{name} vs cg: |dx| = {}",
+            norm(&d)
+        );
         let de = (ra.energy - rb.energy).abs();
         assert!(de <= (ga * ga + gb * gb) / lmin, "{name} vs cg: dE = {de}");
     }
@@ -497,5 +522,31 @@ fn impossible_budgets_on_the_network() {
             assert!(!r.converged);
             assert_eq!(r.stop_reason, reason, "{name}");
         }
+    }
+}
+
+/// Monotone energy on the network, both far from the minimum and in the round-off regime next
+/// to it (a tiny perturbation of a converged state, with `ftol = 0` so that only the gradient
+/// floor stops the run), where energy differences no longer resolve.
+#[test]
+fn energy_never_increases_on_the_network() {
+    let (mut model, x0) = network();
+    let mut xmin = x0.clone();
+    let r = lbfgs::minimize(&mut model, &mut xmin, &tight(1e-10));
+    assert!(r.converged);
+    let near: Vec<f64> = xmin
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v + 1e-8 * (0.9 * i as f64).cos())
+        .collect();
+    for (name, solver) in SOLVERS {
+        let e = prefix_energies(solver, &mut model, &x0, 25);
+        assert_monotone(&e, &format!("{name} on the network from the start"));
+        let e = prefix_energies(solver, &mut model, &near, 40);
+        assert_monotone(&e, &format!("{name} on the network next to its minimum"));
+        println!(
+            "network next to the minimum, {name}: E after 0 and 40 iterations {:.17e} {:.17e}",
+            e[0], e[40]
+        );
     }
 }

@@ -10,10 +10,6 @@ use super::linesearch::{dot, LineSearch, Outcome, Run, WolfeParams};
 use super::{Problem, Report, Settings, StopReason};
 use crate::numerics::max_abs;
 
-/// Consecutive accepted steps without any energy decrease after which the run has stalled
-/// (the energy differences are below round-off).
-const STALL_STEPS: usize = 5;
-
 pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Report {
     let n = x.len();
     let mut run = Run::start("cg", p, x, settings);
@@ -31,14 +27,13 @@ pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Repo
     // initial step guess.
     let mut since_restart = 0usize;
     let mut last: Option<(f64, f64)> = None;
-    let mut stalled = 0usize;
     let reason = loop {
         if let Some(r) = run.check(f, fmax) {
             break r;
         }
         let mut dphi0 = dot(&g, &d);
         let mut steepest = since_restart == 0;
-        if !(dphi0 < 0.0) {
+        if dphi0.is_nan() || dphi0 >= 0.0 {
             restart(&mut d, &g);
             dphi0 = -gg;
             steepest = true;
@@ -65,7 +60,7 @@ pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Repo
             _ => break StopReason::LineSearchFailed,
         }
         run.iterations += 1;
-        stalled = if r.energy < f { 0 } else { stalled + 1 };
+        let decreased = r.energy < f;
         last = Some((r.alpha, dphi0));
         // Polak-Ribiere+ from the new and old gradients, before the old one is replaced.
         let gg_new = dot(&ls.g, &ls.g);
@@ -85,7 +80,7 @@ pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Repo
                 *di = beta * *di - gi;
             }
         }
-        if stalled >= STALL_STEPS && fmax > run.tol {
+        if run.stalled(decreased, fmax) && fmax > run.tol {
             break StopReason::Stagnated;
         }
     };

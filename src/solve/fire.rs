@@ -203,7 +203,7 @@ fn curvature(
     let h = f64::EPSILON.sqrt() * max_abs(x).max(1.0);
     let mut xh = x.to_vec();
     let norm = dot(g, g).sqrt();
-    if !(norm > 0.0) {
+    if norm.is_nan() || norm <= 0.0 {
         return (f64::NAN, 0);
     }
     for (ui, gi) in u.iter_mut().zip(g) {

@@ -14,9 +14,6 @@ use crate::numerics::max_abs;
 /// Default number of stored pairs.
 pub const DEFAULT_MEMORY: usize = 10;
 
-/// Consecutive accepted steps without any energy decrease after which the run has stalled.
-const STALL_STEPS: usize = 5;
-
 pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Report {
     minimize_with_memory(p, x, settings, DEFAULT_MEMORY)
 }
@@ -38,14 +35,13 @@ pub fn minimize_with_memory(
     let mut f = p.gradient(x, &mut g);
     run.evaluations += 1;
     let mut fmax = max_abs(&g);
-    let mut stalled = 0usize;
     let reason = loop {
         if let Some(r) = run.check(f, fmax) {
             break r;
         }
         hist.direction(&g, &mut d);
         let mut dphi0 = dot(&g, &d);
-        if !(dphi0 < 0.0) {
+        if dphi0.is_nan() || dphi0 >= 0.0 {
             hist.clear();
             hist.direction(&g, &mut d);
             dphi0 = dot(&g, &d);
@@ -66,13 +62,13 @@ pub fn minimize_with_memory(
             _ => break StopReason::LineSearchFailed,
         }
         run.iterations += 1;
-        stalled = if r.energy < f { 0 } else { stalled + 1 };
+        let decreased = r.energy < f;
         hist.push(x, &ls.x, &g, &ls.g);
         x.copy_from_slice(&ls.x);
         std::mem::swap(&mut g, &mut ls.g);
         f = r.energy;
         fmax = max_abs(&g);
-        if stalled >= STALL_STEPS && fmax > run.tol {
+        if run.stalled(decreased, fmax) && fmax > run.tol {
             break StopReason::Stagnated;
         }
     };
@@ -126,7 +122,7 @@ impl History {
         }
         let sy = dot(s, y);
         let (ss, yy) = (dot(s, s), dot(y, y));
-        if !(sy > f64::EPSILON * (ss * yy).sqrt()) || !sy.is_finite() {
+        if !sy.is_finite() || sy <= f64::EPSILON * (ss * yy).sqrt() {
             // Slot `k` held the oldest pair when the memory was full: it is gone now.
             if self.len == self.m {
                 self.len -= 1;

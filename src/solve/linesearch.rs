@@ -77,9 +77,12 @@ pub struct LineSearch {
     pub g: Vec<f64>,
 }
 
-/// Relative resolution assumed for energy values: differences below `ENERGY_RESOLUTION |E|`
-/// are treated as round-off (a sum of many positive terms, each good to a few ulps).
-pub const ENERGY_RESOLUTION: f64 = 64.0 * f64::EPSILON;
+/// Energy differences below `ENERGY_RESOLUTION |E|` are judged from the slopes instead of the
+/// values. Deliberately loose (the round-off of a network energy is far above `eps |E|`: the
+/// extensions of nearly unstretched bonds lose digits): it only decides how a step is judged,
+/// while the computed energy must still not rise; and at such small differences the energy is
+/// quadratic along the step to high accuracy, where the trapezoid rule is exact.
+pub const ENERGY_RESOLUTION: f64 = 1e-10;
 
 /// One evaluated trial step.
 #[derive(Clone, Copy, Debug)]
@@ -108,7 +111,11 @@ impl LineSearch {
             *xt = xi + a * di;
         }
         let f = p.gradient(&self.x, &mut self.g);
-        Trial { a, f, d: dot(&self.g, dir) }
+        Trial {
+            a,
+            f,
+            d: dot(&self.g, dir),
+        }
     }
 
     /// Searches along `dir` from `x` (energy `f0`, directional derivative `dphi0`), starting
@@ -132,7 +139,7 @@ impl LineSearch {
             dphi: dphi0,
             evaluations,
         };
-        if !(dphi0 < 0.0) || !f0.is_finite() {
+        if dphi0.is_nan() || dphi0 >= 0.0 || !f0.is_finite() {
             return fail(Outcome::NotDescent, 0);
         }
         let alpha0 = if alpha0.is_finite() && alpha0 > 0.0 {
@@ -308,7 +315,7 @@ fn cubic_min(a: &Trial, b: &Trial) -> Option<f64> {
     }
     let d1 = a.d + b.d - 3.0 * (a.f - b.f) / (a.a - b.a);
     let disc = d1 * d1 - a.d * b.d;
-    if !(disc >= 0.0) {
+    if disc.is_nan() || disc < 0.0 {
         return None;
     }
     let d2 = h.signum() * disc.sqrt();
@@ -324,7 +331,7 @@ fn cubic_min(a: &Trial, b: &Trial) -> Option<f64> {
 fn quad_min(a: &Trial, b: &Trial) -> Option<f64> {
     let h = b.a - a.a;
     let curv = b.f - a.f - a.d * h;
-    if !(curv > 0.0) {
+    if curv.is_nan() || curv <= 0.0 {
         return None;
     }
     let t = a.a - a.d * h * h / (2.0 * curv);
@@ -348,7 +355,15 @@ pub struct Run {
     ftol: f64,
     max_iter: usize,
     max_seconds: f64,
+    /// Lowest max force so far, and accepted steps since the last progress.
+    best_fmax: f64,
+    idle: usize,
 }
+
+/// Accepted steps in a row that neither lower the computed energy nor reach a new lowest max
+/// force after which a run has stalled. Near a minimum the energy stops resolving before the
+/// force does, so a step counts as progress if either improves.
+pub const STALL_STEPS: usize = 20;
 
 impl Run {
     /// Starts the clock and estimates the gradient floor at `x` (its evaluations are not
@@ -371,7 +386,21 @@ impl Run {
             ftol: settings.ftol,
             max_iter: settings.max_iter,
             max_seconds: settings.max_seconds,
+            best_fmax: f64::INFINITY,
+            idle: 0,
         }
+    }
+
+    /// Records an accepted step (whether it lowered the energy, and the new max force);
+    /// true once [`STALL_STEPS`] steps in a row made no progress.
+    pub fn stalled(&mut self, decreased: bool, fmax: f64) -> bool {
+        if decreased || fmax < self.best_fmax {
+            self.idle = 0;
+        } else {
+            self.idle += 1;
+        }
+        self.best_fmax = self.best_fmax.min(fmax);
+        self.idle >= STALL_STEPS
     }
 
     /// The reason to stop before the next iteration at a state of energy `f` and max force
@@ -468,7 +497,15 @@ mod tests {
     fn not_descent_is_reported_without_evaluations() {
         let mut p = Quartic;
         let mut ls = LineSearch::new(2);
-        let r = ls.search(&mut p, &[1.0, 1.0], 1.5, &[1.0, 0.0], 2.0, 1.0, &WolfeParams::CG);
+        let r = ls.search(
+            &mut p,
+            &[1.0, 1.0],
+            1.5,
+            &[1.0, 0.0],
+            2.0,
+            1.0,
+            &WolfeParams::CG,
+        );
         assert_eq!(r.outcome, Outcome::NotDescent);
         assert_eq!(r.evaluations, 0);
     }
