@@ -550,3 +550,39 @@ fn energy_never_increases_on_the_network() {
         );
     }
 }
+
+#[test]
+fn solver_parameters_are_checked_and_honoured() {
+    let settings = tight(1e-10);
+    assert!(
+        lbfgs::minimize_with_memory(&mut Rosenbrock(2), &mut [0.0, 0.0], &settings, 0).is_err()
+    );
+    for m in [1, 3, 30] {
+        let mut x = vec![-1.2, 1.0];
+        let r = lbfgs::minimize_with_memory(&mut Rosenbrock(2), &mut x, &settings, m).unwrap();
+        assert!(r.converged, "memory {m}: {r:?}");
+        println!(
+            "Rosenbrock 2, lbfgs memory {m:2}: iterations {}",
+            r.iterations
+        );
+    }
+    let bad = fire::FireParams {
+        f_dec: 1.5,
+        ..Default::default()
+    };
+    assert!(fire::minimize_with(&mut Rosenbrock(2), &mut [0.0, 0.0], &settings, &bad).is_err());
+    // An explicit time step replaces the curvature estimate (and its evaluations).
+    let params = fire::FireParams {
+        dt_max: Some(0.02),
+        ..Default::default()
+    };
+    let mut x = vec![-1.2, 1.0];
+    let mut c = Counted {
+        inner: Rosenbrock(2),
+        calls: 0,
+    };
+    let r = fire::minimize_with(&mut c, &mut x, &settings, &params).unwrap();
+    assert_eq!(r.evaluations, c.calls);
+    assert!(r.converged, "{r:?}");
+    assert_eq!(r.evaluations, r.iterations + 1);
+}

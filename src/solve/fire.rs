@@ -16,6 +16,7 @@
 
 use super::linesearch::{dot, Run};
 use super::{Problem, Report, Settings, StopReason};
+use crate::error::{check_positive, Error};
 use crate::numerics::max_abs;
 
 /// FIRE 2.0 parameters; the defaults are those of Guénin-Chaumont et al. (2020).
@@ -58,20 +59,58 @@ impl Default for FireParams {
     }
 }
 
+impl FireParams {
+    /// Checks that every ratio and step is in its meaningful range.
+    pub fn validate(&self) -> Result<(), Error> {
+        if let Some(dt) = self.dt_max {
+            check_positive("fire.dt_max", dt)?;
+        }
+        check_positive("fire.dt_start_ratio", self.dt_start_ratio)?;
+        check_positive("fire.dt_min_ratio", self.dt_min_ratio)?;
+        check_positive("fire.alpha_start", self.alpha_start)?;
+        let open_unit = |name: &str, v: f64| {
+            if v > 0.0 && v < 1.0 {
+                Ok(())
+            } else {
+                Err(Error::invalid(name, v, "must lie in (0, 1)"))
+            }
+        };
+        open_unit("fire.f_dec", self.f_dec)?;
+        open_unit("fire.f_alpha", self.f_alpha)?;
+        if self.alpha_start >= 1.0 {
+            return Err(Error::invalid(
+                "fire.alpha_start",
+                self.alpha_start,
+                "must be < 1",
+            ));
+        }
+        if self.f_inc.is_nan() || self.f_inc <= 1.0 {
+            return Err(Error::invalid("fire.f_inc", self.f_inc, "must be > 1"));
+        }
+        Ok(())
+    }
+}
+
 /// Consecutive non-finite steps (each followed by a step back and a smaller time step) after
 /// which the run gives up.
 const MAX_NONFINITE: usize = 30;
 
 pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Report {
-    minimize_with(p, x, settings, &FireParams::default())
+    solve(p, x, settings, &FireParams::default())
 }
 
+/// FIRE with explicit parameters (checked first).
 pub fn minimize_with(
     p: &mut dyn Problem,
     x: &mut [f64],
     settings: &Settings,
     params: &FireParams,
-) -> Report {
+) -> Result<Report, Error> {
+    params.validate()?;
+    Ok(solve(p, x, settings, params))
+}
+
+fn solve(p: &mut dyn Problem, x: &mut [f64], settings: &Settings, params: &FireParams) -> Report {
     let n = x.len();
     let mut run = Run::start("fire", p, x, settings);
     let mut g = vec![0.0; n];

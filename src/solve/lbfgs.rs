@@ -9,24 +9,31 @@
 
 use super::linesearch::{dot, LineSearch, Outcome, Run, WolfeParams};
 use super::{Problem, Report, Settings, StopReason};
+use crate::error::Error;
 use crate::numerics::max_abs;
 
 /// Default number of stored pairs.
 pub const DEFAULT_MEMORY: usize = 10;
 
 pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Report {
-    minimize_with_memory(p, x, settings, DEFAULT_MEMORY)
+    solve(p, x, settings, DEFAULT_MEMORY)
 }
 
-/// L-BFGS keeping `m >= 1` pairs (`m = 0` is treated as 1).
+/// L-BFGS keeping `m >= 1` pairs.
 pub fn minimize_with_memory(
     p: &mut dyn Problem,
     x: &mut [f64],
     settings: &Settings,
     m: usize,
-) -> Report {
+) -> Result<Report, Error> {
+    if m == 0 {
+        return Err(Error::invalid("lbfgs.memory", m, "must be at least 1"));
+    }
+    Ok(solve(p, x, settings, m))
+}
+
+fn solve(p: &mut dyn Problem, x: &mut [f64], settings: &Settings, m: usize) -> Report {
     let n = x.len();
-    let m = m.max(1);
     let mut run = Run::start("lbfgs", p, x, settings);
     let mut hist = History::new(n, m);
     let mut g = vec![0.0; n];
