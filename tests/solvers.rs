@@ -10,6 +10,7 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use proptest::prelude::*;
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::numerics::max_abs;
+use wrinkling::solve::linesearch::ENERGY_NOISE;
 use wrinkling::solve::{cg, fire, lbfgs, Problem, Report, Settings, StopReason};
 
 type Solver = fn(&mut dyn Problem, &mut [f64], &Settings) -> Report;
@@ -292,9 +293,16 @@ fn prefix_energies(solver: Solver, p: &mut dyn Problem, x0: &[f64], k_max: usize
         .collect()
 }
 
+/// Non-increasing up to the energy's round-off, which is all the solvers promise where energy
+/// differences no longer resolve (see `linesearch::ENERGY_NOISE`).
 fn assert_monotone(e: &[f64], label: &str) {
     for w in e.windows(2) {
-        assert!(w[1] <= w[0], "{label}: energy rose {} -> {}", w[0], w[1]);
+        assert!(
+            w[1] <= w[0] + ENERGY_NOISE * w[0].abs(),
+            "{label}: energy rose {} -> {}",
+            w[0],
+            w[1]
+        );
     }
 }
 
@@ -585,4 +593,46 @@ fn solver_parameters_are_checked_and_honoured() {
     assert_eq!(r.evaluations, c.calls);
     assert!(r.converged, "{r:?}");
     assert_eq!(r.evaluations, r.iterations + 1);
+}
+
+/// The diagonal quadratic plus `1`, with deterministic pseudo-random noise of `ENERGY_NOISE / 4`
+/// on the energy only (the gradient is exact): below a max force of about `1e-6` the energy no
+/// longer resolves the progress of a step, as on a network near its minimum.
+struct NoisyEnergy(Quadratic);
+impl Problem for NoisyEnergy {
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        let mut g = vec![0.0; x.len()];
+        self.gradient(x, &mut g)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        let f = self.0.gradient(x, g);
+        let h = x.iter().fold(0x243F_6A88_85A3_08D3u64, |h, v| {
+            (h ^ v.to_bits()).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        });
+        let noise = (h >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+        1.0 + f + 0.25 * ENERGY_NOISE * noise
+    }
+}
+
+#[test]
+fn converges_below_the_resolution_of_the_energy() {
+    let settings = tight(1e-10);
+    for (name, solver) in SOLVERS {
+        let mut p = NoisyEnergy(Quadratic::diagonal(10));
+        let mut x = vec![0.0; 10];
+        let r = solver(&mut p, &mut x, &settings);
+        assert!(r.converged, "{name}: {r:?}");
+        let mut g = vec![0.0; 10];
+        let e = p.gradient(&x, &mut g);
+        assert_eq!((e, max_abs(&g)), (r.energy, r.max_force), "{name}");
+        let err: Vec<f64> = x.iter().zip(&p.0.c).map(|(a, b)| a - b).collect();
+        assert!(norm(&err) <= norm(&g) / p.0.lambda_min(), "{name}");
+        println!(
+            "noisy energy         {name:6} iterations {:6} evaluations {:6}",
+            r.iterations, r.evaluations
+        );
+    }
 }

@@ -3,8 +3,13 @@
 //!
 //! `beta = max(0, g_new . (g_new - g_old) / g_old . g_old)`; the direction restarts as steepest
 //! descent every `n` iterations (`n` = number of unknowns) and whenever it is not a descent
-//! direction. Every accepted step satisfies sufficient decrease, so the energy never increases
-//! along the iterates.
+//! direction; a failed line search is retried once along steepest descent before the run stops
+//! with [`StopReason::LineSearchFailed`]. Every accepted step satisfies sufficient decrease, so
+//! the energy never increases along the iterates; where energy differences fall below the
+//! energy's resolution, steps are judged by their slopes and may raise the computed energy by
+//! at most its round-off ([`super::linesearch::ENERGY_NOISE`]).
+//! A run with no energy decrease and no new lowest max force for
+//! [`super::linesearch::STALL_STEPS`] steps stops as [`StopReason::Stagnated`].
 
 use super::linesearch::{dot, LineSearch, Outcome, Run, WolfeParams};
 use super::{Problem, Report, Settings, StopReason};

@@ -4,8 +4,10 @@
 //! The direction is `-H g` by the two-loop recursion over the last `m` pairs
 //! `s = x_new - x_old`, `y = g_new - g_old`, with initial matrix `gamma I`,
 //! `gamma = s.y / y.y` of the newest pair. A pair with `s.y <= eps |s| |y|` would break the
-//! positive definiteness of `H` and is skipped. Every accepted step satisfies sufficient
-//! decrease, so the energy never increases along the iterates.
+//! positive definiteness of `H` and is skipped. A direction that does not descend, or a failed
+//! line search, clears the memory and retries along steepest descent once. Monotonicity (up to
+//! the energy's round-off, [`super::linesearch::ENERGY_NOISE`]) and stall detection are as in
+//! [`super::cg`].
 
 use super::linesearch::{dot, LineSearch, Outcome, Run, WolfeParams};
 use super::{Problem, Report, Settings, StopReason};

@@ -7,6 +7,14 @@
 //! search that cannot satisfy the strong Wolfe conditions but found a point with sufficient
 //! decrease returns that point as [`Outcome::Armijo`], so the caller can still make monotone
 //! progress; otherwise it names why it failed and the caller's state is untouched.
+//!
+//! Near a minimum the energy stops resolving its own changes long before the gradient does
+//! (the "honest precision"): differences below [`ENERGY_RESOLUTION`]` |E|` are then
+//! judged by the trapezoid rule on the slopes (Hager & Zhang's approximate Wolfe idea), and a
+//! step is accepted only if the computed energy rose by no more than [`ENERGY_NOISE`]` |E|`
+//! (so the energy is monotone up to its own round-off). Non-finite trial values are
+//! treated as steps that were too long. Evaluations made by [`Run::start`] for the gradient
+//! floor are not counted in [`Report::evaluations`]; every other energy or gradient call is.
 
 use super::{Problem, Report, Settings, StopReason};
 use std::time::Instant;
@@ -75,14 +83,22 @@ pub struct SearchResult {
 pub struct LineSearch {
     pub x: Vec<f64>,
     pub g: Vec<f64>,
+    /// The step whose point the buffers hold.
+    at: f64,
 }
 
 /// Energy differences below `ENERGY_RESOLUTION |E|` are judged from the slopes instead of the
 /// values. Deliberately loose (the round-off of a network energy is far above `eps |E|`: the
 /// extensions of nearly unstretched bonds lose digits): it only decides how a step is judged,
-/// while the computed energy must still not rise; and at such small differences the energy is
-/// quadratic along the step to high accuracy, where the trapezoid rule is exact.
+/// and at such small differences the energy is quadratic along the step to high accuracy,
+/// where the trapezoid rule is exact.
 pub const ENERGY_RESOLUTION: f64 = 1e-10;
+
+/// Where the slopes show a decrease the values cannot resolve, a step may raise the computed
+/// energy by at most `ENERGY_NOISE |E|` (its round-off). Demanding no rise at all there would
+/// select ever luckier roundings of the energy, and the run would stall far above the force the
+/// gradient can resolve. Outside that regime accepted steps strictly lower the energy.
+pub const ENERGY_NOISE: f64 = 1e-12;
 
 /// One evaluated trial step.
 #[derive(Clone, Copy, Debug)]
@@ -103,6 +119,7 @@ impl LineSearch {
         LineSearch {
             x: vec![0.0; n],
             g: vec![0.0; n],
+            at: f64::NAN,
         }
     }
 
@@ -111,6 +128,7 @@ impl LineSearch {
             *xt = xi + a * di;
         }
         let f = p.gradient(&self.x, &mut self.g);
+        self.at = a;
         Trial {
             a,
             f,
@@ -154,8 +172,7 @@ impl LineSearch {
         };
         // Energy differences below the resolution of the energy are judged by the trapezoid
         // rule on the slopes, which the gradient resolves far better near a minimum (exact for
-        // a quadratic; the "approximate Wolfe" idea of Hager & Zhang). The computed energy
-        // must still not rise, so accepted steps stay monotone.
+        // a quadratic; the "approximate Wolfe" idea of Hager & Zhang).
         let eps_f = ENERGY_RESOLUTION * f0.abs();
         let diff = |t: &Trial, r: &Trial| {
             let df = t.f - r.f;
@@ -165,24 +182,32 @@ impl LineSearch {
                 df
             }
         };
-        let armijo = |t: &Trial| t.f <= f0 && diff(t, &origin) <= params.c1 * t.a * dphi0;
+        // Sufficient decrease (by value, or by slope where values do not resolve) steers the
+        // bracket; a step is only returned if in addition its computed energy did not rise by
+        // more than its round-off.
+        let sufficient = |t: &Trial| diff(t, &origin) <= params.c1 * t.a * dphi0;
         let curvature = |t: &Trial| t.d.abs() <= -params.c2 * dphi0;
-        let done = |t: &Trial, outcome| SearchResult {
+        let allowed = f0 + ENERGY_NOISE * f0.abs();
+        let acceptable = |t: &Trial| sufficient(t) && t.f <= allowed;
+        let done = |t: &Trial, outcome, evaluations| SearchResult {
             outcome,
             alpha: t.a,
             energy: t.f,
             dphi: t.d,
-            evaluations: 0,
+            evaluations,
         };
         let mut saw_nonfinite = false;
+        // The best acceptable trial so far (lowest estimated energy), for the fallback.
+        let mut best: Option<Trial> = None;
+        let note = |t: &Trial, best: &mut Option<Trial>| {
+            if acceptable(t) && best.is_none_or(|b| diff(t, &b) < 0.0) {
+                *best = Some(*t);
+            }
+        };
 
         // Bracketing: grow the step until it is too long (no sufficient decrease, or higher
         // than the previous trial, or uphill); the minimiser then lies in between.
-        let mut prev = Trial {
-            a: 0.0,
-            f: f0,
-            d: dphi0,
-        };
+        let mut prev = origin;
         let mut a = alpha0;
         let (mut lo, mut hi);
         loop {
@@ -194,16 +219,14 @@ impl LineSearch {
                 hi = t;
                 break;
             }
-            if !armijo(&t) || (prev.a > 0.0 && diff(&t, &prev) >= 0.0) {
+            note(&t, &mut best);
+            if !sufficient(&t) || (prev.a > 0.0 && diff(&t, &prev) >= 0.0) {
                 lo = prev;
                 hi = t;
                 break;
             }
-            if curvature(&t) {
-                return SearchResult {
-                    evaluations: evals,
-                    ..done(&t, Outcome::Wolfe)
-                };
+            if curvature(&t) && t.f <= allowed {
+                return done(&t, Outcome::Wolfe, evals);
             }
             if t.d >= 0.0 {
                 lo = t;
@@ -211,11 +234,9 @@ impl LineSearch {
                 break;
             }
             if evals >= params.max_evals {
-                // Still descending with sufficient decrease: take it.
-                return SearchResult {
-                    evaluations: evals,
-                    ..done(&t, Outcome::Armijo)
-                };
+                lo = t;
+                hi = t;
+                break;
             }
             let width = t.a - prev.a;
             let next = cubic_min(&prev, &t)
@@ -227,7 +248,6 @@ impl LineSearch {
 
         // Zoom: `lo` has sufficient decrease and the lowest energy so far, and the minimiser
         // lies between `lo` and `hi`.
-        let mut last_is_lo = false;
         while evals < params.max_evals {
             let (l, h) = (lo.a.min(hi.a), lo.a.max(hi.a));
             let w = h - l;
@@ -250,43 +270,37 @@ impl LineSearch {
             }
             let t = self.eval(p, x, dir, a);
             evals += 1;
-            last_is_lo = false;
             if !t.finite() {
                 saw_nonfinite = true;
                 hi = t;
                 continue;
             }
-            if !armijo(&t) || diff(&t, &lo) >= 0.0 {
+            note(&t, &mut best);
+            if !sufficient(&t) || diff(&t, &lo) >= 0.0 {
                 hi = t;
             } else {
-                if curvature(&t) {
-                    return SearchResult {
-                        evaluations: evals,
-                        ..done(&t, Outcome::Wolfe)
-                    };
+                if curvature(&t) && t.f <= allowed {
+                    return done(&t, Outcome::Wolfe, evals);
                 }
                 if t.d * (hi.a - lo.a) >= 0.0 {
                     hi = lo;
                 }
                 lo = t;
-                last_is_lo = true;
             }
         }
 
-        if lo.a > 0.0 {
-            // Fall back to the best point with sufficient decrease.
-            if !last_is_lo {
-                let t = self.eval(p, x, dir, lo.a);
+        if let Some(b) = best {
+            // Fall back to the best acceptable point (re-evaluated unless it is in the buffers).
+            let t = if self.at == b.a {
+                b
+            } else {
                 evals += 1;
-                if !t.finite() {
-                    return fail(Outcome::NonFinite, evals);
-                }
-                lo = t;
-            }
-            return SearchResult {
-                evaluations: evals,
-                ..done(&lo, Outcome::Armijo)
+                self.eval(p, x, dir, b.a)
             };
+            if !t.finite() {
+                return fail(Outcome::NonFinite, evals);
+            }
+            return done(&t, Outcome::Armijo, evals);
         }
         let outcome = if saw_nonfinite {
             Outcome::NonFinite
@@ -363,7 +377,7 @@ pub struct Run {
 /// Accepted steps in a row that neither lower the computed energy nor reach a new lowest max
 /// force after which a run has stalled. Near a minimum the energy stops resolving before the
 /// force does, so a step counts as progress if either improves.
-pub const STALL_STEPS: usize = 20;
+pub const STALL_STEPS: usize = 100;
 
 impl Run {
     /// Starts the clock and estimates the gradient floor at `x` (its evaluations are not
