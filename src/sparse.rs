@@ -37,8 +37,8 @@ impl SymCsc {
     /// Dense copy (tests and small problems only).
     pub fn to_dense(&self) -> Vec<Vec<f64>> {
         let mut d = vec![vec![0.0; self.n]; self.n];
-        for c in 0..self.n {
-            for k in self.col_ptr[c]..self.col_ptr[c + 1] {
+        for (c, w) in self.col_ptr.windows(2).enumerate() {
+            for k in w[0]..w[1] {
                 let r = self.row_idx[k];
                 d[r][c] = self.values[k];
                 d[c][r] = self.values[k];

@@ -367,6 +367,11 @@ fn run_lammps(lmp: &Path, script: &Path) -> [f64; 3] {
 #[test]
 fn lammps_run_0_agrees_with_our_energy() {
     let Some(lmp) = lammps_binary() else {
+        // CI installs LAMMPS and sets this, so the comparison cannot silently vanish there.
+        assert!(
+            std::env::var_os("WRINKLING_REQUIRE_LAMMPS").is_none(),
+            "WRINKLING_REQUIRE_LAMMPS is set but no LAMMPS binary is on PATH"
+        );
         println!("NOTE: LAMMPS (lmp) not on PATH; skipping the LAMMPS comparison");
         return;
     };

@@ -89,6 +89,19 @@ impl Geometry {
     }
 }
 
+/// Writes `DIR/<stem>.lmp` (with its LAMMPS script `DIR/in.<stem>`) and `DIR/<stem>.vtk`.
+pub fn export_state(
+    dir: &std::path::Path,
+    stem: &str,
+    net: &Network,
+    model: &mut Model,
+    x: &[f64],
+) -> Result<(), Error> {
+    lammps::write(&dir.join(format!("{stem}.lmp")), net, model, x)?;
+    vtk::write(&dir.join(format!("{stem}.vtk")), net, model, x)?;
+    Ok(())
+}
+
 /// Filament index of every bond and of every node (a node shared by several filaments, such
 /// as a cross-link, gets the first; a node on no filament gets `None`).
 pub(crate) fn filament_indices(net: &Network) -> (Vec<Option<usize>>, Vec<Option<usize>>) {

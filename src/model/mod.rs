@@ -308,9 +308,9 @@ impl Model {
             .par_chunks_mut(CHUNK)
             .enumerate()
             .for_each(|(c, h)| {
-                for k in 0..h.len() {
+                for (k, hk) in h.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    h[k] = kernels::stretch_hessian(mu, bonds[i].l0, &bond_vec[i], bond_ext[i]);
+                    *hk = kernels::stretch_hessian(mu, bonds[i].l0, &bond_vec[i], bond_ext[i]);
                 }
             });
         let bends = &self.bends;
@@ -454,8 +454,8 @@ impl HessianPattern {
         for (b, rows) in pairs.iter().enumerate() {
             let mut bases = vec![[0u32; 3]; rows.len()];
             for cb in 0..d {
-                for (k, &a) in rows.iter().enumerate() {
-                    bases[k][cb] = row_idx.len() as u32;
+                for (base, &a) in bases.iter_mut().zip(rows) {
+                    base[cb] = row_idx.len() as u32;
                     let top = if a as usize == b { cb + 1 } else { d };
                     for ca in 0..top {
                         row_idx.push(d * a as usize + ca);

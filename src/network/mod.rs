@@ -147,6 +147,49 @@ impl Network {
         self.nodes.iter().filter(|n| n.kind.is_free()).count()
     }
 
+    /// Checks the invariants a loaded network must satisfy (indices in range, exact reference
+    /// bonds of positive length, every number finite), so that a corrupt file is an error and
+    /// not a panic or a NaN later.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.lx.is_finite() && self.lx > 0.0 && self.ly.is_finite() && self.ly > 0.0) {
+            return Err(format!(
+                "cell {} x {} is not positive and finite",
+                self.lx, self.ly
+            ));
+        }
+        let n = self.nodes.len();
+        if let Some(k) = self
+            .nodes
+            .iter()
+            .position(|p| !(p.pos[0].is_finite() && p.pos[1].is_finite()))
+        {
+            return Err(format!("node {k} has a non-finite position"));
+        }
+        for (k, b) in self.bonds.iter().enumerate() {
+            let len = b.b0[0].hypot(b.b0[1]);
+            if b.i >= n || b.j >= n || b.i == b.j {
+                return Err(format!("bond {k} joins nodes {} and {} of {n}", b.i, b.j));
+            }
+            if !(b.l0 > 0.0 && b.l0.is_finite() && (len - b.l0).abs() <= 1e-9 * b.l0) {
+                return Err(format!(
+                    "bond {k} has rest length {} but reference vector of length {len}",
+                    b.l0
+                ));
+            }
+        }
+        for (k, t) in self.bends.iter().enumerate() {
+            if t.a >= self.bonds.len()
+                || t.b >= self.bonds.len()
+                || self.bonds[t.a].j != self.bonds[t.b].i
+            {
+                return Err(format!(
+                    "bending triplet {k} does not join two consecutive bonds"
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Aspect ratio `a = L_y / L_x`.
     pub fn aspect(&self) -> f64 {
         self.ly / self.lx

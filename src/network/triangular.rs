@@ -88,7 +88,7 @@ mod tests {
     fn counts_and_geometry() {
         let net = generate(20, 1.5, 1.5).unwrap();
         let st = net.stats();
-        let m = (1.5 / (0.5 * 3f64.sqrt() * 0.075) as f64).round() as usize;
+        let m = (1.5 / (0.5 * 3f64.sqrt() * 0.075)).round() as usize;
         assert_eq!(st.boundary_nodes, 2 * 20);
         assert_eq!(st.crosslinks, 20 * (m - 1));
         assert!((st.eta - 20.0).abs() < 1e-12);

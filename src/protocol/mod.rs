@@ -1,3 +1,5 @@
 //! Shear protocol: relaxation of a sheared network, sweeps, perturbations, thresholds.
 
+pub mod perturb;
 pub mod relax;
+pub mod sweep;

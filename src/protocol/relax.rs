@@ -18,3 +18,180 @@ impl Problem for Model {
         Some(Model::hessian(self, x))
     }
 }
+
+use crate::error::Error;
+use crate::model::{Dims, Energies, Material};
+use crate::network::{Network, NetworkKind, NetworkStats};
+use crate::protocol::perturb::Perturbation;
+use crate::solve::{Report, Settings, SolverKind};
+use serde::{Deserialize, Serialize};
+
+/// What `wrinkling network` reports about a network.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct NetworkSummary {
+    pub kind: NetworkKind,
+    pub lx: f64,
+    pub ly: f64,
+    pub seed: u64,
+    pub eta_target: f64,
+    /// Counts and the realised density `eta` (random: `L/l_c`; triangular: `eta' = L_x/l_c`).
+    #[serde(flatten)]
+    pub stats: NetworkStats,
+    /// How a random network was drawn (raw density before pruning, rods drawn).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub generation: Option<crate::network::random::Report>,
+    /// Free degrees of freedom in 3D (planar: two thirds of it).
+    pub free_dof: usize,
+    /// Affine shear modulus of continuum theory, in `mu / L`.
+    pub shear_modulus: f64,
+}
+
+pub fn network_summary(
+    net: &Network,
+    eta_target: f64,
+    seed: u64,
+    generation: Option<crate::network::random::Report>,
+) -> Result<NetworkSummary, Error> {
+    let stats = net.stats();
+    let shear_modulus = match net.kind {
+        NetworkKind::Random => crate::theory::shear_modulus_random(1.0, 1.0, stats.eta)?,
+        NetworkKind::Triangular => crate::theory::shear_modulus_triangular(1.0, stats.l_c)?,
+    };
+    Ok(NetworkSummary {
+        kind: net.kind,
+        lx: net.lx,
+        ly: net.ly,
+        seed,
+        eta_target,
+        generation,
+        free_dof: 3 * net.free_nodes(),
+        stats,
+        shear_modulus,
+    })
+}
+
+/// A relaxed state and how it was reached.
+pub struct Relaxed {
+    pub model: Model,
+    pub x: Vec<f64>,
+    pub report: Report,
+    pub energies: Energies,
+}
+
+/// A state on disk: enough to continue from it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct State {
+    pub dims: Dims,
+    pub gamma: f64,
+    pub material: Material,
+    /// Nonaffine displacements of the free nodes (`dims` components each).
+    pub x: Vec<f64>,
+}
+
+/// Everything `summary.json` of a relaxation holds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RelaxSummary {
+    pub gamma: f64,
+    pub dims: Dims,
+    pub lb: f64,
+    pub perturb: Perturbation,
+    pub seed: u64,
+    pub energy: EnergySummary,
+    pub max_z: f64,
+    pub max_force: f64,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub seconds: f64,
+    pub converged: bool,
+    pub stop_reason: String,
+    pub solver: String,
+    pub ftol: f64,
+    pub gradient_floor: f64,
+    pub effective_tol: f64,
+    pub report: Report,
+    pub settings: Settings,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EnergySummary {
+    pub stretch: f64,
+    pub bend: f64,
+    pub total: f64,
+}
+
+impl Relaxed {
+    pub fn state(&self) -> State {
+        State {
+            dims: self.model.dims,
+            gamma: self.model.gamma,
+            material: self.model.material,
+            x: self.x.clone(),
+        }
+    }
+
+    pub fn max_z(&self) -> f64 {
+        crate::numerics::max_abs(&self.model.z(&self.x))
+    }
+
+    pub fn summary(
+        &self,
+        lb: f64,
+        perturb: Perturbation,
+        seed: u64,
+        settings: &Settings,
+    ) -> RelaxSummary {
+        let r = &self.report;
+        RelaxSummary {
+            gamma: self.model.gamma,
+            dims: self.model.dims,
+            lb,
+            perturb,
+            seed,
+            energy: EnergySummary {
+                stretch: self.energies.stretch,
+                bend: self.energies.bend,
+                total: self.energies.total(),
+            },
+            max_z: self.max_z(),
+            max_force: r.max_force,
+            iterations: r.iterations,
+            evaluations: r.evaluations,
+            seconds: r.seconds,
+            converged: r.converged,
+            stop_reason: r.stop_reason.name().into(),
+            solver: r.solver.clone(),
+            ftol: r.ftol,
+            gradient_floor: r.gradient_floor,
+            effective_tol: r.effective_tol,
+            report: r.clone(),
+            settings: settings.clone(),
+        }
+    }
+}
+
+/// Shears the reference state affinely to `gamma` in one step, perturbs it, and minimises.
+#[allow(clippy::too_many_arguments)]
+pub fn affine_relax(
+    net: &Network,
+    material: Material,
+    dims: Dims,
+    gamma: f64,
+    perturb: Perturbation,
+    seed: u64,
+    solver: SolverKind,
+    settings: &Settings,
+) -> Result<Relaxed, Error> {
+    crate::error::check_finite("gamma", gamma)?;
+    let mut model = Model::new(net, material, dims);
+    model.gamma = gamma;
+    let mut x = vec![0.0; model.dim()];
+    perturb.apply(net, &model, &mut x, seed)?;
+    let report = solver.minimize(&mut model, &mut x, settings);
+    let energies = model.energies(&x);
+    Ok(Relaxed {
+        model,
+        x,
+        report,
+        energies,
+    })
+}

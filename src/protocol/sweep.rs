@@ -1,0 +1,275 @@
+//! Quasi-static shear sweeps (MODEL.md, "Shear protocol").
+//!
+//! Each increment: affine step (at fixed nonaffine displacement `w`, raising `gamma` moves every
+//! node by `delta_gamma * y` and re-clamps the boundary nodes, see [`crate::model`]), perturb
+//! `z` (spatial runs: every step or only the first), minimise from the previous state. Rows are
+//! recorded at the strains of the path; between them the sweep takes increments of at most
+//! `max_step`, refined where the state changes fast (see [`Stepping`]). A sweep may start from
+//! the end state of another (reverse sweeps, hysteresis, preconditioning).
+
+use crate::analysis::wrinkle_fit;
+use crate::error::{check_finite, check_positive, Error};
+use crate::model::{Dims, Material, Model};
+use crate::network::Network;
+use crate::protocol::perturb::Perturbation;
+use crate::protocol::relax::State;
+use crate::solve::{Report, Settings, SolverKind};
+use serde::{Deserialize, Serialize};
+
+/// How increments between recorded strains are chosen.
+///
+/// A step is **rejected and halved** (down to `min_step`) when it changes the out-of-plane
+/// amplitude `max |z|` by more than `max_dz`, or when the minimiser fails to converge; after an
+/// accepted step that changed `max |z|` by less than `max_dz / 4` the next step doubles, up to
+/// `max_step`. Near a wrinkling threshold `max |z|` grows fast, so steps are fine there and
+/// coarse elsewhere. With `min_step == max_step` the stepping is fixed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stepping {
+    pub max_step: f64,
+    pub min_step: f64,
+    pub max_dz: f64,
+}
+
+impl Stepping {
+    pub fn fixed(step: f64) -> Self {
+        Stepping {
+            max_step: step,
+            min_step: step,
+            max_dz: f64::INFINITY,
+        }
+    }
+
+    fn validate(&self) -> Result<(), Error> {
+        check_positive("max_step", self.max_step)?;
+        check_positive("min_step", self.min_step)?;
+        if self.min_step > self.max_step {
+            return Err(Error::invalid(
+                "min_step",
+                self.min_step,
+                "must not exceed max_step",
+            ));
+        }
+        if self.max_dz.is_nan() || self.max_dz <= 0.0 {
+            return Err(Error::invalid("max_dz", self.max_dz, "must be > 0"));
+        }
+        Ok(())
+    }
+}
+
+/// When the perturbation is applied.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PerturbWhen {
+    /// Before every minimisation (the paper's protocol).
+    EveryStep,
+    /// Only before the first minimisation of the sweep.
+    Once,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepSpec {
+    pub dims: Dims,
+    /// Strains at which rows are recorded, in the order visited (up, then down for hysteresis).
+    pub path: Vec<f64>,
+    pub stepping: Stepping,
+    pub perturb: Perturbation,
+    pub perturb_when: PerturbWhen,
+    /// Seed of the random perturbation; step `k` uses `seed + k`.
+    pub seed: u64,
+    pub solver: SolverKind,
+    pub settings: Settings,
+    /// Wrinkle modes `n = 1..n_max` tried by the fit.
+    pub n_max: u32,
+}
+
+/// One recorded strain of a sweep.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepRow {
+    pub gamma: f64,
+    pub e_stretch: f64,
+    pub e_bend: f64,
+    pub e_total: f64,
+    /// Wrinkle fit along `x - y`: amplitude, mode, wavelength, explained variance.
+    pub amplitude: f64,
+    pub mode_n: u32,
+    pub wavelength: f64,
+    pub r2: f64,
+    /// Explained variance of the best mode along `x + y` (the wrong diagonal for `gamma > 0`).
+    pub r2_plus: f64,
+    pub max_z: f64,
+    /// Increments taken since the previous row, and their solver totals.
+    pub steps: usize,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub factorizations: usize,
+    pub seconds: f64,
+    /// The last minimisation's report.
+    pub converged: bool,
+    pub stop_reason: String,
+    pub max_force: f64,
+    pub gradient_floor: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct SweepResult {
+    pub rows: Vec<SweepRow>,
+    pub end: State,
+}
+
+/// Runs a sweep on `net` from `start` (or the unsheared reference state). `progress` is told
+/// the current strain after every increment.
+pub fn run(
+    net: &Network,
+    material: Material,
+    spec: &SweepSpec,
+    start: Option<&State>,
+    progress: &mut dyn FnMut(f64),
+) -> Result<SweepResult, Error> {
+    spec.stepping.validate()?;
+    for &g in &spec.path {
+        check_finite("gamma", g)?;
+    }
+    let mut model = Model::new(net, material, spec.dims);
+    let mut x = match start {
+        Some(s) => {
+            if s.x.len() != s.dims.per_node() * model.free_nodes() {
+                return Err(Error::invalid(
+                    "start state",
+                    s.x.len(),
+                    "does not match the network's free nodes",
+                ));
+            }
+            model.gamma = s.gamma;
+            Model::convert(&s.x, s.dims, spec.dims)
+        }
+        None => vec![0.0; model.dim()],
+    };
+    let mut rows = Vec::with_capacity(spec.path.len());
+    let mut step_index: u64 = 0;
+    let mut step = spec.stepping.max_step;
+    let mut dz_prev = crate::numerics::max_abs(&model.z(&x));
+    for &target in &spec.path {
+        let mut acc = Totals::default();
+        let mut last: Option<Report> = None;
+        loop {
+            let remaining = target - model.gamma;
+            let first = step_index == 0;
+            if remaining == 0.0 && !first && last.is_some() {
+                break;
+            }
+            let dg = remaining.signum() * remaining.abs().min(step);
+            let (gamma0, x0) = (model.gamma, x.clone());
+            model.gamma = if remaining.abs() <= step {
+                target
+            } else {
+                gamma0 + dg
+            };
+            let perturb_now = match spec.perturb_when {
+                PerturbWhen::EveryStep => true,
+                PerturbWhen::Once => first,
+            };
+            if perturb_now && spec.dims == Dims::Spatial {
+                spec.perturb
+                    .apply(net, &model, &mut x, spec.seed.wrapping_add(step_index))?;
+            }
+            let report = spec.solver.minimize(&mut model, &mut x, &spec.settings);
+            acc.add(&report);
+            let dz = crate::numerics::max_abs(&model.z(&x));
+            let too_fast = (dz - dz_prev).abs() > spec.stepping.max_dz || !report.converged;
+            if too_fast && step > spec.stepping.min_step {
+                // Reject: back to the previous state, smaller step.
+                model.gamma = gamma0;
+                x = x0;
+                step = (0.5 * step).max(spec.stepping.min_step);
+                continue;
+            }
+            step_index += 1;
+            acc.steps += 1;
+            if (dz - dz_prev).abs() < 0.25 * spec.stepping.max_dz {
+                step = (2.0 * step).min(spec.stepping.max_step);
+            }
+            dz_prev = dz;
+            progress(model.gamma);
+            last = Some(report);
+            if model.gamma == target {
+                break;
+            }
+        }
+        rows.push(record(
+            net,
+            &mut model,
+            &x,
+            spec.n_max,
+            &acc,
+            last.as_ref().expect("one step"),
+        )?);
+    }
+    let end = State {
+        dims: spec.dims,
+        gamma: model.gamma,
+        material,
+        x,
+    };
+    Ok(SweepResult { rows, end })
+}
+
+#[derive(Default)]
+struct Totals {
+    steps: usize,
+    iterations: usize,
+    evaluations: usize,
+    factorizations: usize,
+    seconds: f64,
+}
+
+impl Totals {
+    fn add(&mut self, r: &Report) {
+        self.iterations += r.iterations;
+        self.evaluations += r.evaluations;
+        self.factorizations += r.factorizations;
+        self.seconds += r.seconds;
+    }
+}
+
+fn record(
+    net: &Network,
+    model: &mut Model,
+    x: &[f64],
+    n_max: u32,
+    acc: &Totals,
+    last: &Report,
+) -> Result<SweepRow, Error> {
+    let e = model.energies(x);
+    // The fit uses the current (sheared) in-plane positions of the free nodes.
+    let d = model.dims.per_node();
+    let xy: Vec<[f64; 2]> = (0..model.free_nodes())
+        .map(|f| {
+            let p = net.nodes[model.node_of(f)].pos;
+            [p[0] + model.gamma * p[1] + x[d * f], p[1] + x[d * f + 1]]
+        })
+        .collect();
+    let zs = model.z(x);
+    let (minus, plus) = wrinkle_fit::fit_both(&xy, &zs, net.lx, net.ly, n_max)?;
+    let (minus, plus) = (minus.best(), plus.best());
+    Ok(SweepRow {
+        gamma: model.gamma,
+        e_stretch: e.stretch,
+        e_bend: e.bend,
+        e_total: e.total(),
+        amplitude: minus.amplitude,
+        mode_n: minus.n,
+        wavelength: minus.wavelength,
+        r2: minus.r2,
+        r2_plus: plus.r2,
+        max_z: crate::numerics::max_abs(&zs),
+        steps: acc.steps,
+        iterations: acc.iterations,
+        evaluations: acc.evaluations,
+        factorizations: acc.factorizations,
+        seconds: acc.seconds,
+        converged: last.converged,
+        stop_reason: last.stop_reason.name().into(),
+        max_force: last.max_force,
+        gradient_floor: last.gradient_floor,
+    })
+}
