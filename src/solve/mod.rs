@@ -9,6 +9,7 @@
 pub mod cg;
 pub mod fire;
 pub mod lbfgs;
+pub mod ldlt;
 pub mod linesearch;
 pub mod newton;
 pub mod problem;

@@ -1,7 +1,356 @@
-//! Placeholder until issue #3 lands this solver.
+//! The default minimiser: Newton's method on the sparse Hessian with a modified `LDL^T`
+//! ([`super::ldlt`]) and a backtracking line search (issue 3; MODEL.md only asks for a relaxed
+//! state, the method is ours).
+//!
+//! Each iteration factorises `H(x) = P^T L D L^T P`, replaces the pivots by their magnitude
+//! (`M = P^T L |D| L^T P`, positive definite), and searches along `s = -M^{-1} g`:
+//! - first the full step `alpha = 1`; Armijo sufficient decrease, else safeguarded quadratic
+//!   backtracking;
+//! - when the Hessian was indefinite and the full step was accepted, the step is **extrapolated**
+//!   (`alpha = 2, 4, ...` while the energy keeps falling): near a saddle the flipped step only
+//!   mirrors the distance to the saddle, and doubling it escapes in a few iterations instead of
+//!   creeping;
+//! - when the predicted decrease `-g.s/2` is below what the energy can resolve (the last
+//!   iterations of a converging run), a step that does not raise the energy and lowers the max
+//!   force is accepted instead of the Armijo test, which rounding cannot pass there.
+//!
+//! The symbolic analysis is cached in a [`NewtonSolver`] and reused while the Hessian pattern
+//! stays the same, across iterations and across calls (e.g. strain steps). The free function
+//! [`minimize`] keeps one `NewtonSolver` per thread (a `thread_local`), so the dispatcher gets
+//! the reuse without a handle; callers that want explicit control or statistics own a
+//! `NewtonSolver`. The cache does not change results: the analysis is deterministic (AMD, no
+//! randomness) and every factorisation runs sequentially (`Par::Seq`).
 
-use super::{Problem, Report, Settings};
+use super::ldlt::{Inertia, ModifiedLdlt};
+use super::{Problem, Report, Settings, StopReason};
+use crate::numerics::max_abs;
+use std::cell::RefCell;
+use std::time::Instant;
 
-pub fn minimize(_p: &mut dyn Problem, _x: &mut [f64], _settings: &Settings) -> Report {
-    todo!("solver newton is being written")
+/// Newton-specific knobs (the stopping criteria are the common [`Settings`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NewtonOptions {
+    /// Armijo constant: accept when `E(x + a s) <= E(x) + c1 a g.s`.
+    pub c1: f64,
+    /// Backtracking steps before the line search fails.
+    pub max_backtracks: usize,
+    /// Doublings of an accepted full step on an indefinite Hessian (0: off).
+    pub max_extrapolations: usize,
+    /// Pivot floor relative to the largest diagonal entry of `H`.
+    pub rel_pivot_floor: f64,
+    /// Iterations without any decrease of energy or max force before `Stagnated`.
+    pub stall_iterations: usize,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        NewtonOptions {
+            c1: 1e-4,
+            max_backtracks: 60,
+            max_extrapolations: 10,
+            rel_pivot_floor: 1e-12,
+            stall_iterations: 20,
+        }
+    }
+}
+
+/// Cumulative work counters of a [`NewtonSolver`] (over all its calls).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NewtonStats {
+    /// Symbolic analyses (one per new pattern).
+    pub analyses: usize,
+    pub factorizations: usize,
+    pub analysis_seconds: f64,
+    pub factor_seconds: f64,
+    pub solve_seconds: f64,
+    pub hessian_seconds: f64,
+    /// Entries of `L` of the current analysis.
+    pub nnz_l: usize,
+    /// Factorisations that found negative pivots.
+    pub indefinite: usize,
+    /// Accepted extrapolated steps (`alpha > 1`).
+    pub extrapolated: usize,
+    /// Inertia of the last factorisation.
+    pub last_inertia: Inertia,
+}
+
+/// One accepted iterate, for observers (tests, logs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Iterate {
+    pub iteration: usize,
+    pub energy: f64,
+    pub max_force: f64,
+    /// Step length along the Newton direction.
+    pub alpha: f64,
+    /// Negative pivots of the factorisation that produced the step.
+    pub negative_pivots: usize,
+}
+
+/// A Newton minimiser that keeps the symbolic factorisation of the last Hessian pattern.
+#[derive(Default)]
+pub struct NewtonSolver {
+    pub options: NewtonOptions,
+    ldlt: Option<ModifiedLdlt>,
+    pub stats: NewtonStats,
+}
+
+thread_local! {
+    static SOLVER: RefCell<NewtonSolver> = RefCell::new(NewtonSolver::default());
+}
+
+/// Minimises `p` from `x` in place with this thread's cached [`NewtonSolver`].
+pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Report {
+    SOLVER.with(|s| s.borrow_mut().minimize(p, x, settings))
+}
+
+struct Outcome {
+    reason: StopReason,
+    iterations: usize,
+    evaluations: usize,
+    hessian_evaluations: usize,
+    factorizations: usize,
+}
+
+impl NewtonSolver {
+    pub fn new(options: NewtonOptions) -> Self {
+        NewtonSolver {
+            options,
+            ..Default::default()
+        }
+    }
+
+    /// Entries of `L` of the cached analysis (0 before the first call).
+    pub fn nnz_l(&self) -> usize {
+        self.ldlt.as_ref().map_or(0, |l| l.nnz_l())
+    }
+
+    pub fn minimize(&mut self, p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Report {
+        self.minimize_observed(p, x, settings, &mut |_| {})
+    }
+
+    /// As [`NewtonSolver::minimize`], calling `observe` at the start point (iteration 0) and at
+    /// every accepted iterate.
+    pub fn minimize_observed(
+        &mut self,
+        p: &mut dyn Problem,
+        x: &mut [f64],
+        settings: &Settings,
+        observe: &mut dyn FnMut(&Iterate),
+    ) -> Report {
+        let start = Instant::now();
+        let floor = p.gradient_floor(x);
+        let tol = settings.effective_tol(floor);
+        let mut g = vec![0.0; x.len()];
+        let (out, energy) = self.run(p, x, &mut g, settings, tol, start, observe);
+        Report {
+            solver: "newton".into(),
+            converged: out.reason == StopReason::Converged,
+            stop_reason: out.reason,
+            iterations: out.iterations,
+            evaluations: out.evaluations,
+            hessian_evaluations: out.hessian_evaluations,
+            factorizations: out.factorizations,
+            energy,
+            max_force: max_abs(&g),
+            ftol: settings.ftol,
+            gradient_floor: floor,
+            effective_tol: tol,
+            seconds: start.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// The iteration; leaves `x` at the last accepted iterate and `g` its gradient, and returns
+    /// its energy.
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &mut self,
+        p: &mut dyn Problem,
+        x: &mut [f64],
+        g: &mut [f64],
+        settings: &Settings,
+        tol: f64,
+        start: Instant,
+        observe: &mut dyn FnMut(&Iterate),
+    ) -> (Outcome, f64) {
+        let n = x.len();
+        let opt = self.options.clone();
+        let mut out = Outcome {
+            reason: StopReason::MaxIterations,
+            iterations: 0,
+            evaluations: 1,
+            hessian_evaluations: 0,
+            factorizations: 0,
+        };
+        let mut e = p.gradient(x, g);
+        let mut fmax = max_abs(g);
+        observe(&Iterate {
+            iteration: 0,
+            energy: e,
+            max_force: fmax,
+            alpha: 0.0,
+            negative_pivots: 0,
+        });
+        let mut s = vec![0.0; n];
+        let mut xt = vec![0.0; n];
+        let mut gt = vec![0.0; n];
+        let mut best = (e, fmax);
+        let mut stalled = 0usize;
+        loop {
+            if !e.is_finite() || !fmax.is_finite() {
+                out.reason = StopReason::NonFinite;
+                break;
+            }
+            if fmax <= tol {
+                out.reason = StopReason::Converged;
+                break;
+            }
+            if out.iterations >= settings.max_iter {
+                out.reason = StopReason::MaxIterations;
+                break;
+            }
+            if start.elapsed().as_secs_f64() >= settings.max_seconds {
+                out.reason = StopReason::TimeLimit;
+                break;
+            }
+            // Newton direction from the modified factorisation.
+            let t0 = Instant::now();
+            let Some(h) = p.hessian(x) else {
+                out.reason = StopReason::LinearAlgebra;
+                break;
+            };
+            out.hessian_evaluations += 1;
+            let t1 = Instant::now();
+            self.stats.hessian_seconds += (t1 - t0).as_secs_f64();
+            if !self.ldlt.as_ref().is_some_and(|l| l.matches(h)) {
+                match ModifiedLdlt::analyse(h) {
+                    Ok(l) => {
+                        self.stats.analyses += 1;
+                        self.stats.nnz_l = l.nnz_l();
+                        self.ldlt = Some(l);
+                    }
+                    Err(_) => {
+                        self.ldlt = None;
+                        out.reason = StopReason::LinearAlgebra;
+                        break;
+                    }
+                }
+                self.stats.analysis_seconds += t1.elapsed().as_secs_f64();
+            }
+            let ldlt = self.ldlt.as_mut().expect("analysed above");
+            ldlt.rel_floor = opt.rel_pivot_floor;
+            let t2 = Instant::now();
+            let inertia = match ldlt.factorize(h) {
+                Ok(i) => i,
+                Err(_) => {
+                    out.reason = StopReason::LinearAlgebra;
+                    break;
+                }
+            };
+            out.factorizations += 1;
+            self.stats.factorizations += 1;
+            self.stats.last_inertia = inertia;
+            if inertia.negative > 0 {
+                self.stats.indefinite += 1;
+            }
+            let t3 = Instant::now();
+            self.stats.factor_seconds += (t3 - t2).as_secs_f64();
+            for (si, gi) in s.iter_mut().zip(g.iter()) {
+                *si = -gi;
+            }
+            ldlt.solve_in_place(&mut s);
+            self.stats.solve_seconds += t3.elapsed().as_secs_f64();
+            let slope = crate::numerics::sum(s.iter().zip(g.iter()).map(|(a, b)| a * b));
+            if !(slope < 0.0) {
+                // M is positive definite, so only a breakdown of the arithmetic lands here.
+                out.reason = StopReason::LinearAlgebra;
+                break;
+            }
+            // Energy changes below this cannot be resolved.
+            let resolution = 16.0 * f64::EPSILON * e.abs().max(f64::MIN_POSITIVE);
+            let noisy = -0.5 * slope <= resolution;
+
+            // Backtracking from the full step.
+            let mut alpha = 1.0;
+            let mut accepted: Option<f64> = None;
+            for _ in 0..=opt.max_backtracks {
+                axpy(&mut xt, x, alpha, &s);
+                let et = p.gradient(&xt, &mut gt);
+                out.evaluations += 1;
+                if et.is_finite() {
+                    let armijo = et <= e + opt.c1 * alpha * slope;
+                    let tiny = noisy && et <= e && max_abs(&gt) < fmax;
+                    if armijo || tiny {
+                        accepted = Some(et);
+                        break;
+                    }
+                    let curv = et - e - slope * alpha;
+                    let next = if curv > 0.0 {
+                        -slope * alpha * alpha / (2.0 * curv)
+                    } else {
+                        0.5 * alpha
+                    };
+                    alpha = next.clamp(0.1 * alpha, 0.5 * alpha);
+                } else {
+                    alpha *= 0.1;
+                }
+            }
+            let Some(mut et) = accepted else {
+                out.reason = StopReason::LineSearchFailed;
+                break;
+            };
+            // Swap the accepted trial in: x <- xt, g <- gt.
+            x.copy_from_slice(&xt);
+            g.copy_from_slice(&gt);
+            // Extrapolation out of a saddle region.
+            if alpha == 1.0 && inertia.negative > 0 && !noisy {
+                for _ in 0..opt.max_extrapolations {
+                    if start.elapsed().as_secs_f64() >= settings.max_seconds {
+                        break;
+                    }
+                    let a2 = 2.0 * alpha;
+                    // x currently sits at x0 + alpha s; step on by alpha s more.
+                    axpy(&mut xt, x, alpha, &s);
+                    let e2 = p.gradient(&xt, &mut gt);
+                    out.evaluations += 1;
+                    if e2.is_finite() && e2 < et {
+                        alpha = a2;
+                        et = e2;
+                        x.copy_from_slice(&xt);
+                        g.copy_from_slice(&gt);
+                        self.stats.extrapolated += 1;
+                    } else {
+                        break;
+                    }
+                }
+            }
+            out.iterations += 1;
+            e = et;
+            fmax = max_abs(g);
+            observe(&Iterate {
+                iteration: out.iterations,
+                energy: e,
+                max_force: fmax,
+                alpha,
+                negative_pivots: inertia.negative,
+            });
+            if e < best.0 || fmax < best.1 {
+                best = (best.0.min(e), best.1.min(fmax));
+                stalled = 0;
+            } else {
+                stalled += 1;
+                if stalled >= opt.stall_iterations {
+                    out.reason = StopReason::Stagnated;
+                    break;
+                }
+            }
+        }
+        (out, e)
+    }
+}
+
+/// `out = x + a s`.
+fn axpy(out: &mut [f64], x: &[f64], a: f64, s: &[f64]) {
+    for ((o, xi), si) in out.iter_mut().zip(x).zip(s) {
+        *o = xi + a * si;
+    }
 }

@@ -1,0 +1,389 @@
+//! The Newton solver (issue 3): known minima, monotone energy, honest failure reports, and the
+//! wrinkling of a small triangular network above its threshold.
+
+use proptest::prelude::*;
+use wrinkling::model::{Dims, Material, Model};
+use wrinkling::network::triangular;
+use wrinkling::solve::newton::{self, Iterate, NewtonSolver};
+use wrinkling::solve::{Problem, Settings, StopReason};
+use wrinkling::sparse::SymCsc;
+
+/// `E = x^T A x / 2 - b^T x` with a tridiagonal SPD `A` and `b = A x*`.
+struct Quadratic {
+    a: SymCsc,
+    b: Vec<f64>,
+}
+
+impl Quadratic {
+    fn new(xstar: &[f64]) -> Self {
+        let n = xstar.len();
+        let (mut col_ptr, mut row_idx, mut values) = (vec![0], vec![], vec![]);
+        for c in 0..n {
+            if c > 0 {
+                row_idx.push(c - 1);
+                values.push(-1.0);
+            }
+            row_idx.push(c);
+            values.push(2.5 + c as f64);
+            col_ptr.push(row_idx.len());
+        }
+        let a = SymCsc {
+            n,
+            col_ptr,
+            row_idx,
+            values,
+        };
+        let mut b = vec![0.0; n];
+        a.mul_vec(xstar, &mut b);
+        Quadratic { a, b }
+    }
+}
+
+impl Problem for Quadratic {
+    fn dim(&self) -> usize {
+        self.b.len()
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        let mut g = vec![0.0; x.len()];
+        self.gradient(x, &mut g)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        self.a.mul_vec(x, g);
+        let mut e = 0.0;
+        for i in 0..x.len() {
+            e += 0.5 * x[i] * g[i] - self.b[i] * x[i];
+            g[i] -= self.b[i];
+        }
+        e
+    }
+    fn hessian(&mut self, _x: &[f64]) -> Option<&SymCsc> {
+        Some(&self.a)
+    }
+}
+
+/// Rosenbrock `(1 - x)^2 + 100 (y - x^2)^2`, minimum 0 at `(1, 1)`; indefinite away from the
+/// valley.
+#[derive(Default)]
+struct Rosenbrock {
+    h: SymCsc,
+}
+
+impl Problem for Rosenbrock {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        let r = x[1] - x[0] * x[0];
+        g[0] = -2.0 * (1.0 - x[0]) - 400.0 * x[0] * r;
+        g[1] = 200.0 * r;
+        self.energy(x)
+    }
+    fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
+        self.h = SymCsc {
+            n: 2,
+            col_ptr: vec![0, 1, 3],
+            row_idx: vec![0, 0, 1],
+            values: vec![
+                2.0 - 400.0 * (x[1] - 3.0 * x[0] * x[0]),
+                -400.0 * x[0],
+                200.0,
+            ],
+        };
+        Some(&self.h)
+    }
+}
+
+/// Coupled double wells `sum (x_i^2 - 1)^2 + c sum (x_{i+1} - x_i)^2`: the origin is a
+/// maximum, so Newton must follow negative curvature to get anywhere.
+struct DoubleWells {
+    c: f64,
+    h: SymCsc,
+}
+
+impl DoubleWells {
+    fn new(n: usize, c: f64) -> Self {
+        let (mut col_ptr, mut row_idx) = (vec![0], vec![]);
+        for j in 0..n {
+            if j > 0 {
+                row_idx.push(j - 1);
+            }
+            row_idx.push(j);
+            col_ptr.push(row_idx.len());
+        }
+        let nnz = row_idx.len();
+        DoubleWells {
+            c,
+            h: SymCsc {
+                n,
+                col_ptr,
+                row_idx,
+                values: vec![0.0; nnz],
+            },
+        }
+    }
+}
+
+impl Problem for DoubleWells {
+    fn dim(&self) -> usize {
+        self.h.n
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        let mut g = vec![0.0; x.len()];
+        self.gradient(x, &mut g)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        let n = x.len();
+        let mut e = 0.0;
+        for i in 0..n {
+            let w = x[i] * x[i] - 1.0;
+            e += w * w;
+            g[i] = 4.0 * x[i] * w;
+        }
+        for i in 0..n - 1 {
+            let d = x[i + 1] - x[i];
+            e += self.c * d * d;
+            g[i] -= 2.0 * self.c * d;
+            g[i + 1] += 2.0 * self.c * d;
+        }
+        e
+    }
+    fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
+        let n = x.len();
+        let mut k = 0;
+        for j in 0..n {
+            if j > 0 {
+                self.h.values[k] = -2.0 * self.c;
+                k += 1;
+            }
+            let links = if j == 0 || j == n - 1 { 1.0 } else { 2.0 };
+            self.h.values[k] = 12.0 * x[j] * x[j] - 4.0 + 2.0 * self.c * links;
+            k += 1;
+        }
+        Some(&self.h)
+    }
+}
+
+/// A problem without a Hessian.
+struct NoHessian;
+
+impl Problem for NoHessian {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        x[0] * x[0]
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        g[0] = 2.0 * x[0];
+        x[0] * x[0]
+    }
+}
+
+fn tight() -> Settings {
+    Settings {
+        ftol: 1e-10,
+        ..Settings::default()
+    }
+}
+
+/// Runs a fresh solver and returns the report and the accepted energies.
+fn run_observed(
+    p: &mut dyn Problem,
+    x: &mut [f64],
+    settings: &Settings,
+) -> (wrinkling::solve::Report, Vec<Iterate>) {
+    let mut seen = Vec::new();
+    let mut solver = NewtonSolver::default();
+    let r = solver.minimize_observed(p, x, settings, &mut |it| seen.push(*it));
+    (r, seen)
+}
+
+#[test]
+fn quadratic_is_solved_in_one_step() {
+    let xstar = [1.0, -2.0, 0.5, 3.0, -0.25, 7.0];
+    let mut p = Quadratic::new(&xstar);
+    let mut x = vec![0.0; xstar.len()];
+    let r = newton::minimize(&mut p, &mut x, &tight());
+    assert!(r.converged, "{r:?}");
+    assert_eq!(r.solver, "newton");
+    assert_eq!(r.iterations, 1, "{r:?}");
+    assert_eq!(r.factorizations, 1);
+    assert_eq!(r.hessian_evaluations, 1);
+    for (a, b) in x.iter().zip(&xstar) {
+        assert!((a - b).abs() < 1e-12, "{x:?}");
+    }
+    assert!(r.max_force <= r.effective_tol);
+}
+
+#[test]
+fn rosenbrock_reaches_its_minimum() {
+    let mut p = Rosenbrock::default();
+    let mut x = vec![-1.2, 1.0];
+    let (r, seen) = run_observed(&mut p, &mut x, &tight());
+    assert!(r.converged, "{r:?}");
+    assert!(
+        (x[0] - 1.0).abs() < 1e-8 && (x[1] - 1.0).abs() < 1e-8,
+        "{x:?}"
+    );
+    assert!(r.energy < 1e-16);
+    assert!(seen.windows(2).all(|w| w[1].energy <= w[0].energy));
+    assert_eq!(seen.len(), r.iterations + 1);
+}
+
+#[test]
+fn negative_curvature_is_followed_out_of_a_maximum() {
+    let n = 8;
+    let mut p = DoubleWells::new(n, 0.1);
+    // Near the origin, a maximum: every pivot is negative at the start.
+    let mut x: Vec<f64> = (0..n).map(|i| 1e-3 * (1.0 + i as f64)).collect();
+    let (r, seen) = run_observed(&mut p, &mut x, &tight());
+    assert!(r.converged, "{r:?}");
+    assert!(seen[1].negative_pivots > 0, "{:?}", seen[1]);
+    // The minimum with all wells on the side of the start: x_i = 1 exactly (no coupling
+    // strain).
+    for xi in &x {
+        assert!((xi - 1.0).abs() < 1e-8, "{x:?}");
+    }
+    assert!(seen.windows(2).all(|w| w[1].energy <= w[0].energy));
+}
+
+#[test]
+fn impossible_budgets_are_reported() {
+    let mut p = Rosenbrock::default();
+    let mut x = vec![-1.2, 1.0];
+    let r = newton::minimize(
+        &mut p,
+        &mut x,
+        &Settings {
+            max_iter: 2,
+            ..tight()
+        },
+    );
+    assert!(!r.converged);
+    assert_eq!(r.stop_reason, StopReason::MaxIterations);
+    assert_eq!(r.iterations, 2);
+    assert!(r.max_force > r.effective_tol);
+
+    let mut x = vec![-1.2, 1.0];
+    let r = newton::minimize(
+        &mut p,
+        &mut x,
+        &Settings {
+            max_seconds: 0.0,
+            ..tight()
+        },
+    );
+    assert!(!r.converged);
+    assert_eq!(r.stop_reason, StopReason::TimeLimit);
+    assert_eq!(x, vec![-1.2, 1.0]);
+}
+
+#[test]
+fn missing_hessian_is_an_error_report() {
+    let mut x = vec![1.0];
+    let r = newton::minimize(&mut NoHessian, &mut x, &tight());
+    assert!(!r.converged);
+    assert_eq!(r.stop_reason, StopReason::LinearAlgebra);
+    assert_eq!(r.energy, 1.0);
+    assert_eq!(r.max_force, 2.0);
+    assert_eq!(x, vec![1.0]);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// From any start the accepted energies never increase and the minimum is reached.
+    #[test]
+    fn energy_never_increases(x0 in -2.0f64..2.0, y0 in -1.0f64..3.0, seed in 0u64..1000) {
+        let mut p = Rosenbrock::default();
+        let mut x = vec![x0, y0];
+        let (r, seen) = run_observed(&mut p, &mut x, &tight());
+        prop_assert!(r.converged, "{:?}", r);
+        prop_assert!(seen.windows(2).all(|w| w[1].energy <= w[0].energy));
+
+        let n = 6;
+        let mut p = DoubleWells::new(n, 0.3);
+        let mut x: Vec<f64> = (0..n)
+            .map(|i| (((seed + 7 * i as u64) % 13) as f64 / 6.0 - 1.0) * 1.5)
+            .collect();
+        let (r, seen) = run_observed(&mut p, &mut x, &tight());
+        prop_assert!(r.converged, "{:?}", r);
+        prop_assert!(seen.windows(2).all(|w| w[1].energy <= w[0].energy));
+    }
+}
+
+/// Relaxes the triangular `eta' = 12` network at `gamma = 0.05`, `l_b = 0.003`: planar from
+/// the affine state, spatial from a `1e-3` sine in `z`.
+fn triangular_states() -> (f64, f64, f64, usize) {
+    let net = triangular::generate(12, 1.5, 1.5).unwrap();
+    let settings = Settings {
+        ftol: 1e-9,
+        ..Settings::default()
+    };
+    let mut planar = Model::new(&net, Material::from_lb(0.003), Dims::Planar);
+    planar.gamma = 0.05;
+    let mut xp = vec![0.0; planar.dim()];
+    let rp = newton::minimize(&mut planar, &mut xp, &settings);
+    assert!(rp.converged, "planar: {rp:?}");
+
+    let mut model = Model::new(&net, Material::from_lb(0.003), Dims::Spatial);
+    model.gamma = 0.05;
+    let mut x = vec![0.0; model.dim()];
+    let (lx, ly) = (net.lx, net.ly);
+    let pi = std::f64::consts::PI;
+    for f in 0..model.free_nodes() {
+        let [px, py] = net.nodes[model.node_of(f)].pos;
+        x[3 * f + 2] = 1e-3 * (pi * py / ly).sin() * (2.0 * pi * (px - py) / lx).sin();
+    }
+    let mut solver = NewtonSolver::default();
+    let r = solver.minimize(&mut model, &mut x, &settings);
+    assert!(r.converged, "spatial: {r:?}");
+    let zmax = model.z(&x).iter().fold(0.0f64, |m, z| m.max(z.abs()));
+    (rp.energy, r.energy, zmax, r.iterations)
+}
+
+#[test]
+fn triangular_network_wrinkles_above_threshold() {
+    let (e_planar, e_wrinkled, zmax, _) = triangular_states();
+    assert!(
+        e_wrinkled < e_planar,
+        "wrinkled {e_wrinkled} vs planar {e_planar}"
+    );
+    assert!(zmax > 10.0 * 1e-3, "max |z| = {zmax}");
+}
+
+#[test]
+fn results_do_not_depend_on_the_cache() {
+    // Fresh solver vs the thread's cached one used twice: same bits.
+    let run = |cached: bool| {
+        let mut p = DoubleWells::new(10, 0.2);
+        let mut x: Vec<f64> = (0..10).map(|i| 0.05 * (i as f64 - 4.5)).collect();
+        let r = if cached {
+            newton::minimize(&mut p, &mut x, &tight())
+        } else {
+            NewtonSolver::default().minimize(&mut p, &mut x, &tight())
+        };
+        (r.energy.to_bits(), r.iterations, x)
+    };
+    let a = run(false);
+    let b = run(true);
+    let c = run(true);
+    assert_eq!(a, b);
+    assert_eq!(b, c);
+}
+
+#[test]
+fn symbolic_analysis_is_reused_across_calls() {
+    let mut solver = NewtonSolver::default();
+    let mut p = DoubleWells::new(12, 0.2);
+    for k in 0..3 {
+        let mut x: Vec<f64> = (0..12).map(|i| 0.1 * (i as f64 - 5.0 + k as f64)).collect();
+        let r = solver.minimize(&mut p, &mut x, &tight());
+        assert!(r.converged, "{r:?}");
+    }
+    assert_eq!(solver.stats.analyses, 1);
+    assert!(solver.stats.factorizations >= 3);
+}
