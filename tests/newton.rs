@@ -182,6 +182,13 @@ impl Problem for NoHessian {
     }
 }
 
+/// Accepted energies never increase, beyond the round-off the solver documents for its final
+/// iterations (`16 eps |E|`, where energy differences are not resolvable).
+fn monotone(seen: &[Iterate]) -> bool {
+    seen.windows(2)
+        .all(|w| w[1].energy <= w[0].energy + 16.0 * f64::EPSILON * w[0].energy.abs())
+}
+
 fn tight() -> Settings {
     Settings {
         ftol: 1e-10,
@@ -229,7 +236,7 @@ fn rosenbrock_reaches_its_minimum() {
         "{x:?}"
     );
     assert!(r.energy < 1e-16);
-    assert!(seen.windows(2).all(|w| w[1].energy <= w[0].energy));
+    assert!(monotone(&seen));
     assert_eq!(seen.len(), r.iterations + 1);
 }
 
@@ -247,7 +254,7 @@ fn negative_curvature_is_followed_out_of_a_maximum() {
     for xi in &x {
         assert!((xi - 1.0).abs() < 1e-8, "{x:?}");
     }
-    assert!(seen.windows(2).all(|w| w[1].energy <= w[0].energy));
+    assert!(monotone(&seen));
 }
 
 #[test]
@@ -302,7 +309,7 @@ proptest! {
         let mut x = vec![x0, y0];
         let (r, seen) = run_observed(&mut p, &mut x, &tight());
         prop_assert!(r.converged, "{:?}", r);
-        prop_assert!(seen.windows(2).all(|w| w[1].energy <= w[0].energy));
+        prop_assert!(monotone(&seen));
 
         let n = 6;
         let mut p = DoubleWells::new(n, 0.3);
@@ -311,7 +318,7 @@ proptest! {
             .collect();
         let (r, seen) = run_observed(&mut p, &mut x, &tight());
         prop_assert!(r.converged, "{:?}", r);
-        prop_assert!(seen.windows(2).all(|w| w[1].energy <= w[0].energy));
+        prop_assert!(monotone(&seen));
     }
 }
 
@@ -386,4 +393,176 @@ fn symbolic_analysis_is_reused_across_calls() {
     }
     assert_eq!(solver.stats.analyses, 1);
     assert!(solver.stats.factorizations >= 3);
+}
+
+/// Measurements for the report (not a check): `cargo test --release --test newton --
+/// --ignored --nocapture`.
+#[test]
+#[ignore]
+fn measure_triangular() {
+    use wrinkling::solve::newton::NewtonOptions;
+    let extrap: usize = std::env::var("NEWTON_EXTRAP")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
+    let etas: Vec<u32> = std::env::var("NEWTON_ETAS")
+        .ok()
+        .map(|s| s.split(',').map(|t| t.parse().unwrap()).collect())
+        .unwrap_or(vec![30]);
+    for eta in etas {
+        let net = triangular::generate(eta, 1.5, 1.5).unwrap();
+        let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
+        model.gamma = 0.05;
+        let mut x = vec![0.0; model.dim()];
+        for f in 0..model.free_nodes() {
+            // Fixed pseudo-random z in [-1e-3, 1e-3].
+            let h = (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
+            x[3 * f + 2] = 1e-3 * (2.0 * (h as f64 / (1u64 << 53) as f64) - 1.0);
+        }
+        let mut solver = NewtonSolver::new(NewtonOptions {
+            max_extrapolations: extrap,
+            rel_pivot_floor: std::env::var("NEWTON_FLOOR")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(NewtonOptions::default().rel_pivot_floor),
+            pivot_rule: if std::env::var("NEWTON_RULE").is_ok_and(|r| r == "flip") {
+                wrinkling::solve::ldlt::PivotRule::Flip
+            } else {
+                wrinkling::solve::ldlt::PivotRule::BunchKaufman
+            },
+            ..NewtonOptions::default()
+        });
+        let mut last = 0usize;
+        let r = solver.minimize_observed(
+            &mut model,
+            &mut x,
+            &Settings {
+                ftol: 1e-10,
+                ..Settings::default()
+            },
+            &mut |it| {
+                if std::env::var("NEWTON_TRACE").is_ok() {
+                    eprintln!(
+                        "  it {:4} E {:.12e} fmax {:.3e} alpha {} neg {}",
+                        it.iteration, it.energy, it.max_force, it.alpha, it.negative_pivots
+                    );
+                }
+                last = it.iteration;
+            },
+        );
+        let s = &solver.stats;
+        let zmax = model.z(&x).iter().fold(0.0f64, |m, z| m.max(z.abs()));
+        let e_affine = {
+            let mut planar = Model::new(&net, Material::from_lb(2.5e-3), Dims::Planar);
+            planar.gamma = 0.05;
+            let xp = vec![0.0; planar.dim()];
+            planar.energy(&xp)
+        };
+        println!(
+            "eta'={eta} dof={} nnzH={} nnzL={} supernodal={} | {} {} it={} evals={} fact={} \
+             indefinite={} extrapolated={} | E={:.12e} E/E_affine={:.6} fmax={:.2e} floor={:.2e} \
+             zmax={:.4} | total {:.3}s, analysis {:.3}s, factor {:.3}s ({:.1} ms each), \
+             solve {:.3}s, hessian {:.3}s",
+            model.dim(),
+            model.hessian(&x).values.len(),
+            solver.nnz_l(),
+            r.factorizations > 0,
+            r.stop_reason.name(),
+            r.converged,
+            r.iterations,
+            r.evaluations,
+            r.factorizations,
+            s.indefinite,
+            s.extrapolated,
+            r.energy,
+            r.energy / e_affine,
+            r.max_force,
+            r.gradient_floor,
+            zmax,
+            r.seconds,
+            s.analysis_seconds,
+            s.factor_seconds,
+            1e3 * s.factor_seconds / s.factorizations.max(1) as f64,
+            s.solve_seconds,
+            s.hessian_seconds,
+        );
+        assert_eq!(last, r.iterations);
+    }
+}
+
+/// Newton's convergence rests on the model's Hessian: `H v` against central differences of the
+/// gradient on a buckled 3D state.
+#[test]
+fn model_hessian_matches_gradient_differences() {
+    let net = triangular::generate(6, 1.5, 1.5).unwrap();
+    let mut model = Model::new(&net, Material::from_lb(0.003), Dims::Spatial);
+    model.gamma = 0.05;
+    let n = model.dim();
+    let wobble = |k: usize, a: f64| a * ((k as f64 * 0.7311).sin() + 0.3 * (k as f64 * 2.1).cos());
+    let x: Vec<f64> = (0..n).map(|k| wobble(k, 0.01)).collect();
+    let v: Vec<f64> = (0..n).map(|k| wobble(k + 17, 1.0)).collect();
+    let mut hv = vec![0.0; n];
+    model.hessian(&x).mul_vec(&v, &mut hv);
+    let h = 1e-6;
+    let (mut gp, mut gm) = (vec![0.0; n], vec![0.0; n]);
+    let xp: Vec<f64> = x.iter().zip(&v).map(|(a, b)| a + h * b).collect();
+    let xm: Vec<f64> = x.iter().zip(&v).map(|(a, b)| a - h * b).collect();
+    model.gradient(&xp, &mut gp);
+    model.gradient(&xm, &mut gm);
+    let scale = hv.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    let err = (0..n)
+        .map(|k| ((gp[k] - gm[k]) / (2.0 * h) - hv[k]).abs())
+        .fold(0.0f64, f64::max);
+    assert!(err <= 1e-6 * scale, "max error {err} vs scale {scale}");
+}
+
+/// The modified factorisation on matrices whose `|H|` is known by hand.
+#[test]
+fn modified_factorisations_flip_negative_curvature() {
+    use wrinkling::solve::ldlt::{ModifiedLdlt, PivotRule};
+    let solve = |h: &SymCsc, rule: PivotRule, b: &[f64]| {
+        let mut f = ModifiedLdlt::analyse(h, rule).unwrap();
+        let inertia = f.factorize(h).unwrap();
+        let mut x = b.to_vec();
+        f.solve_in_place(&mut x);
+        (x, inertia)
+    };
+    // Diagonal: M = |H| for both rules.
+    let diag = SymCsc {
+        n: 3,
+        col_ptr: vec![0, 1, 2, 3],
+        row_idx: vec![0, 1, 2],
+        values: vec![2.0, -4.0, 0.5],
+    };
+    for rule in [PivotRule::Flip, PivotRule::BunchKaufman] {
+        let (x, inertia) = solve(&diag, rule, &[2.0, 2.0, 2.0]);
+        assert_eq!(inertia.negative, 1);
+        for (a, b) in x.iter().zip([1.0, 0.5, 4.0]) {
+            assert!((a - b).abs() < 1e-14, "{rule:?}: {x:?}");
+        }
+    }
+    // [[1, 2], [2, 1]]: eigenvalues 3 and -1, |H| = [[2, 1], [1, 2]] (Bunch-Kaufman takes the
+    // 2x2 pivot); the unpivoted LDL^T has d = (1, -3), L = [[1, 0], [2, 1]], so
+    // M = L diag(1, 3) L^T = [[1, 2], [2, 7]].
+    let pair = SymCsc {
+        n: 2,
+        col_ptr: vec![0, 1, 3],
+        row_idx: vec![0, 0, 1],
+        values: vec![1.0, 2.0, 1.0],
+    };
+    let check = |rule: PivotRule, m: [[f64; 2]; 2]| {
+        let b = [1.0, -0.5];
+        let (x, inertia) = solve(&pair, rule, &b);
+        assert_eq!(inertia.negative, 1, "{rule:?}");
+        for r in 0..2 {
+            let mx = m[r][0] * x[0] + m[r][1] * x[1];
+            assert!(
+                (mx - b[r]).abs() < 1e-14,
+                "{rule:?}: M x = {mx} vs {}",
+                b[r]
+            );
+        }
+    };
+    check(PivotRule::BunchKaufman, [[2.0, 1.0], [1.0, 2.0]]);
+    check(PivotRule::Flip, [[1.0, 2.0], [2.0, 7.0]]);
 }

@@ -2,17 +2,21 @@
 //! ([`super::ldlt`]) and a backtracking line search (issue 3; MODEL.md only asks for a relaxed
 //! state, the method is ours).
 //!
-//! Each iteration factorises `H(x) = P^T L D L^T P`, replaces the pivots by their magnitude
-//! (`M = P^T L |D| L^T P`, positive definite), and searches along `s = -M^{-1} g`:
+//! Each iteration factorises `H(x)` as `P^T L B L^T P` (Bunch-Kaufman inside supernodes, or
+//! unpivoted `LDL^T`, see [`PivotRule`]), replaces the pivots (eigenvalues of the 1x1 and 2x2
+//! blocks of `B`) by their magnitude, giving a positive definite `M` that equals `H` where `H` is
+//! positive definite, and searches along `s = -M^{-1} g`:
 //! - first the full step `alpha = 1`; Armijo sufficient decrease, else safeguarded quadratic
 //!   backtracking;
 //! - when the Hessian was indefinite and the full step was accepted, the step is **extrapolated**
 //!   (`alpha = 2, 4, ...` while the energy keeps falling): near a saddle the flipped step only
 //!   mirrors the distance to the saddle, and doubling it escapes in a few iterations instead of
 //!   creeping;
-//! - when the predicted decrease `-g.s/2` is below what the energy can resolve (the last
-//!   iterations of a converging run), a step that does not raise the energy and lowers the max
-//!   force is accepted instead of the Armijo test, which rounding cannot pass there.
+//! - when the predicted decrease `-g.s/2` is below what the energy can resolve,
+//!   `16 eps |E|` (the last iterations of a converging run), a step that lowers the max force
+//!   and changes the energy by no more than that resolution is accepted instead of the Armijo
+//!   test, which rounding cannot pass there. So accepted energies never increase by more than
+//!   `16 eps |E|`, and never at all outside that regime.
 //!
 //! The symbolic analysis is cached in a [`NewtonSolver`] and reused while the Hessian pattern
 //! stays the same, across iterations and across calls (e.g. strain steps). The free function
@@ -21,7 +25,7 @@
 //! `NewtonSolver`. The cache does not change results: the analysis is deterministic (AMD, no
 //! randomness) and every factorisation runs sequentially (`Par::Seq`).
 
-use super::ldlt::{Inertia, ModifiedLdlt};
+use super::ldlt::{Inertia, ModifiedLdlt, PivotRule};
 use super::{Problem, Report, Settings, StopReason};
 use crate::numerics::max_abs;
 use std::cell::RefCell;
@@ -40,6 +44,7 @@ pub struct NewtonOptions {
     pub rel_pivot_floor: f64,
     /// Iterations without any decrease of energy or max force before `Stagnated`.
     pub stall_iterations: usize,
+    pub pivot_rule: PivotRule,
 }
 
 impl Default for NewtonOptions {
@@ -50,6 +55,7 @@ impl Default for NewtonOptions {
             max_extrapolations: 10,
             rel_pivot_floor: 1e-12,
             stall_iterations: 20,
+            pivot_rule: PivotRule::default(),
         }
     }
 }
@@ -221,8 +227,12 @@ impl NewtonSolver {
             out.hessian_evaluations += 1;
             let t1 = Instant::now();
             self.stats.hessian_seconds += (t1 - t0).as_secs_f64();
-            if !self.ldlt.as_ref().is_some_and(|l| l.matches(h)) {
-                match ModifiedLdlt::analyse(h) {
+            if !self
+                .ldlt
+                .as_ref()
+                .is_some_and(|l| l.matches(h, opt.pivot_rule))
+            {
+                match ModifiedLdlt::analyse(h, opt.pivot_rule) {
                     Ok(l) => {
                         self.stats.analyses += 1;
                         self.stats.nnz_l = l.nnz_l();
@@ -260,7 +270,7 @@ impl NewtonSolver {
             ldlt.solve_in_place(&mut s);
             self.stats.solve_seconds += t3.elapsed().as_secs_f64();
             let slope = crate::numerics::sum(s.iter().zip(g.iter()).map(|(a, b)| a * b));
-            if !(slope < 0.0) {
+            if slope.is_nan() || slope >= 0.0 {
                 // M is positive definite, so only a breakdown of the arithmetic lands here.
                 out.reason = StopReason::LinearAlgebra;
                 break;
@@ -278,7 +288,7 @@ impl NewtonSolver {
                 out.evaluations += 1;
                 if et.is_finite() {
                     let armijo = et <= e + opt.c1 * alpha * slope;
-                    let tiny = noisy && et <= e && max_abs(&gt) < fmax;
+                    let tiny = noisy && et <= e + resolution && max_abs(&gt) < fmax;
                     if armijo || tiny {
                         accepted = Some(et);
                         break;
