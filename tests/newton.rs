@@ -421,6 +421,11 @@ fn measure_triangular() {
         }
         let mut solver = NewtonSolver::new(NewtonOptions {
             max_extrapolations: extrap,
+            ordering: if std::env::var("NEWTON_ORDER").is_ok_and(|r| r == "amd") {
+                wrinkling::solve::ldlt::Ordering::Amd
+            } else {
+                wrinkling::solve::ldlt::Ordering::NestedDissection
+            },
             rel_pivot_floor: std::env::var("NEWTON_FLOOR")
                 .ok()
                 .and_then(|s| s.parse().ok())

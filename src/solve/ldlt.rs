@@ -44,6 +44,16 @@ pub enum PivotRule {
     BunchKaufman,
 }
 
+/// The fill-reducing ordering of the symbolic analysis.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Ordering {
+    /// faer's approximate minimum degree on the scalar pattern.
+    Amd,
+    /// Our nested dissection on the node graph (see [`nested_dissection`]).
+    #[default]
+    NestedDissection,
+}
+
 /// What one numeric factorisation found.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Inertia {
@@ -73,6 +83,7 @@ pub struct ModifiedLdlt {
     piv_fwd: Vec<usize>,
     piv_inv: Vec<usize>,
     rule: PivotRule,
+    ordering: Ordering,
     mem: MemBuffer,
     /// Relative pivot floor: `floor = rel_floor * max |diag H|`.
     pub rel_floor: f64,
@@ -82,17 +93,37 @@ pub struct ModifiedLdlt {
 impl ModifiedLdlt {
     /// Symbolic analysis of the pattern of `h` (values are not read).
     pub fn analyse(h: &SymCsc, rule: PivotRule) -> Result<Self, Error> {
+        Self::analyse_with(h, rule, Ordering::default())
+    }
+
+    pub fn analyse_with(h: &SymCsc, rule: PivotRule, ordering: Ordering) -> Result<Self, Error> {
         let n = h.n;
         validate(h)?;
         let sym = symbolic_ref(h);
+        let (fwd, inv) = match ordering {
+            Ordering::Amd => (Vec::new(), Vec::new()),
+            Ordering::NestedDissection => {
+                let fwd = nested_dissection(h);
+                let mut inv = vec![0; n];
+                for (new, &old) in fwd.iter().enumerate() {
+                    inv[old] = new;
+                }
+                (fwd, inv)
+            }
+        };
+        let order = match ordering {
+            Ordering::Amd => SymmetricOrdering::Amd,
+            Ordering::NestedDissection => {
+                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&fwd, &inv, n))
+            }
+        };
         let mut params = CholeskySymbolicParams::default();
         if rule == PivotRule::BunchKaufman {
             // faer's simplicial path has no pivoting.
             params.supernodal_flop_ratio_threshold = SupernodalThreshold::FORCE_SUPERNODAL;
         }
-        let symbolic =
-            factorize_symbolic_cholesky(sym, Side::Upper, SymmetricOrdering::Amd, params)
-                .map_err(|e| Error::Other(format!("symbolic LDL^T analysis failed: {e:?}")))?;
+        let symbolic = factorize_symbolic_cholesky(sym, Side::Upper, order, params)
+            .map_err(|e| Error::Other(format!("symbolic LDL^T analysis failed: {e:?}")))?;
         let pivot_at = match symbolic.raw() {
             SymbolicCholeskyRaw::Simplicial(s) => {
                 // The diagonal is the first entry of each (sorted) column of L.
@@ -135,6 +166,7 @@ impl ModifiedLdlt {
             piv_fwd: (0..n).collect(),
             piv_inv: (0..n).collect(),
             rule,
+            ordering,
             mem,
             rel_floor: 1e-12,
             factored: false,
@@ -142,8 +174,12 @@ impl ModifiedLdlt {
     }
 
     /// Whether `h` has the pattern this analysis was made for (and the same rule).
-    pub fn matches(&self, h: &SymCsc, rule: PivotRule) -> bool {
-        rule == self.rule && h.n == self.n && h.col_ptr == self.col_ptr && h.row_idx == self.row_idx
+    pub fn matches(&self, h: &SymCsc, rule: PivotRule, ordering: Ordering) -> bool {
+        rule == self.rule
+            && ordering == self.ordering
+            && h.n == self.n
+            && h.col_ptr == self.col_ptr
+            && h.row_idx == self.row_idx
     }
 
     pub fn rule(&self) -> PivotRule {
@@ -167,7 +203,7 @@ impl ModifiedLdlt {
     /// Numeric factorisation of `h` (same pattern), then pivots replaced by
     /// `max(|d|, floor)`.
     pub fn factorize(&mut self, h: &SymCsc) -> Result<Inertia, Error> {
-        if !self.matches(h, self.rule) {
+        if !self.matches(h, self.rule, self.ordering) {
             return Err(Error::Other(
                 "Hessian pattern differs from the analysed one".into(),
             ));
@@ -289,6 +325,198 @@ impl ModifiedLdlt {
             }
         }
     }
+}
+
+/// Subgraphs at most this large are not dissected further.
+const ND_LEAF: usize = 64;
+
+/// A nested-dissection ordering (new -> old index) of the symmetric pattern `h`.
+///
+/// The degrees of freedom are first grouped into nodes: the largest block size `b` in
+/// `{3, 2}` for which every aligned group of `b` unknowns has one and the same neighbourhood
+/// (true for the model's node blocks). The node graph is bisected recursively by breadth-first
+/// level sets from a pseudo-peripheral node: the separator is the part of the middle level that
+/// touches the next level, ordered after both halves. Networks are sheets, so level sets are
+/// `O(sqrt n)` rings and the fill stays near `n log n`, where AMD was measured to give several
+/// times more. Leaves keep their breadth-first order. Deterministic: no randomness, ties broken
+/// by index.
+pub fn nested_dissection(h: &SymCsc) -> Vec<usize> {
+    let n = h.n;
+    // Symmetric scalar adjacency without the diagonal.
+    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for c in 0..n {
+        for &r in &h.row_idx[h.col_ptr[c]..h.col_ptr[c + 1]] {
+            if r != c {
+                adj[r].push(c);
+                adj[c].push(r);
+            }
+        }
+    }
+    for a in adj.iter_mut() {
+        a.sort_unstable();
+        a.dedup();
+    }
+    let closed = |i: usize| {
+        let mut v = adj[i].clone();
+        v.push(i);
+        v.sort_unstable();
+        v
+    };
+    let b = [3usize, 2]
+        .into_iter()
+        .find(|&b| {
+            n % b == 0
+                && (0..n / b).all(|k| {
+                    let first = closed(k * b);
+                    (1..b).all(|j| closed(k * b + j) == first)
+                })
+        })
+        .unwrap_or(1);
+    let nodes = n / b;
+    let mut nadj: Vec<Vec<usize>> = vec![Vec::new(); nodes];
+    for (k, na) in nadj.iter_mut().enumerate() {
+        for &r in &adj[k * b] {
+            if r / b != k {
+                na.push(r / b);
+            }
+        }
+        na.dedup();
+    }
+    drop(adj);
+    let mut order: Vec<usize> = Vec::with_capacity(nodes);
+    let mut part = vec![0u32; nodes];
+    let mut level = vec![u32::MAX; nodes];
+    let mut next_label = 1u32;
+    // Explicit stack of (label, members) to dissect.
+    let mut stack: Vec<(u32, Vec<usize>, Vec<usize>)> = vec![(0, (0..nodes).collect(), vec![])];
+    // Each entry: members to dissect, and a separator to emit after them. Emission order is
+    // children first, so we build the order in reverse and flip it at the end.
+    let mut rev: Vec<usize> = Vec::with_capacity(nodes);
+    while let Some((label, members, sep)) = stack.pop() {
+        // Reverse order: the separator goes last, so push it first into `rev`.
+        rev.extend(sep.iter().rev());
+        if members.is_empty() {
+            continue;
+        }
+        let bfs = |start: usize, level: &mut [u32], part: &[u32]| -> Vec<usize> {
+            let mut queue = vec![start];
+            level[start] = 0;
+            let mut head = 0;
+            while head < queue.len() {
+                let u = queue[head];
+                head += 1;
+                for &v in &nadj[u] {
+                    if part[v] == label && level[v] == u32::MAX {
+                        level[v] = level[u] + 1;
+                        queue.push(v);
+                    }
+                }
+            }
+            queue
+        };
+        let reset = |queue: &[usize], level: &mut [u32]| {
+            for &u in queue {
+                level[u] = u32::MAX;
+            }
+        };
+        // Pseudo-peripheral start: repeat BFS from the last node reached while depth grows.
+        let mut start = members[0];
+        let mut queue = bfs(start, &mut level, &part);
+        for _ in 0..4 {
+            let far = *queue.last().expect("non-empty");
+            let depth = level[far];
+            reset(&queue, &mut level);
+            let q2 = bfs(far, &mut level, &part);
+            if level[*q2.last().expect("non-empty")] <= depth {
+                reset(&q2, &mut level);
+                queue = bfs(start, &mut level, &part);
+                break;
+            }
+            start = far;
+            queue = q2;
+        }
+        if queue.len() < members.len() {
+            // Disconnected: the reached component and the rest are independent.
+            let (a, rest): (Vec<usize>, Vec<usize>) =
+                members.iter().partition(|&&u| level[u] != u32::MAX);
+            reset(&queue, &mut level);
+            for (m, l) in [(a, next_label), (rest, next_label + 1)] {
+                for &u in &m {
+                    part[u] = l;
+                }
+                stack.push((l, m, vec![]));
+            }
+            next_label += 2;
+            continue;
+        }
+        if members.len() <= ND_LEAF {
+            // Leaf: breadth-first order (emitted reversed into `rev`).
+            rev.extend(queue.iter().rev());
+            reset(&queue, &mut level);
+            continue;
+        }
+        let depth = level[*queue.last().expect("non-empty")] as usize;
+        let mut count = vec![0usize; depth + 1];
+        for &u in &queue {
+            count[level[u] as usize] += 1;
+        }
+        let half = members.len() / 2;
+        let mut acc = 0;
+        let mut mid = 0;
+        for (l, &c) in count.iter().enumerate() {
+            acc += c;
+            if acc >= half {
+                mid = l;
+                break;
+            }
+        }
+        if mid == 0 || mid >= depth {
+            rev.extend(queue.iter().rev());
+            reset(&queue, &mut level);
+            continue;
+        }
+        let mid = mid as u32;
+        let (mut a, mut bpart, mut sepv) = (Vec::new(), Vec::new(), Vec::new());
+        for &u in &queue {
+            let l = level[u];
+            if l < mid {
+                a.push(u);
+            } else if l > mid {
+                bpart.push(u);
+            } else if nadj[u]
+                .iter()
+                .any(|&v| part[v] == label && level[v] == mid + 1)
+            {
+                sepv.push(u);
+            } else {
+                a.push(u);
+            }
+        }
+        reset(&queue, &mut level);
+        a.sort_unstable();
+        bpart.sort_unstable();
+        let (la, lb) = (next_label, next_label + 1);
+        next_label += 2;
+        for &u in &a {
+            part[u] = la;
+        }
+        for &u in &bpart {
+            part[u] = lb;
+        }
+        for &u in &sepv {
+            part[u] = u32::MAX;
+        }
+        // Popped (and emitted into `rev`) first: the separator, then `b`'s subtree, then
+        // `a`'s; reversed, that is a, b, separator.
+        stack.push((la, a, vec![]));
+        stack.push((lb, bpart, sepv));
+    }
+    order.extend(rev.iter().rev());
+    debug_assert_eq!(order.len(), nodes);
+    order
+        .iter()
+        .flat_map(|&k| (0..b).map(move |j| k * b + j))
+        .collect()
 }
 
 /// The modified pivot `max(|d|, floor)`, counted into `inertia`.

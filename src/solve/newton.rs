@@ -25,7 +25,7 @@
 //! `NewtonSolver`. The cache does not change results: the analysis is deterministic (AMD, no
 //! randomness) and every factorisation runs sequentially (`Par::Seq`).
 
-use super::ldlt::{Inertia, ModifiedLdlt, PivotRule};
+use super::ldlt::{Inertia, ModifiedLdlt, Ordering, PivotRule};
 use super::{Problem, Report, Settings, StopReason};
 use crate::numerics::max_abs;
 use std::cell::RefCell;
@@ -45,6 +45,7 @@ pub struct NewtonOptions {
     /// Iterations without any decrease of energy or max force before `Stagnated`.
     pub stall_iterations: usize,
     pub pivot_rule: PivotRule,
+    pub ordering: Ordering,
 }
 
 impl Default for NewtonOptions {
@@ -56,6 +57,7 @@ impl Default for NewtonOptions {
             rel_pivot_floor: 1e-12,
             stall_iterations: 20,
             pivot_rule: PivotRule::default(),
+            ordering: Ordering::default(),
         }
     }
 }
@@ -230,9 +232,9 @@ impl NewtonSolver {
             if !self
                 .ldlt
                 .as_ref()
-                .is_some_and(|l| l.matches(h, opt.pivot_rule))
+                .is_some_and(|l| l.matches(h, opt.pivot_rule, opt.ordering))
             {
-                match ModifiedLdlt::analyse(h, opt.pivot_rule) {
+                match ModifiedLdlt::analyse_with(h, opt.pivot_rule, opt.ordering) {
                     Ok(l) => {
                         self.stats.analyses += 1;
                         self.stats.nnz_l = l.nnz_l();
