@@ -571,3 +571,31 @@ fn modified_factorisations_flip_negative_curvature() {
     check(PivotRule::BunchKaufman, [[2.0, 1.0], [1.0, 2.0]]);
     check(PivotRule::Flip, [[1.0, 2.0], [2.0, 7.0]]);
 }
+
+/// The nested-dissection ordering is a permutation that keeps node blocks together and fills
+/// less than AMD on a network sheet (measured 1.09e6 vs 1.65e6 entries of L at eta' = 20).
+#[test]
+fn nested_dissection_orders_nodes_with_less_fill() {
+    use wrinkling::solve::ldlt::{nested_dissection, ModifiedLdlt, Ordering, PivotRule};
+    let net = triangular::generate(20, 1.5, 1.5).unwrap();
+    let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
+    let x = vec![0.0; model.dim()];
+    let h = model.hessian(&x).clone();
+    let perm = nested_dissection(&h);
+    let mut seen = vec![false; h.n];
+    for (k, &p) in perm.iter().enumerate() {
+        assert!(!seen[p]);
+        seen[p] = true;
+        assert_eq!(p % 3, k % 3, "node blocks stay together");
+    }
+    assert!(seen.iter().all(|&s| s));
+    let nd = ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, Ordering::NestedDissection)
+        .unwrap();
+    let amd = ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, Ordering::Amd).unwrap();
+    assert!(
+        nd.nnz_l() < amd.nnz_l(),
+        "{} vs {}",
+        nd.nnz_l(),
+        amd.nnz_l()
+    );
+}

@@ -365,7 +365,7 @@ pub fn nested_dissection(h: &SymCsc) -> Vec<usize> {
     let b = [3usize, 2]
         .into_iter()
         .find(|&b| {
-            n % b == 0
+            n.is_multiple_of(b)
                 && (0..n / b).all(|k| {
                     let first = closed(k * b);
                     (1..b).all(|j| closed(k * b + j) == first)
