@@ -599,3 +599,46 @@ fn nested_dissection_orders_nodes_with_less_fill() {
         amd.nnz_l()
     );
 }
+
+/// Fill and factorisation time against size (report, not a check).
+#[test]
+#[ignore]
+fn measure_factorisation_scaling() {
+    use std::time::Instant;
+    use wrinkling::solve::ldlt::{ModifiedLdlt, Ordering, PivotRule};
+    let etas: Vec<u32> = std::env::var("NEWTON_ETAS")
+        .ok()
+        .map(|s| s.split(',').map(|t| t.parse().unwrap()).collect())
+        .unwrap_or(vec![12, 20, 30, 40]);
+    for dims in [Dims::Planar, Dims::Spatial] {
+        for &eta in &etas {
+            let net = triangular::generate(eta, 1.5, 1.5).unwrap();
+            let mut model = Model::new(&net, Material::from_lb(2.5e-3), dims);
+            model.gamma = 0.05;
+            let x = vec![0.0; model.dim()];
+            let h = model.hessian(&x).clone();
+            for ordering in [Ordering::NestedDissection, Ordering::Amd] {
+                for rule in [PivotRule::BunchKaufman, PivotRule::Flip] {
+                    let t = Instant::now();
+                    let mut f = ModifiedLdlt::analyse_with(&h, rule, ordering).unwrap();
+                    let ta = t.elapsed().as_secs_f64();
+                    let t = Instant::now();
+                    let reps = 3;
+                    for _ in 0..reps {
+                        f.factorize(&h).unwrap();
+                    }
+                    let tf = t.elapsed().as_secs_f64() / reps as f64;
+                    println!(
+                        "{dims:?} eta'={eta} dof={} nnzH={} {ordering:?} {rule:?}: nnzL={} \
+                         analysis {:.1} ms, factorisation {:.1} ms",
+                        h.n,
+                        h.values.len(),
+                        f.nnz_l(),
+                        1e3 * ta,
+                        1e3 * tf
+                    );
+                }
+            }
+        }
+    }
+}
