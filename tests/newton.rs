@@ -421,6 +421,10 @@ fn measure_triangular() {
         }
         let mut solver = NewtonSolver::new(NewtonOptions {
             max_extrapolations: extrap,
+            reuse_iterations: std::env::var("NEWTON_REUSE")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(NewtonOptions::default().reuse_iterations),
             ordering: if std::env::var("NEWTON_ORDER").is_ok_and(|r| r == "amd") {
                 wrinkling::solve::ldlt::Ordering::Amd
             } else {
@@ -465,7 +469,7 @@ fn measure_triangular() {
         };
         println!(
             "eta'={eta} dof={} nnzH={} nnzL={} supernodal={} | {} {} it={} evals={} fact={} \
-             indefinite={} extrapolated={} | E={:.12e} E/E_affine={:.6} fmax={:.2e} floor={:.2e} \
+             indefinite={} reused={} extrapolated={} | E={:.12e} E/E_affine={:.6} fmax={:.2e} floor={:.2e} \
              zmax={:.4} | total {:.3}s, analysis {:.3}s, factor {:.3}s ({:.1} ms each), \
              solve {:.3}s, hessian {:.3}s",
             model.dim(),
@@ -478,6 +482,7 @@ fn measure_triangular() {
             r.evaluations,
             r.factorizations,
             s.indefinite,
+            s.reused,
             s.extrapolated,
             r.energy,
             r.energy / e_affine,
@@ -492,6 +497,34 @@ fn measure_triangular() {
             s.hessian_seconds,
         );
         assert_eq!(last, r.iterations);
+        if std::env::var("NEWTON_INCREMENT").is_ok() {
+            // A quasi-static increment from the converged state, with the same solver.
+            let before = solver.stats.clone();
+            model.gamma += 0.005;
+            let r2 = solver.minimize(
+                &mut model,
+                &mut x,
+                &Settings {
+                    ftol: 1e-10,
+                    ..Settings::default()
+                },
+            );
+            let s = &solver.stats;
+            println!(
+                "  increment to gamma={:.3}: {} it={} fact={} reused={} E={:.12e} fmax={:.2e} \
+                 total {:.3}s, factor {:.3}s, solve {:.3}s",
+                model.gamma,
+                r2.stop_reason.name(),
+                r2.iterations,
+                r2.factorizations,
+                s.reused - before.reused,
+                r2.energy,
+                r2.max_force,
+                r2.seconds,
+                s.factor_seconds - before.factor_seconds,
+                s.solve_seconds - before.solve_seconds,
+            );
+        }
     }
 }
 
@@ -641,4 +674,27 @@ fn measure_factorisation_scaling() {
             }
         }
     }
+}
+
+/// Preconditioned CG with an old positive definite factorisation (off by default: measured no
+/// faster on networks) reaches the same minima with fewer factorisations.
+#[test]
+fn reused_factorisation_as_preconditioner_reaches_the_minimum() {
+    use wrinkling::solve::newton::NewtonOptions;
+    let mut solver = NewtonSolver::new(NewtonOptions {
+        reuse_iterations: 10,
+        ..NewtonOptions::default()
+    });
+    let mut p = Rosenbrock::default();
+    let mut x = vec![-1.2, 1.0];
+    let mut seen = Vec::new();
+    let r = solver.minimize_observed(&mut p, &mut x, &tight(), &mut |it| seen.push(*it));
+    assert!(r.converged, "{r:?}");
+    assert!(
+        (x[0] - 1.0).abs() < 1e-8 && (x[1] - 1.0).abs() < 1e-8,
+        "{x:?}"
+    );
+    assert!(monotone(&seen));
+    assert!(solver.stats.reused > 0, "{:?}", solver.stats);
+    assert_eq!(r.factorizations + solver.stats.reused, r.iterations);
 }

@@ -46,6 +46,9 @@ pub struct NewtonOptions {
     pub stall_iterations: usize,
     pub pivot_rule: PivotRule,
     pub ordering: Ordering,
+    /// Preconditioned CG iterations allowed with the last positive definite factorisation
+    /// before refactorising (0: always refactorise).
+    pub reuse_iterations: usize,
 }
 
 impl Default for NewtonOptions {
@@ -58,6 +61,7 @@ impl Default for NewtonOptions {
             stall_iterations: 20,
             pivot_rule: PivotRule::default(),
             ordering: Ordering::default(),
+            reuse_iterations: 0,
         }
     }
 }
@@ -76,6 +80,8 @@ pub struct NewtonStats {
     pub nnz_l: usize,
     /// Factorisations that found negative pivots.
     pub indefinite: usize,
+    /// Newton systems solved by preconditioned CG with an old factorisation.
+    pub reused: usize,
     /// Accepted extrapolated steps (`alpha > 1`).
     pub extrapolated: usize,
     /// Inertia of the last factorisation.
@@ -99,6 +105,9 @@ pub struct Iterate {
 pub struct NewtonSolver {
     pub options: NewtonOptions,
     ldlt: Option<ModifiedLdlt>,
+    /// The cached numeric factorisation is of a positive definite Hessian (no pivot modified),
+    /// so it may precondition the next Newton systems.
+    pd_factor: bool,
     pub stats: NewtonStats,
 }
 
@@ -202,6 +211,7 @@ impl NewtonSolver {
         let mut xt = vec![0.0; n];
         let mut gt = vec![0.0; n];
         let mut best = (e, fmax);
+        let mut pcg_work = PcgWork::default();
         let mut stalled = 0usize;
         loop {
             if !e.is_finite() || !fmax.is_finite() {
@@ -236,6 +246,7 @@ impl NewtonSolver {
             {
                 match ModifiedLdlt::analyse_with(h, opt.pivot_rule, opt.ordering) {
                     Ok(l) => {
+                        self.pd_factor = false;
                         self.stats.analyses += 1;
                         self.stats.nnz_l = l.nnz_l();
                         self.ldlt = Some(l);
@@ -250,27 +261,53 @@ impl NewtonSolver {
             }
             let ldlt = self.ldlt.as_mut().expect("analysed above");
             ldlt.rel_floor = opt.rel_pivot_floor;
+            // Inexact Newton with the last positive definite factorisation as preconditioner.
             let t2 = Instant::now();
-            let inertia = match ldlt.factorize(h) {
-                Ok(i) => i,
-                Err(_) => {
-                    out.reason = StopReason::LinearAlgebra;
-                    break;
+            let mut reused = false;
+            if opt.reuse_iterations > 0 && self.pd_factor {
+                let forcing = (l2(g).sqrt()).min(0.5);
+                reused = pcg(
+                    h,
+                    ldlt,
+                    g,
+                    &mut s,
+                    forcing,
+                    opt.reuse_iterations,
+                    &mut pcg_work,
+                );
+                self.stats.solve_seconds += t2.elapsed().as_secs_f64();
+                if reused {
+                    self.stats.reused += 1;
                 }
+            }
+            let inertia = if reused {
+                self.stats.last_inertia
+            } else {
+                let t2 = Instant::now();
+                let inertia = match ldlt.factorize(h) {
+                    Ok(i) => i,
+                    Err(_) => {
+                        self.pd_factor = false;
+                        out.reason = StopReason::LinearAlgebra;
+                        break;
+                    }
+                };
+                out.factorizations += 1;
+                self.stats.factorizations += 1;
+                self.stats.last_inertia = inertia;
+                self.pd_factor = inertia.negative == 0 && inertia.floored == 0;
+                if inertia.negative > 0 {
+                    self.stats.indefinite += 1;
+                }
+                let t3 = Instant::now();
+                self.stats.factor_seconds += (t3 - t2).as_secs_f64();
+                for (si, gi) in s.iter_mut().zip(g.iter()) {
+                    *si = -gi;
+                }
+                ldlt.solve_in_place(&mut s);
+                self.stats.solve_seconds += t3.elapsed().as_secs_f64();
+                inertia
             };
-            out.factorizations += 1;
-            self.stats.factorizations += 1;
-            self.stats.last_inertia = inertia;
-            if inertia.negative > 0 {
-                self.stats.indefinite += 1;
-            }
-            let t3 = Instant::now();
-            self.stats.factor_seconds += (t3 - t2).as_secs_f64();
-            for (si, gi) in s.iter_mut().zip(g.iter()) {
-                *si = -gi;
-            }
-            ldlt.solve_in_place(&mut s);
-            self.stats.solve_seconds += t3.elapsed().as_secs_f64();
             let slope = crate::numerics::sum(s.iter().zip(g.iter()).map(|(a, b)| a * b));
             if slope.is_nan() || slope >= 0.0 {
                 // M is positive definite, so only a breakdown of the arithmetic lands here.
@@ -358,6 +395,77 @@ impl NewtonSolver {
         }
         (out, e)
     }
+}
+
+#[derive(Default)]
+struct PcgWork {
+    r: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    hp: Vec<f64>,
+}
+
+fn l2(v: &[f64]) -> f64 {
+    crate::numerics::sum(v.iter().map(|a| a * a)).sqrt()
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    crate::numerics::sum(a.iter().zip(b).map(|(x, y)| x * y))
+}
+
+/// Solves `H s = -g` to relative residual `forcing` by CG preconditioned with the cached
+/// factorisation, in at most `max_iter` iterations. `false` (and `s` unusable) on negative
+/// curvature or no convergence: then the caller refactorises.
+#[allow(clippy::too_many_arguments)]
+fn pcg(
+    h: &crate::sparse::SymCsc,
+    m: &mut ModifiedLdlt,
+    g: &[f64],
+    s: &mut [f64],
+    forcing: f64,
+    max_iter: usize,
+    w: &mut PcgWork,
+) -> bool {
+    let n = g.len();
+    w.r.resize(n, 0.0);
+    w.z.resize(n, 0.0);
+    w.p.resize(n, 0.0);
+    w.hp.resize(n, 0.0);
+    s.iter_mut().for_each(|v| *v = 0.0);
+    for (r, gi) in w.r.iter_mut().zip(g) {
+        *r = -gi;
+    }
+    let target = forcing * l2(g);
+    w.z.copy_from_slice(&w.r);
+    m.solve_in_place(&mut w.z);
+    w.p.copy_from_slice(&w.z);
+    let mut rz = dot(&w.r, &w.z);
+    for _ in 0..max_iter {
+        h.mul_vec(&w.p, &mut w.hp);
+        let php = dot(&w.p, &w.hp);
+        if php.is_nan() || php <= 0.0 || rz.is_nan() || rz <= 0.0 {
+            return false;
+        }
+        let a = rz / php;
+        for (sk, pk) in s.iter_mut().zip(&w.p) {
+            *sk += a * pk;
+        }
+        for (rk, hk) in w.r.iter_mut().zip(&w.hp) {
+            *rk -= a * hk;
+        }
+        if l2(&w.r) <= target {
+            return true;
+        }
+        w.z.copy_from_slice(&w.r);
+        m.solve_in_place(&mut w.z);
+        let rz_new = dot(&w.r, &w.z);
+        let beta = rz_new / rz;
+        rz = rz_new;
+        for (pk, zk) in w.p.iter_mut().zip(&w.z) {
+            *pk = zk + beta * *pk;
+        }
+    }
+    false
 }
 
 /// `out = x + a s`.
