@@ -10,8 +10,8 @@
 //!   backtracking;
 //! - when the Hessian was indefinite and the full step was accepted, the step is **extrapolated**
 //!   (`alpha = 2, 4, ...` while the energy keeps falling): near a saddle the flipped step only
-//!   mirrors the distance to the saddle, and doubling it escapes in a few iterations instead of
-//!   creeping;
+//!   mirrors the distance to the saddle, and doubling it escapes faster (on the networks
+//!   measured so far the full step was never accepted while indefinite, so this never fired);
 //! - when the predicted decrease `-g.s/2` is below what the energy can resolve,
 //!   `16 eps |E|` (the last iterations of a converging run), a step that lowers the max force
 //!   and changes the energy by no more than that resolution is accepted instead of the Armijo
@@ -22,8 +22,15 @@
 //! stays the same, across iterations and across calls (e.g. strain steps). The free function
 //! [`minimize`] keeps one `NewtonSolver` per thread (a `thread_local`), so the dispatcher gets
 //! the reuse without a handle; callers that want explicit control or statistics own a
-//! `NewtonSolver`. The cache does not change results: the analysis is deterministic (AMD, no
-//! randomness) and every factorisation runs sequentially (`Par::Seq`).
+//! `NewtonSolver`. The cache does not change results: the analysis is deterministic (our nested
+//! dissection or faer's AMD, no randomness) and every factorisation runs sequentially
+//! (`Par::Seq`). The ordering does change results, as any change of the path does in a glassy
+//! landscape: it decides which pivots get modified.
+//!
+//! Optionally ([`NewtonOptions::reuse_iterations`]) a positive definite factorisation is reused
+//! as the preconditioner of CG on the next Newton systems (inexact Newton, forcing term
+//! `min(0.5, |g|^(1/2))`), refactorising only when CG meets negative curvature or does not
+//! converge. Off by default: measured no faster on triangular networks (issue 3 report).
 
 use super::ldlt::{Inertia, ModifiedLdlt, Ordering, PivotRule};
 use super::{Problem, Report, Settings, StopReason};
@@ -40,7 +47,8 @@ pub struct NewtonOptions {
     pub max_backtracks: usize,
     /// Doublings of an accepted full step on an indefinite Hessian (0: off).
     pub max_extrapolations: usize,
-    /// Pivot floor relative to the largest diagonal entry of `H`.
+    /// Pivot floor relative to the largest diagonal entry of `H` (1e-12 to 1e-4 measured
+    /// alike on triangular networks; 1e-3 and above slow the escape from saddles badly).
     pub rel_pivot_floor: f64,
     /// Iterations without any decrease of energy or max force before `Stagnated`.
     pub stall_iterations: usize,
