@@ -354,7 +354,10 @@ fn triangular_states() -> (f64, f64, f64, usize) {
 
 #[test]
 fn triangular_network_wrinkles_above_threshold() {
-    let (e_planar, e_wrinkled, zmax, _) = triangular_states();
+    let (e_planar, e_wrinkled, zmax, iterations) = triangular_states();
+    println!(
+        "E_planar {e_planar:.12e} E_wrinkled {e_wrinkled:.12e} max|z| {zmax:.4e}, {iterations} it"
+    );
     assert!(
         e_wrinkled < e_planar,
         "wrinkled {e_wrinkled} vs planar {e_planar}"

@@ -124,8 +124,12 @@ thread_local! {
 }
 
 /// Minimises `p` from `x` in place with this thread's cached [`NewtonSolver`].
+/// A nested call on the same thread (a problem that itself minimises) gets a fresh solver.
 pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Report {
-    SOLVER.with(|s| s.borrow_mut().minimize(p, x, settings))
+    SOLVER.with(|s| match s.try_borrow_mut() {
+        Ok(mut solver) => solver.minimize(p, x, settings),
+        Err(_) => NewtonSolver::default().minimize(p, x, settings),
+    })
 }
 
 struct Outcome {
