@@ -701,3 +701,46 @@ fn reused_factorisation_as_preconditioner_reaches_the_minimum() {
     assert!(solver.stats.reused > 0, "{:?}", solver.stats);
     assert_eq!(r.factorizations + solver.stats.reused, r.iterations);
 }
+
+/// `x0^2 + x1^4 + x2^2 + (x0 - x2)^2` from `x1 = 0`: the Hessian has an exactly zero row and
+/// column, which the floor must absorb without NaN.
+struct ZeroColumn {
+    h: SymCsc,
+}
+
+impl Problem for ZeroColumn {
+    fn dim(&self) -> usize {
+        3
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        let mut g = [0.0; 3];
+        self.gradient(x, &mut g)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        let d = x[0] - x[2];
+        g[0] = 2.0 * x[0] + 2.0 * d;
+        g[1] = 4.0 * x[1].powi(3);
+        g[2] = 2.0 * x[2] - 2.0 * d;
+        x[0] * x[0] + x[1].powi(4) + x[2] * x[2] + d * d
+    }
+    fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
+        self.h = SymCsc {
+            n: 3,
+            col_ptr: vec![0, 1, 3, 6],
+            row_idx: vec![0, 0, 1, 0, 1, 2],
+            values: vec![4.0, 0.0, 12.0 * x[1] * x[1], -2.0, 0.0, 4.0],
+        };
+        Some(&self.h)
+    }
+}
+
+#[test]
+fn a_zero_pivot_is_floored() {
+    let mut p = ZeroColumn {
+        h: SymCsc::default(),
+    };
+    let mut x = vec![1.0, 0.0, -0.5];
+    let r = NewtonSolver::default().minimize(&mut p, &mut x, &tight());
+    assert!(r.converged, "{r:?}");
+    assert!(x.iter().all(|v| v.abs() < 1e-10), "{x:?}");
+}

@@ -1,18 +1,19 @@
 //! A sparse **modified** `LDL^T` / `LBL^T` factorisation for Newton steps on indefinite
 //! Hessians (MODEL.md leaves the minimiser open; issue 3 fixes the method).
 //!
-//! faer factorises `H = P^T L B L^T P` (AMD ordering, `Par::Seq` so the bits do not depend on
-//! the thread count). Then every pivot of `B` is replaced by `max(|d|, floor)`, giving the
+//! faer factorises `H = P^T L B L^T P` (fill-reducing `P` from our [`nested_dissection`] or
+//! faer's AMD, see [`Ordering`]; `Par::Seq` so the bits do not depend on the thread count). Then every pivot of `B` is replaced by `max(|d|, floor)`, giving the
 //! positive definite `M`; `M^{-1} g` is a descent direction that along negative curvature moves
 //! *away* from a saddle by as far as the Newton step of the mirrored quadratic would (issue 3:
 //! this escaped saddles where a Levenberg shift `H + lambda I` crawled). Two ways of getting `B`
 //! ([`PivotRule`]):
 //! - `BunchKaufman` (default): faer's supernodal `LBL^T` with Bunch-Kaufman pivoting inside each
 //!   supernode; 1x1 pivots flipped, 2x2 blocks replaced by `V max(|Lambda|, floor) V^T`.
-//!   Bounded growth of `L`, fewer Newton iterations on networks (measured, see the report).
+//!   Pivoting is only within supernodes, so growth of `L` is bounded there only; measured: half
+//!   the Newton iterations of `Flip` on triangular networks in 3D.
 //! - `Flip`: unpivoted `LDL^T` (what issue 3 did with CHOLMOD), pivots flipped afterwards;
 //!   pivots below the floor in magnitude, including exact zeros, are set to the floor inside the
-//!   factorisation by faer's dynamic regularisation (keeping their sign). About half the cost
+//!   factorisation by faer's dynamic regularisation (keeping their sign). About 25% cheaper
 //!   per factorisation, but small negative pivots let `L` grow and spoil the direction.
 //!
 //! The symbolic analysis (ordering, elimination tree, supernodes) depends only on the pattern,

@@ -88,6 +88,9 @@ pub struct NewtonStats {
     pub nnz_l: usize,
     /// Factorisations that found negative pivots.
     pub indefinite: usize,
+    /// Calls that switched from Bunch-Kaufman to the regularised unpivoted rule after a
+    /// breakdown (e.g. an exactly zero pivot).
+    pub fallbacks: usize,
     /// Newton systems solved by preconditioned CG with an old factorisation.
     pub reused: usize,
     /// Accepted extrapolated steps (`alpha > 1`).
@@ -202,7 +205,7 @@ impl NewtonSolver {
         observe: &mut dyn FnMut(&Iterate),
     ) -> (Outcome, f64) {
         let n = x.len();
-        let opt = self.options.clone();
+        let mut opt = self.options.clone();
         let mut out = Outcome {
             reason: StopReason::MaxIterations,
             iterations: 0,
@@ -322,7 +325,18 @@ impl NewtonSolver {
             };
             let slope = crate::numerics::sum(s.iter().zip(g.iter()).map(|(a, b)| a * b));
             if slope.is_nan() || slope >= 0.0 {
-                // M is positive definite, so only a breakdown of the arithmetic lands here.
+                // M is positive definite, so only a breakdown of the arithmetic lands here: a
+                // zero 1x1 pivot of Bunch-Kaufman (its column is divided by it), say. The
+                // unpivoted rule regularises such pivots, so retry this iteration with it.
+                self.pd_factor = false;
+                if reused {
+                    continue;
+                }
+                if opt.pivot_rule == PivotRule::BunchKaufman {
+                    opt.pivot_rule = PivotRule::Flip;
+                    self.stats.fallbacks += 1;
+                    continue;
+                }
                 out.reason = StopReason::LinearAlgebra;
                 break;
             }
