@@ -1,0 +1,746 @@
+//! The Newton solver (issue 3): known minima, monotone energy, honest failure reports, and the
+//! wrinkling of a small triangular network above its threshold.
+
+use proptest::prelude::*;
+use wrinkling::model::{Dims, Material, Model};
+use wrinkling::network::triangular;
+use wrinkling::solve::newton::{self, Iterate, NewtonSolver};
+use wrinkling::solve::{Problem, Settings, StopReason};
+use wrinkling::sparse::SymCsc;
+
+/// `E = x^T A x / 2 - b^T x` with a tridiagonal SPD `A` and `b = A x*`.
+struct Quadratic {
+    a: SymCsc,
+    b: Vec<f64>,
+}
+
+impl Quadratic {
+    fn new(xstar: &[f64]) -> Self {
+        let n = xstar.len();
+        let (mut col_ptr, mut row_idx, mut values) = (vec![0], vec![], vec![]);
+        for c in 0..n {
+            if c > 0 {
+                row_idx.push(c - 1);
+                values.push(-1.0);
+            }
+            row_idx.push(c);
+            values.push(2.5 + c as f64);
+            col_ptr.push(row_idx.len());
+        }
+        let a = SymCsc {
+            n,
+            col_ptr,
+            row_idx,
+            values,
+        };
+        let mut b = vec![0.0; n];
+        a.mul_vec(xstar, &mut b);
+        Quadratic { a, b }
+    }
+}
+
+impl Problem for Quadratic {
+    fn dim(&self) -> usize {
+        self.b.len()
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        let mut g = vec![0.0; x.len()];
+        self.gradient(x, &mut g)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        self.a.mul_vec(x, g);
+        let mut e = 0.0;
+        for i in 0..x.len() {
+            e += 0.5 * x[i] * g[i] - self.b[i] * x[i];
+            g[i] -= self.b[i];
+        }
+        e
+    }
+    fn hessian(&mut self, _x: &[f64]) -> Option<&SymCsc> {
+        Some(&self.a)
+    }
+}
+
+/// Rosenbrock `(1 - x)^2 + 100 (y - x^2)^2`, minimum 0 at `(1, 1)`; indefinite away from the
+/// valley.
+#[derive(Default)]
+struct Rosenbrock {
+    h: SymCsc,
+}
+
+impl Problem for Rosenbrock {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        let r = x[1] - x[0] * x[0];
+        g[0] = -2.0 * (1.0 - x[0]) - 400.0 * x[0] * r;
+        g[1] = 200.0 * r;
+        self.energy(x)
+    }
+    fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
+        self.h = SymCsc {
+            n: 2,
+            col_ptr: vec![0, 1, 3],
+            row_idx: vec![0, 0, 1],
+            values: vec![
+                2.0 - 400.0 * (x[1] - 3.0 * x[0] * x[0]),
+                -400.0 * x[0],
+                200.0,
+            ],
+        };
+        Some(&self.h)
+    }
+}
+
+/// Coupled double wells `sum (x_i^2 - 1)^2 + c sum (x_{i+1} - x_i)^2`: the origin is a
+/// maximum, so Newton must follow negative curvature to get anywhere.
+struct DoubleWells {
+    c: f64,
+    h: SymCsc,
+}
+
+impl DoubleWells {
+    fn new(n: usize, c: f64) -> Self {
+        let (mut col_ptr, mut row_idx) = (vec![0], vec![]);
+        for j in 0..n {
+            if j > 0 {
+                row_idx.push(j - 1);
+            }
+            row_idx.push(j);
+            col_ptr.push(row_idx.len());
+        }
+        let nnz = row_idx.len();
+        DoubleWells {
+            c,
+            h: SymCsc {
+                n,
+                col_ptr,
+                row_idx,
+                values: vec![0.0; nnz],
+            },
+        }
+    }
+}
+
+impl Problem for DoubleWells {
+    fn dim(&self) -> usize {
+        self.h.n
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        let mut g = vec![0.0; x.len()];
+        self.gradient(x, &mut g)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        let n = x.len();
+        let mut e = 0.0;
+        for i in 0..n {
+            let w = x[i] * x[i] - 1.0;
+            e += w * w;
+            g[i] = 4.0 * x[i] * w;
+        }
+        for i in 0..n - 1 {
+            let d = x[i + 1] - x[i];
+            e += self.c * d * d;
+            g[i] -= 2.0 * self.c * d;
+            g[i + 1] += 2.0 * self.c * d;
+        }
+        e
+    }
+    fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
+        let n = x.len();
+        let mut k = 0;
+        for j in 0..n {
+            if j > 0 {
+                self.h.values[k] = -2.0 * self.c;
+                k += 1;
+            }
+            let links = if j == 0 || j == n - 1 { 1.0 } else { 2.0 };
+            self.h.values[k] = 12.0 * x[j] * x[j] - 4.0 + 2.0 * self.c * links;
+            k += 1;
+        }
+        Some(&self.h)
+    }
+}
+
+/// A problem without a Hessian.
+struct NoHessian;
+
+impl Problem for NoHessian {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        x[0] * x[0]
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        g[0] = 2.0 * x[0];
+        x[0] * x[0]
+    }
+}
+
+/// Accepted energies never increase, beyond the round-off the solver documents for its final
+/// iterations (`16 eps |E|`, where energy differences are not resolvable).
+fn monotone(seen: &[Iterate]) -> bool {
+    seen.windows(2)
+        .all(|w| w[1].energy <= w[0].energy + 16.0 * f64::EPSILON * w[0].energy.abs())
+}
+
+fn tight() -> Settings {
+    Settings {
+        ftol: 1e-10,
+        ..Settings::default()
+    }
+}
+
+/// Runs a fresh solver and returns the report and the accepted energies.
+fn run_observed(
+    p: &mut dyn Problem,
+    x: &mut [f64],
+    settings: &Settings,
+) -> (wrinkling::solve::Report, Vec<Iterate>) {
+    let mut seen = Vec::new();
+    let mut solver = NewtonSolver::default();
+    let r = solver.minimize_observed(p, x, settings, &mut |it| seen.push(*it));
+    (r, seen)
+}
+
+#[test]
+fn quadratic_is_solved_in_one_step() {
+    let xstar = [1.0, -2.0, 0.5, 3.0, -0.25, 7.0];
+    let mut p = Quadratic::new(&xstar);
+    let mut x = vec![0.0; xstar.len()];
+    let r = newton::minimize(&mut p, &mut x, &tight());
+    assert!(r.converged, "{r:?}");
+    assert_eq!(r.solver, "newton");
+    assert_eq!(r.iterations, 1, "{r:?}");
+    assert_eq!(r.factorizations, 1);
+    assert_eq!(r.hessian_evaluations, 1);
+    for (a, b) in x.iter().zip(&xstar) {
+        assert!((a - b).abs() < 1e-12, "{x:?}");
+    }
+    assert!(r.max_force <= r.effective_tol);
+}
+
+#[test]
+fn rosenbrock_reaches_its_minimum() {
+    let mut p = Rosenbrock::default();
+    let mut x = vec![-1.2, 1.0];
+    let (r, seen) = run_observed(&mut p, &mut x, &tight());
+    assert!(r.converged, "{r:?}");
+    assert!(
+        (x[0] - 1.0).abs() < 1e-8 && (x[1] - 1.0).abs() < 1e-8,
+        "{x:?}"
+    );
+    assert!(r.energy < 1e-16);
+    assert!(monotone(&seen));
+    assert_eq!(seen.len(), r.iterations + 1);
+}
+
+#[test]
+fn negative_curvature_is_followed_out_of_a_maximum() {
+    let n = 8;
+    let mut p = DoubleWells::new(n, 0.1);
+    // Near the origin, a maximum: every pivot is negative at the start.
+    let mut x: Vec<f64> = (0..n).map(|i| 1e-3 * (1.0 + i as f64)).collect();
+    let (r, seen) = run_observed(&mut p, &mut x, &tight());
+    assert!(r.converged, "{r:?}");
+    assert!(seen[1].negative_pivots > 0, "{:?}", seen[1]);
+    // The minimum with all wells on the side of the start: x_i = 1 exactly (no coupling
+    // strain).
+    for xi in &x {
+        assert!((xi - 1.0).abs() < 1e-8, "{x:?}");
+    }
+    assert!(monotone(&seen));
+}
+
+#[test]
+fn impossible_budgets_are_reported() {
+    let mut p = Rosenbrock::default();
+    let mut x = vec![-1.2, 1.0];
+    let r = newton::minimize(
+        &mut p,
+        &mut x,
+        &Settings {
+            max_iter: 2,
+            ..tight()
+        },
+    );
+    assert!(!r.converged);
+    assert_eq!(r.stop_reason, StopReason::MaxIterations);
+    assert_eq!(r.iterations, 2);
+    assert!(r.max_force > r.effective_tol);
+
+    let mut x = vec![-1.2, 1.0];
+    let r = newton::minimize(
+        &mut p,
+        &mut x,
+        &Settings {
+            max_seconds: 0.0,
+            ..tight()
+        },
+    );
+    assert!(!r.converged);
+    assert_eq!(r.stop_reason, StopReason::TimeLimit);
+    assert_eq!(x, vec![-1.2, 1.0]);
+}
+
+#[test]
+fn missing_hessian_is_an_error_report() {
+    let mut x = vec![1.0];
+    let r = newton::minimize(&mut NoHessian, &mut x, &tight());
+    assert!(!r.converged);
+    assert_eq!(r.stop_reason, StopReason::LinearAlgebra);
+    assert_eq!(r.energy, 1.0);
+    assert_eq!(r.max_force, 2.0);
+    assert_eq!(x, vec![1.0]);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// From any start the accepted energies never increase and the minimum is reached.
+    #[test]
+    fn energy_never_increases(x0 in -2.0f64..2.0, y0 in -1.0f64..3.0, seed in 0u64..1000) {
+        let mut p = Rosenbrock::default();
+        let mut x = vec![x0, y0];
+        let (r, seen) = run_observed(&mut p, &mut x, &tight());
+        prop_assert!(r.converged, "{:?}", r);
+        prop_assert!(monotone(&seen));
+
+        let n = 6;
+        let mut p = DoubleWells::new(n, 0.3);
+        let mut x: Vec<f64> = (0..n)
+            .map(|i| (((seed + 7 * i as u64) % 13) as f64 / 6.0 - 1.0) * 1.5)
+            .collect();
+        let (r, seen) = run_observed(&mut p, &mut x, &tight());
+        prop_assert!(r.converged, "{:?}", r);
+        prop_assert!(monotone(&seen));
+    }
+}
+
+/// Relaxes the triangular `eta' = 12` network at `gamma = 0.05`, `l_b = 0.003`: planar from
+/// the affine state, spatial from a `1e-3` sine in `z`.
+fn triangular_states() -> (f64, f64, f64, usize) {
+    let net = triangular::generate(12, 1.5, 1.5).unwrap();
+    let settings = Settings {
+        ftol: 1e-9,
+        ..Settings::default()
+    };
+    let mut planar = Model::new(&net, Material::from_lb(0.003), Dims::Planar);
+    planar.gamma = 0.05;
+    let mut xp = vec![0.0; planar.dim()];
+    let rp = newton::minimize(&mut planar, &mut xp, &settings);
+    assert!(rp.converged, "planar: {rp:?}");
+
+    let mut model = Model::new(&net, Material::from_lb(0.003), Dims::Spatial);
+    model.gamma = 0.05;
+    let mut x = vec![0.0; model.dim()];
+    let (lx, ly) = (net.lx, net.ly);
+    let pi = std::f64::consts::PI;
+    for f in 0..model.free_nodes() {
+        let [px, py] = net.nodes[model.node_of(f)].pos;
+        x[3 * f + 2] = 1e-3 * (pi * py / ly).sin() * (2.0 * pi * (px - py) / lx).sin();
+    }
+    let mut solver = NewtonSolver::default();
+    let r = solver.minimize(&mut model, &mut x, &settings);
+    assert!(r.converged, "spatial: {r:?}");
+    let zmax = model.z(&x).iter().fold(0.0f64, |m, z| m.max(z.abs()));
+    (rp.energy, r.energy, zmax, r.iterations)
+}
+
+#[test]
+fn triangular_network_wrinkles_above_threshold() {
+    let (e_planar, e_wrinkled, zmax, iterations) = triangular_states();
+    println!(
+        "E_planar {e_planar:.12e} E_wrinkled {e_wrinkled:.12e} max|z| {zmax:.4e}, {iterations} it"
+    );
+    assert!(
+        e_wrinkled < e_planar,
+        "wrinkled {e_wrinkled} vs planar {e_planar}"
+    );
+    assert!(zmax > 10.0 * 1e-3, "max |z| = {zmax}");
+}
+
+#[test]
+fn results_do_not_depend_on_the_cache() {
+    // Fresh solver vs the thread's cached one used twice: same bits.
+    let run = |cached: bool| {
+        let mut p = DoubleWells::new(10, 0.2);
+        let mut x: Vec<f64> = (0..10).map(|i| 0.05 * (i as f64 - 4.5)).collect();
+        let r = if cached {
+            newton::minimize(&mut p, &mut x, &tight())
+        } else {
+            NewtonSolver::default().minimize(&mut p, &mut x, &tight())
+        };
+        (r.energy.to_bits(), r.iterations, x)
+    };
+    let a = run(false);
+    let b = run(true);
+    let c = run(true);
+    assert_eq!(a, b);
+    assert_eq!(b, c);
+}
+
+#[test]
+fn symbolic_analysis_is_reused_across_calls() {
+    let mut solver = NewtonSolver::default();
+    let mut p = DoubleWells::new(12, 0.2);
+    for k in 0..3 {
+        let mut x: Vec<f64> = (0..12).map(|i| 0.1 * (i as f64 - 5.0 + k as f64)).collect();
+        let r = solver.minimize(&mut p, &mut x, &tight());
+        assert!(r.converged, "{r:?}");
+    }
+    assert_eq!(solver.stats.analyses, 1);
+    assert!(solver.stats.factorizations >= 3);
+}
+
+/// Measurements for the report (not a check): `cargo test --release --test newton --
+/// --ignored --nocapture`.
+#[test]
+#[ignore]
+fn measure_triangular() {
+    use wrinkling::solve::newton::NewtonOptions;
+    let extrap: usize = std::env::var("NEWTON_EXTRAP")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
+    let etas: Vec<u32> = std::env::var("NEWTON_ETAS")
+        .ok()
+        .map(|s| s.split(',').map(|t| t.parse().unwrap()).collect())
+        .unwrap_or(vec![30]);
+    for eta in etas {
+        let net = triangular::generate(eta, 1.5, 1.5).unwrap();
+        let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
+        model.gamma = 0.05;
+        let mut x = vec![0.0; model.dim()];
+        for f in 0..model.free_nodes() {
+            // Fixed pseudo-random z in [-1e-3, 1e-3].
+            let h = (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
+            x[3 * f + 2] = 1e-3 * (2.0 * (h as f64 / (1u64 << 53) as f64) - 1.0);
+        }
+        let mut solver = NewtonSolver::new(NewtonOptions {
+            max_extrapolations: extrap,
+            reuse_iterations: std::env::var("NEWTON_REUSE")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(NewtonOptions::default().reuse_iterations),
+            ordering: if std::env::var("NEWTON_ORDER").is_ok_and(|r| r == "amd") {
+                wrinkling::solve::ldlt::Ordering::Amd
+            } else {
+                wrinkling::solve::ldlt::Ordering::NestedDissection
+            },
+            rel_pivot_floor: std::env::var("NEWTON_FLOOR")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(NewtonOptions::default().rel_pivot_floor),
+            pivot_rule: if std::env::var("NEWTON_RULE").is_ok_and(|r| r == "flip") {
+                wrinkling::solve::ldlt::PivotRule::Flip
+            } else {
+                wrinkling::solve::ldlt::PivotRule::BunchKaufman
+            },
+            ..NewtonOptions::default()
+        });
+        let mut last = 0usize;
+        let r = solver.minimize_observed(
+            &mut model,
+            &mut x,
+            &Settings {
+                ftol: 1e-10,
+                ..Settings::default()
+            },
+            &mut |it| {
+                if std::env::var("NEWTON_TRACE").is_ok() {
+                    eprintln!(
+                        "  it {:4} E {:.12e} fmax {:.3e} alpha {} neg {}",
+                        it.iteration, it.energy, it.max_force, it.alpha, it.negative_pivots
+                    );
+                }
+                last = it.iteration;
+            },
+        );
+        let s = &solver.stats;
+        let zmax = model.z(&x).iter().fold(0.0f64, |m, z| m.max(z.abs()));
+        let e_affine = {
+            let mut planar = Model::new(&net, Material::from_lb(2.5e-3), Dims::Planar);
+            planar.gamma = 0.05;
+            let xp = vec![0.0; planar.dim()];
+            planar.energy(&xp)
+        };
+        println!(
+            "eta'={eta} dof={} nnzH={} nnzL={} supernodal={} | {} {} it={} evals={} fact={} \
+             indefinite={} reused={} extrapolated={} | E={:.12e} E/E_affine={:.6} fmax={:.2e} floor={:.2e} \
+             zmax={:.4} | total {:.3}s, analysis {:.3}s, factor {:.3}s ({:.1} ms each), \
+             solve {:.3}s, hessian {:.3}s",
+            model.dim(),
+            model.hessian(&x).values.len(),
+            solver.nnz_l(),
+            r.factorizations > 0,
+            r.stop_reason.name(),
+            r.converged,
+            r.iterations,
+            r.evaluations,
+            r.factorizations,
+            s.indefinite,
+            s.reused,
+            s.extrapolated,
+            r.energy,
+            r.energy / e_affine,
+            r.max_force,
+            r.gradient_floor,
+            zmax,
+            r.seconds,
+            s.analysis_seconds,
+            s.factor_seconds,
+            1e3 * s.factor_seconds / s.factorizations.max(1) as f64,
+            s.solve_seconds,
+            s.hessian_seconds,
+        );
+        assert_eq!(last, r.iterations);
+        if std::env::var("NEWTON_INCREMENT").is_ok() {
+            // A quasi-static increment from the converged state, with the same solver.
+            let before = solver.stats.clone();
+            model.gamma += 0.005;
+            let r2 = solver.minimize(
+                &mut model,
+                &mut x,
+                &Settings {
+                    ftol: 1e-10,
+                    ..Settings::default()
+                },
+            );
+            let s = &solver.stats;
+            println!(
+                "  increment to gamma={:.3}: {} it={} fact={} reused={} E={:.12e} fmax={:.2e} \
+                 total {:.3}s, factor {:.3}s, solve {:.3}s",
+                model.gamma,
+                r2.stop_reason.name(),
+                r2.iterations,
+                r2.factorizations,
+                s.reused - before.reused,
+                r2.energy,
+                r2.max_force,
+                r2.seconds,
+                s.factor_seconds - before.factor_seconds,
+                s.solve_seconds - before.solve_seconds,
+            );
+        }
+    }
+}
+
+/// Newton's convergence rests on the model's Hessian: `H v` against central differences of the
+/// gradient on a buckled 3D state.
+#[test]
+fn model_hessian_matches_gradient_differences() {
+    let net = triangular::generate(6, 1.5, 1.5).unwrap();
+    let mut model = Model::new(&net, Material::from_lb(0.003), Dims::Spatial);
+    model.gamma = 0.05;
+    let n = model.dim();
+    let wobble = |k: usize, a: f64| a * ((k as f64 * 0.7311).sin() + 0.3 * (k as f64 * 2.1).cos());
+    let x: Vec<f64> = (0..n).map(|k| wobble(k, 0.01)).collect();
+    let v: Vec<f64> = (0..n).map(|k| wobble(k + 17, 1.0)).collect();
+    let mut hv = vec![0.0; n];
+    model.hessian(&x).mul_vec(&v, &mut hv);
+    let h = 1e-6;
+    let (mut gp, mut gm) = (vec![0.0; n], vec![0.0; n]);
+    let xp: Vec<f64> = x.iter().zip(&v).map(|(a, b)| a + h * b).collect();
+    let xm: Vec<f64> = x.iter().zip(&v).map(|(a, b)| a - h * b).collect();
+    model.gradient(&xp, &mut gp);
+    model.gradient(&xm, &mut gm);
+    let scale = hv.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    let err = (0..n)
+        .map(|k| ((gp[k] - gm[k]) / (2.0 * h) - hv[k]).abs())
+        .fold(0.0f64, f64::max);
+    assert!(err <= 1e-6 * scale, "max error {err} vs scale {scale}");
+}
+
+/// The modified factorisation on matrices whose `|H|` is known by hand.
+#[test]
+fn modified_factorisations_flip_negative_curvature() {
+    use wrinkling::solve::ldlt::{ModifiedLdlt, PivotRule};
+    let solve = |h: &SymCsc, rule: PivotRule, b: &[f64]| {
+        let mut f = ModifiedLdlt::analyse(h, rule).unwrap();
+        let inertia = f.factorize(h).unwrap();
+        let mut x = b.to_vec();
+        f.solve_in_place(&mut x);
+        (x, inertia)
+    };
+    // Diagonal: M = |H| for both rules.
+    let diag = SymCsc {
+        n: 3,
+        col_ptr: vec![0, 1, 2, 3],
+        row_idx: vec![0, 1, 2],
+        values: vec![2.0, -4.0, 0.5],
+    };
+    for rule in [PivotRule::Flip, PivotRule::BunchKaufman] {
+        let (x, inertia) = solve(&diag, rule, &[2.0, 2.0, 2.0]);
+        assert_eq!(inertia.negative, 1);
+        for (a, b) in x.iter().zip([1.0, 0.5, 4.0]) {
+            assert!((a - b).abs() < 1e-14, "{rule:?}: {x:?}");
+        }
+    }
+    // [[1, 2], [2, 1]]: eigenvalues 3 and -1, |H| = [[2, 1], [1, 2]] (Bunch-Kaufman takes the
+    // 2x2 pivot); the unpivoted LDL^T has d = (1, -3), L = [[1, 0], [2, 1]], so
+    // M = L diag(1, 3) L^T = [[1, 2], [2, 7]].
+    let pair = SymCsc {
+        n: 2,
+        col_ptr: vec![0, 1, 3],
+        row_idx: vec![0, 0, 1],
+        values: vec![1.0, 2.0, 1.0],
+    };
+    let check = |rule: PivotRule, m: [[f64; 2]; 2]| {
+        let b = [1.0, -0.5];
+        let (x, inertia) = solve(&pair, rule, &b);
+        assert_eq!(inertia.negative, 1, "{rule:?}");
+        for r in 0..2 {
+            let mx = m[r][0] * x[0] + m[r][1] * x[1];
+            assert!(
+                (mx - b[r]).abs() < 1e-14,
+                "{rule:?}: M x = {mx} vs {}",
+                b[r]
+            );
+        }
+    };
+    check(PivotRule::BunchKaufman, [[2.0, 1.0], [1.0, 2.0]]);
+    check(PivotRule::Flip, [[1.0, 2.0], [2.0, 7.0]]);
+}
+
+/// The nested-dissection ordering is a permutation that keeps node blocks together and fills
+/// less than AMD on a network sheet (measured 1.09e6 vs 1.65e6 entries of L at eta' = 20).
+#[test]
+fn nested_dissection_orders_nodes_with_less_fill() {
+    use wrinkling::solve::ldlt::{nested_dissection, ModifiedLdlt, Ordering, PivotRule};
+    let net = triangular::generate(20, 1.5, 1.5).unwrap();
+    let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
+    let x = vec![0.0; model.dim()];
+    let h = model.hessian(&x).clone();
+    let perm = nested_dissection(&h);
+    let mut seen = vec![false; h.n];
+    for (k, &p) in perm.iter().enumerate() {
+        assert!(!seen[p]);
+        seen[p] = true;
+        assert_eq!(p % 3, k % 3, "node blocks stay together");
+    }
+    assert!(seen.iter().all(|&s| s));
+    let nd = ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, Ordering::NestedDissection)
+        .unwrap();
+    let amd = ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, Ordering::Amd).unwrap();
+    assert!(
+        nd.nnz_l() < amd.nnz_l(),
+        "{} vs {}",
+        nd.nnz_l(),
+        amd.nnz_l()
+    );
+}
+
+/// Fill and factorisation time against size (report, not a check).
+#[test]
+#[ignore]
+fn measure_factorisation_scaling() {
+    use std::time::Instant;
+    use wrinkling::solve::ldlt::{ModifiedLdlt, Ordering, PivotRule};
+    let etas: Vec<u32> = std::env::var("NEWTON_ETAS")
+        .ok()
+        .map(|s| s.split(',').map(|t| t.parse().unwrap()).collect())
+        .unwrap_or(vec![12, 20, 30, 40]);
+    for dims in [Dims::Planar, Dims::Spatial] {
+        for &eta in &etas {
+            let net = triangular::generate(eta, 1.5, 1.5).unwrap();
+            let mut model = Model::new(&net, Material::from_lb(2.5e-3), dims);
+            model.gamma = 0.05;
+            let x = vec![0.0; model.dim()];
+            let h = model.hessian(&x).clone();
+            for ordering in [Ordering::NestedDissection, Ordering::Amd] {
+                for rule in [PivotRule::BunchKaufman, PivotRule::Flip] {
+                    let t = Instant::now();
+                    let mut f = ModifiedLdlt::analyse_with(&h, rule, ordering).unwrap();
+                    let ta = t.elapsed().as_secs_f64();
+                    let t = Instant::now();
+                    let reps = 3;
+                    for _ in 0..reps {
+                        f.factorize(&h).unwrap();
+                    }
+                    let tf = t.elapsed().as_secs_f64() / reps as f64;
+                    println!(
+                        "{dims:?} eta'={eta} dof={} nnzH={} {ordering:?} {rule:?}: nnzL={} \
+                         analysis {:.1} ms, factorisation {:.1} ms",
+                        h.n,
+                        h.values.len(),
+                        f.nnz_l(),
+                        1e3 * ta,
+                        1e3 * tf
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Preconditioned CG with an old positive definite factorisation (off by default: measured no
+/// faster on networks) reaches the same minima with fewer factorisations.
+#[test]
+fn reused_factorisation_as_preconditioner_reaches_the_minimum() {
+    use wrinkling::solve::newton::NewtonOptions;
+    let mut solver = NewtonSolver::new(NewtonOptions {
+        reuse_iterations: 10,
+        ..NewtonOptions::default()
+    });
+    let mut p = Rosenbrock::default();
+    let mut x = vec![-1.2, 1.0];
+    let mut seen = Vec::new();
+    let r = solver.minimize_observed(&mut p, &mut x, &tight(), &mut |it| seen.push(*it));
+    assert!(r.converged, "{r:?}");
+    assert!(
+        (x[0] - 1.0).abs() < 1e-8 && (x[1] - 1.0).abs() < 1e-8,
+        "{x:?}"
+    );
+    assert!(monotone(&seen));
+    assert!(solver.stats.reused > 0, "{:?}", solver.stats);
+    assert_eq!(r.factorizations + solver.stats.reused, r.iterations);
+}
+
+/// `x0^2 + x1^4 + x2^2 + (x0 - x2)^2` from `x1 = 0`: the Hessian has an exactly zero row and
+/// column, which the floor must absorb without NaN.
+struct ZeroColumn {
+    h: SymCsc,
+}
+
+impl Problem for ZeroColumn {
+    fn dim(&self) -> usize {
+        3
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        let mut g = [0.0; 3];
+        self.gradient(x, &mut g)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        let d = x[0] - x[2];
+        g[0] = 2.0 * x[0] + 2.0 * d;
+        g[1] = 4.0 * x[1].powi(3);
+        g[2] = 2.0 * x[2] - 2.0 * d;
+        x[0] * x[0] + x[1].powi(4) + x[2] * x[2] + d * d
+    }
+    fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
+        self.h = SymCsc {
+            n: 3,
+            col_ptr: vec![0, 1, 3, 6],
+            row_idx: vec![0, 0, 1, 0, 1, 2],
+            values: vec![4.0, 0.0, 12.0 * x[1] * x[1], -2.0, 0.0, 4.0],
+        };
+        Some(&self.h)
+    }
+}
+
+#[test]
+fn a_zero_pivot_is_floored() {
+    let mut p = ZeroColumn {
+        h: SymCsc::default(),
+    };
+    let mut x = vec![1.0, 0.0, -0.5];
+    let r = NewtonSolver::default().minimize(&mut p, &mut x, &tight());
+    assert!(r.converged, "{r:?}");
+    assert!(x.iter().all(|v| v.abs() < 1e-10), "{x:?}");
+}
