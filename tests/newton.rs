@@ -153,13 +153,13 @@ impl Problem for DoubleWells {
     fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
         let n = x.len();
         let mut k = 0;
-        for j in 0..n {
+        for (j, &xj) in x.iter().enumerate() {
             if j > 0 {
                 self.h.values[k] = -2.0 * self.c;
                 k += 1;
             }
             let links = if j == 0 || j == n - 1 { 1.0 } else { 2.0 };
-            self.h.values[k] = 12.0 * x[j] * x[j] - 4.0 + 2.0 * self.c * links;
+            self.h.values[k] = 12.0 * xj * xj - 4.0 + 2.0 * self.c * links;
             k += 1;
         }
         Some(&self.h)

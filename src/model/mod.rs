@@ -111,6 +111,10 @@ pub struct Model {
     bends: Vec<BendTerm>,
     hess: HessianPattern,
     scratch: Scratch,
+    /// Per free node: the shortest bond length at it, and the size of its reference
+    /// coordinates (the scales at which positions are rounded, see [`Model::rounding_scale`]).
+    bond_scale: Vec<f64>,
+    coord_scale: Vec<f64>,
 }
 
 const CHUNK: usize = 2048;
@@ -144,6 +148,16 @@ impl Model {
             })
             .collect();
         let hess = HessianPattern::new(nodes.len(), dims.per_node(), &bonds, &bends);
+        let mut bond_scale = vec![f64::INFINITY; nodes.len()];
+        for b in &bonds {
+            for f in [b.i, b.j].into_iter().flatten() {
+                bond_scale[f as usize] = bond_scale[f as usize].min(b.l0);
+            }
+        }
+        let coord_scale = nodes
+            .iter()
+            .map(|&k| net.nodes[k].pos[0].abs().max(net.nodes[k].pos[1].abs()))
+            .collect();
         Model {
             dims,
             material,
@@ -155,6 +169,8 @@ impl Model {
             bends,
             hess,
             scratch: Scratch::default(),
+            bond_scale,
+            coord_scale,
         }
     }
 
@@ -175,6 +191,19 @@ impl Model {
     /// Free-node index of network node `k`, if it is free.
     pub fn free_index(&self, k: usize) -> Option<usize> {
         self.free[k].map(|f| f as usize)
+    }
+
+    /// The scale at which the bond vectors at degree of freedom `i` are rounded: here (bond
+    /// vectors from exact reference vectors plus displacement differences) the shortest bond at
+    /// the node; with `absolute` positions, the size of the node's coordinates instead. A
+    /// perturbation of `epsilon` times this scale is what rounding does to the state.
+    pub fn rounding_scale(&self, i: usize, absolute: bool) -> f64 {
+        let f = i / self.dims.per_node();
+        if absolute {
+            self.coord_scale[f].max(self.bond_scale[f])
+        } else {
+            self.bond_scale[f]
+        }
     }
 
     pub fn cell_width(&self) -> f64 {

@@ -1,6 +1,7 @@
 //! One relaxation: a [`Model`] at fixed strain as a [`Problem`] for the minimisers.
 
 use crate::model::Model;
+use crate::solve::problem::next_float;
 use crate::solve::Problem;
 use crate::sparse::SymCsc;
 
@@ -17,6 +18,26 @@ impl Problem for Model {
     fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
         Some(Model::hessian(self, x))
     }
+    fn gradient_floor(&mut self, x: &[f64]) -> f64 {
+        gradient_floor(self, x, false)
+    }
+}
+
+/// The round-off floor of the gradient: its spread when every coordinate moves by one rounding
+/// error of the bond vectors it enters (`epsilon` times [`Model::rounding_scale`], at least one
+/// ulp). With `absolute`, the floor that absolute coordinates would have instead.
+pub fn gradient_floor(model: &mut Model, x: &[f64], absolute: bool) -> f64 {
+    let scales: Vec<f64> = (0..x.len())
+        .map(|i| f64::EPSILON * model.rounding_scale(i, absolute))
+        .collect();
+    crate::solve::problem::spread_under(model, x, &|i, xi, up| {
+        let d = scales[i].max((next_float(xi, true) - xi).abs());
+        if up {
+            xi + d
+        } else {
+            xi - d
+        }
+    })
 }
 
 use crate::error::Error;

@@ -29,6 +29,16 @@ pub trait Problem {
 /// The spread of the gradient under three 1-ulp perturbations of every component of `x`, with
 /// fixed pseudo-random signs (deterministic).
 pub fn ulp_spread<P: Problem + ?Sized>(p: &mut P, x: &[f64]) -> f64 {
+    spread_under(p, x, &|_, xi, up| next_float(xi, up))
+}
+
+/// The spread of the gradient under three perturbations `x_i -> perturb(i, x_i, up)` with fixed
+/// pseudo-random directions `up` (deterministic): the largest change of any gradient component.
+pub fn spread_under<P: Problem + ?Sized>(
+    p: &mut P,
+    x: &[f64],
+    perturb: &dyn Fn(usize, f64, bool) -> f64,
+) -> f64 {
     let n = x.len();
     let mut g0 = vec![0.0; n];
     let mut g1 = vec![0.0; n];
@@ -39,7 +49,7 @@ pub fn ulp_spread<P: Problem + ?Sized>(p: &mut P, x: &[f64]) -> f64 {
         for (i, (yi, &xi)) in y.iter_mut().zip(x).enumerate() {
             let h = (i as u64 ^ (round << 40)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
             let up = (h >> 63) == 1;
-            *yi = next_float(xi, up);
+            *yi = perturb(i, xi, up);
         }
         p.gradient(&y, &mut g1);
         for (a, b) in g0.iter().zip(&g1) {
