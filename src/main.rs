@@ -55,16 +55,16 @@ enum Command {
         kind: Kind,
         /// Density: random eta = L/l_c (> 6 to be rigid); triangular eta' = L_x/l_c, an
         /// integer >= 3.
-        #[arg(long, value_parser = positive)]
+        #[arg(long, value_parser = positive, allow_hyphen_values = true)]
         eta: f64,
         /// Seed of the random network (ignored by triangular networks).
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Cell width (periodic direction), in units of L.
-        #[arg(long, default_value_t = 1.5, value_parser = positive)]
+        #[arg(long, default_value_t = 1.5, value_parser = positive, allow_hyphen_values = true)]
         lx: f64,
         /// Cell height (clamped boundaries at y = 0 and y = L_y), in units of L.
-        #[arg(long, default_value_t = 1.5, value_parser = positive)]
+        #[arg(long, default_value_t = 1.5, value_parser = positive, allow_hyphen_values = true)]
         ly: f64,
         /// Output directory (created; existing files in it are replaced).
         #[arg(long)]
@@ -78,7 +78,7 @@ enum Command {
         #[arg(long)]
         network: PathBuf,
         /// Shear strain gamma.
-        #[arg(long, value_parser = finite)]
+        #[arg(long, value_parser = finite, allow_hyphen_values = true)]
         gamma: f64,
         #[arg(long, value_enum)]
         mode: Mode,
@@ -89,18 +89,18 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Bending length l_b = sqrt(kappa/mu), in units of L.
-        #[arg(long, value_parser = positive)]
+        #[arg(long, value_parser = positive, allow_hyphen_values = true)]
         lb: f64,
         /// cg | fire | lbfgs | newton | default (= newton).
         #[arg(long, default_value = "default", value_parser = solver)]
         solver: SolverKind,
         /// Converged when max force <= max(ftol, 10 x gradient round-off floor).
-        #[arg(long, default_value_t = 1e-8, value_parser = positive)]
+        #[arg(long, default_value_t = 1e-8, value_parser = positive, allow_hyphen_values = true)]
         ftol: f64,
         #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1..))]
         max_iter: u64,
         /// Wall-clock budget of the minimisation, in seconds.
-        #[arg(long, default_value_t = 600.0, value_parser = positive)]
+        #[arg(long, default_value_t = 600.0, value_parser = positive, allow_hyphen_values = true)]
         max_seconds: f64,
         #[arg(long)]
         out: PathBuf,
