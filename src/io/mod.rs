@@ -45,26 +45,8 @@ impl Geometry {
                 &format!("must have the model's {} degrees of freedom", model.dim()),
             ));
         }
-        let d = model.dims.per_node();
-        let w = |k: usize| -> [f64; 3] {
-            match model.free_index(k) {
-                None => [0.0; 3],
-                Some(f) => {
-                    let mut v = [0.0; 3];
-                    v[..d].copy_from_slice(&x[d * f..d * f + d]);
-                    v
-                }
-            }
-        };
-        let g = model.gamma;
-        let mut bond_vectors = Vec::with_capacity(net.bonds.len());
-        for (k, b) in net.bonds.iter().enumerate() {
-            let (wi, wj) = (w(b.i), w(b.j));
-            let v = [
-                b.b0[0] + g * b.b0[1] + (wj[0] - wi[0]),
-                b.b0[1] + (wj[1] - wi[1]),
-                wj[2] - wi[2],
-            ];
+        let bond_vectors = model.bond_vectors(x);
+        for (k, v) in bond_vectors.iter().enumerate() {
             if !v.iter().all(|c| c.is_finite()) {
                 return Err(Error::invalid("state", "non-finite", "must be finite"));
             }
@@ -76,7 +58,6 @@ impl Geometry {
                     net.lx
                 )));
             }
-            bond_vectors.push(v);
         }
         let positions = model.positions(net, x);
         if !positions.iter().flatten().all(|c| c.is_finite()) {

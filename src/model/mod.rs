@@ -383,6 +383,18 @@ impl Model {
             .collect()
     }
 
+    /// Deformed bond vectors `A(gamma) b0 + w_j - w_i` of every bond, in network bond order.
+    pub fn bond_vectors(&self, x: &[f64]) -> Vec<[f64; 3]> {
+        self.bonds
+            .iter()
+            .map(|b| {
+                let d = node_w(self.dims, x, b.j) - node_w(self.dims, x, b.i);
+                let (v, _) = kernels::deformed_bond(b.b0, b.l0, self.gamma, d);
+                [v[0], v[1], v[2]]
+            })
+            .collect()
+    }
+
     /// The `z` displacement of every free node (zero for planar models).
     pub fn z(&self, x: &[f64]) -> Vec<f64> {
         (0..self.nodes.len())
