@@ -4,6 +4,19 @@
 default:
     @just --list
 
+# Install what the pipeline uses beyond cargo (LAMMPS for the energy cross-check), build.
+setup:
+    command -v lmp >/dev/null || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends lammps)
+    cargo build --release --all-targets
+
+# The main job as far as it exists today: reference networks and relaxed states in out/.
+all: build
+    mkdir -p out
+    cargo run --release -- network --kind random --eta 47 --seed 1 --out out/random47
+    cargo run --release -- network --kind triangular --eta 30 --out out/triangular30
+    cargo run --release -- relax --network out/triangular30 --gamma 0.05 --mode planar --lb 2.5e-3 --out out/triangular30-planar
+    cargo run --release -- relax --network out/triangular30 --gamma 0.05 --mode wrinkled --perturb sine:1e-3 --lb 2.5e-3 --out out/triangular30-wrinkled
+
 # Build everything optimised.
 build:
     cargo build --release --all-targets
