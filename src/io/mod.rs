@@ -11,7 +11,9 @@
 //! bond vectors, from which periodic images are resolved.
 
 pub mod atomic;
+pub mod cache;
 pub mod lammps;
+pub mod parquet;
 pub mod vtk;
 
 pub use atomic::{write_atomic, write_json_atomic};
