@@ -105,7 +105,7 @@ fn key_is_pinned() {
     assert_eq!(key.hex(), PINNED_HEX);
 }
 
-const PINNED_HEX: &str = "TODO";
+const PINNED_HEX: &str = "9542b61372f9b3ece27ac1227e684cb3c974a24bcfebb2e96b3a375053b359b4";
 
 #[test]
 fn key_changes_with_every_parameter_and_not_with_field_order() {
