@@ -744,3 +744,154 @@ fn a_zero_pivot_is_floored() {
     assert!(r.converged, "{r:?}");
     assert!(x.iter().all(|v| v.abs() < 1e-10), "{x:?}");
 }
+
+/// Issue 3 problem (c): random `eta = 47` seed 1, planar, affine jump to `gamma = 0.05`,
+/// `l_b = 2.5e-3`. Knobs from the environment (`NEWTON_RULE=flip|bk`, `NEWTON_FLOOR`,
+/// `NEWTON_NEG`, `NEWTON_CHORD`) so variants can be compared side by side; prints one line.
+#[test]
+#[ignore]
+fn measure_random_affine() {
+    use wrinkling::solve::ldlt::PivotRule;
+    use wrinkling::solve::newton::NewtonOptions;
+    let env = |k: &str| std::env::var(k).ok();
+    let mut opt = NewtonOptions::default();
+    if let Some(r) = env("NEWTON_RULE") {
+        opt.pivot_rule = if r == "flip" {
+            PivotRule::Flip
+        } else {
+            PivotRule::BunchKaufman
+        };
+    }
+    if let Some(f) = env("NEWTON_FLOOR") {
+        opt.rel_pivot_floor = f.parse().unwrap();
+    }
+    if let Some(f) = env("NEWTON_NEG") {
+        opt.neg_pivot_floor = f.parse().unwrap();
+    }
+    if let Some(f) = env("NEWTON_CHORD") {
+        opt.chord_steps = f.parse().unwrap();
+    }
+    let dims = if env("NEWTON_3D").is_some() {
+        Dims::Spatial
+    } else {
+        Dims::Planar
+    };
+    let net = wrinkling::network::random::generate(47.0, 1.5, 1.5, 1).unwrap();
+    let mut model = Model::new(&net, Material::from_lb(2.5e-3), dims);
+    model.gamma = 0.05;
+    let mut x = vec![0.0; model.dim()];
+    let mut solver = NewtonSolver::new(opt.clone());
+    let settings = Settings {
+        ftol: 1e-9,
+        max_seconds: 120.0,
+        ..Settings::default()
+    };
+    let mut alphas = Vec::new();
+    let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| {
+        alphas.push((it.alpha, it.negative_pivots))
+    });
+    let short = alphas.iter().filter(|a| a.0 < 0.5).count();
+    let indef = alphas.iter().filter(|a| a.1 > 0).count();
+    println!(
+        "{opt:?}\n  -> {:?} iters {} evals {} facts {} E {:.10} fmax {:.2e} floor {:.2e} {:.2} s \
+         (factor {:.2} s, hessian {:.2} s, solve {:.2} s); alpha<0.5: {short}, indefinite: {indef}",
+        r.stop_reason,
+        r.iterations,
+        r.evaluations,
+        r.factorizations,
+        r.energy,
+        r.max_force,
+        r.gradient_floor,
+        r.seconds,
+        solver.stats.factor_seconds,
+        solver.stats.hessian_seconds,
+        solver.stats.solve_seconds,
+    );
+}
+
+/// Issue 3: which degree of freedom dominates the gradient floor of problem (c) at its minimum,
+/// and the bending angles at that node (a fold `theta -> pi` is a kink of `theta^2`).
+#[test]
+#[ignore]
+fn measure_floor_culprit() {
+    use wrinkling::protocol::relax::gradient_floor;
+    use wrinkling::solve::problem::next_float;
+    let net = wrinkling::network::random::generate(47.0, 1.5, 1.5, 1).unwrap();
+    let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Planar);
+    model.gamma = 0.05;
+    let mut x = vec![0.0; model.dim()];
+    let f_aff = [
+        gradient_floor(&mut model, &x, false),
+        gradient_floor(&mut model, &x, true),
+    ];
+    let settings = Settings {
+        ftol: 1e-9,
+        max_seconds: 300.0,
+        ..Settings::default()
+    };
+    let r = newton::minimize(&mut model, &mut x, &settings);
+    let f_min = [
+        gradient_floor(&mut model, &x, false),
+        gradient_floor(&mut model, &x, true),
+    ];
+    println!(
+        "(c) {:?} E {:.10} floor at affine start: displacements {:.2e}, absolute {:.2e}; at the \
+         minimum: {:.2e}, {:.2e}",
+        r.stop_reason, r.energy, f_aff[0], f_aff[1], f_min[0], f_min[1]
+    );
+    // Per-component spread, same perturbations as `gradient_floor(.., false)`.
+    let n = x.len();
+    let mut g0 = vec![0.0; n];
+    let mut g1 = vec![0.0; n];
+    model.gradient(&x, &mut g0);
+    let mut spread = vec![0.0f64; n];
+    for round in 0..3u64 {
+        let y: Vec<f64> = (0..n)
+            .map(|i| {
+                let h = (i as u64 ^ (round << 40)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                let d = (f64::EPSILON * model.rounding_scale(i, false))
+                    .max((next_float(x[i], true) - x[i]).abs());
+                if (h >> 63) == 1 {
+                    x[i] + d
+                } else {
+                    x[i] - d
+                }
+            })
+            .collect();
+        model.gradient(&y, &mut g1);
+        for i in 0..n {
+            spread[i] = spread[i].max((g0[i] - g1[i]).abs());
+        }
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| spread[b].total_cmp(&spread[a]));
+    let pos = model.positions(&net, &x);
+    for &i in order.iter().take(4) {
+        let node = model.node_of(i / 2);
+        print!("  dof {i} (node {node}) spread {:.2e}:", spread[i]);
+        for bend in &net.bends {
+            let (ba, bb) = (&net.bonds[bend.a], &net.bonds[bend.b]);
+            if ![ba.i, ba.j, bb.j].contains(&node) {
+                continue;
+            }
+            let v = |p: usize, q: usize| {
+                let mut d = [0.0; 3];
+                for c in 0..3 {
+                    d[c] = pos[q][c] - pos[p][c];
+                }
+                // Minimum image in x (periodic).
+                d[0] -= net.lx * (d[0] / net.lx).round();
+                d
+            };
+            let (u, w) = (v(ba.i, ba.j), v(bb.i, bb.j));
+            let dotp = u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
+            let cr = u[0] * w[1] - u[1] * w[0];
+            let theta = cr.abs().atan2(dotp);
+            print!(
+                " [theta {theta:.4} l0 {:.1e},{:.1e}]",
+                ba.l0, bb.l0
+            );
+        }
+        println!();
+    }
+}

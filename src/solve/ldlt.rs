@@ -88,6 +88,10 @@ pub struct ModifiedLdlt {
     mem: MemBuffer,
     /// Relative pivot floor: `floor = rel_floor * max |diag H|`.
     pub rel_floor: f64,
+    /// Floor of the magnitude of a negative pivot, relative like `rel_floor` (the larger of
+    /// the two applies): a nearly singular negative direction gets a step of at most
+    /// `|g| / (neg_rel_floor * max |diag H|)` instead of a huge one the line search must cut.
+    pub neg_rel_floor: f64,
     factored: bool,
 }
 
@@ -170,6 +174,7 @@ impl ModifiedLdlt {
             ordering,
             mem,
             rel_floor: 1e-12,
+            neg_rel_floor: 0.0,
             factored: false,
         })
     }
@@ -197,6 +202,11 @@ impl ModifiedLdlt {
     }
 
     /// Whether faer chose its supernodal variant for this pattern.
+    /// A numeric factorisation is stored (the last [`ModifiedLdlt::factorize`] succeeded).
+    pub fn is_factored(&self) -> bool {
+        self.factored
+    }
+
     pub fn is_supernodal(&self) -> bool {
         matches!(self.symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_))
     }
@@ -224,6 +234,10 @@ impl ModifiedLdlt {
             self.rel_floor * dmax
         } else {
             f64::MIN_POSITIVE
+        };
+        let neg_floor = floor.max(self.neg_rel_floor * dmax);
+        let modify = |d: f64, floor: f64, inertia: &mut Inertia| {
+            modify(d, if d < 0.0 { neg_floor } else { floor }, inertia)
         };
         let a = SparseColMatRef::new(symbolic_ref(h), &h.values);
         let mut inertia = Inertia {

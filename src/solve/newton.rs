@@ -57,6 +57,13 @@ pub struct NewtonOptions {
     /// Preconditioned CG iterations allowed with the last positive definite factorisation
     /// before refactorising (0: always refactorise).
     pub reuse_iterations: usize,
+    /// Floor of negative pivot magnitudes relative to `max |diag H|` (0: only
+    /// `rel_pivot_floor`), see [`ModifiedLdlt::neg_rel_floor`].
+    pub neg_pivot_floor: f64,
+    /// Chord steps: after each factorisation, up to this many further steps
+    /// `s = -M^{-1} g(x_new)` with the same factor (a solve instead of a factorisation);
+    /// a chord step whose line search fails is dropped and the Hessian refactorised.
+    pub chord_steps: usize,
 }
 
 impl Default for NewtonOptions {
@@ -70,6 +77,8 @@ impl Default for NewtonOptions {
             pivot_rule: PivotRule::default(),
             ordering: Ordering::default(),
             reuse_iterations: 0,
+            neg_pivot_floor: 0.0,
+            chord_steps: 0,
         }
     }
 }
@@ -93,6 +102,8 @@ pub struct NewtonStats {
     pub fallbacks: usize,
     /// Newton systems solved by preconditioned CG with an old factorisation.
     pub reused: usize,
+    /// Accepted chord steps (old factorisation, new gradient).
+    pub chords: usize,
     /// Accepted extrapolated steps (`alpha > 1`).
     pub extrapolated: usize,
     /// Inertia of the last factorisation.
@@ -228,6 +239,7 @@ impl NewtonSolver {
         let mut best = (e, fmax);
         let mut pcg_work = PcgWork::default();
         let mut stalled = 0usize;
+        let mut chords_left = 0usize;
         loop {
             if !e.is_finite() || !fmax.is_finite() {
                 out.reason = StopReason::NonFinite;
@@ -244,6 +256,42 @@ impl NewtonSolver {
             if start.elapsed().as_secs_f64() >= settings.max_seconds {
                 out.reason = StopReason::TimeLimit;
                 break;
+            }
+            if chords_left > 0 && self.ldlt.as_ref().is_some_and(|l| l.is_factored()) {
+                chords_left -= 1;
+                let ldlt = self.ldlt.as_mut().expect("checked");
+                for (si, gi) in s.iter_mut().zip(g.iter()) {
+                    *si = -gi;
+                }
+                let t = Instant::now();
+                ldlt.solve_in_place(&mut s);
+                self.stats.solve_seconds += t.elapsed().as_secs_f64();
+                let slope = crate::numerics::sum(s.iter().zip(g.iter()).map(|(a, b)| a * b));
+                if slope.is_finite() && slope < 0.0 {
+                    let ls = line_search(p, x, &s, e, fmax, slope, &opt, &mut xt, &mut gt);
+                    out.evaluations += ls.1;
+                    if let Some((alpha, et)) = ls.0 {
+                        self.stats.chords += 1;
+                        x.copy_from_slice(&xt);
+                        g.copy_from_slice(&gt);
+                        out.iterations += 1;
+                        e = et;
+                        fmax = max_abs(g);
+                        observe(&Iterate {
+                            iteration: out.iterations,
+                            energy: e,
+                            max_force: fmax,
+                            alpha,
+                            negative_pivots: 0,
+                        });
+                        if e < best.0 || fmax < best.1 {
+                            best = (best.0.min(e), best.1.min(fmax));
+                            stalled = 0;
+                        }
+                        continue;
+                    }
+                }
+                chords_left = 0;
             }
             // Newton direction from the modified factorisation.
             let t0 = Instant::now();
@@ -276,6 +324,7 @@ impl NewtonSolver {
             }
             let ldlt = self.ldlt.as_mut().expect("analysed above");
             ldlt.rel_floor = opt.rel_pivot_floor;
+            ldlt.neg_rel_floor = opt.neg_pivot_floor;
             // Inexact Newton with the last positive definite factorisation as preconditioner.
             let t2 = Instant::now();
             let mut reused = false;
@@ -340,39 +389,14 @@ impl NewtonSolver {
                 out.reason = StopReason::LinearAlgebra;
                 break;
             }
-            // Energy changes below this cannot be resolved.
-            let resolution = 16.0 * f64::EPSILON * e.abs().max(f64::MIN_POSITIVE);
-            let noisy = -0.5 * slope <= resolution;
-
-            // Backtracking from the full step.
-            let mut alpha = 1.0;
-            let mut accepted: Option<f64> = None;
-            for _ in 0..=opt.max_backtracks {
-                axpy(&mut xt, x, alpha, &s);
-                let et = p.gradient(&xt, &mut gt);
-                out.evaluations += 1;
-                if et.is_finite() {
-                    let armijo = et <= e + opt.c1 * alpha * slope;
-                    let tiny = noisy && et <= e + resolution && max_abs(&gt) < fmax;
-                    if armijo || tiny {
-                        accepted = Some(et);
-                        break;
-                    }
-                    let curv = et - e - slope * alpha;
-                    let next = if curv > 0.0 {
-                        -slope * alpha * alpha / (2.0 * curv)
-                    } else {
-                        0.5 * alpha
-                    };
-                    alpha = next.clamp(0.1 * alpha, 0.5 * alpha);
-                } else {
-                    alpha *= 0.1;
-                }
-            }
-            let Some(mut et) = accepted else {
+            let noisy = -0.5 * slope <= resolution(e);
+            let ls = line_search(p, x, &s, e, fmax, slope, &opt, &mut xt, &mut gt);
+            out.evaluations += ls.1;
+            let Some((mut alpha, mut et)) = ls.0 else {
                 out.reason = StopReason::LineSearchFailed;
                 break;
             };
+            chords_left = opt.chord_steps;
             // Swap the accepted trial in: x <- xt, g <- gt.
             x.copy_from_slice(&xt);
             g.copy_from_slice(&gt);
@@ -492,6 +516,55 @@ fn pcg(
         }
     }
     false
+}
+
+/// Energy changes below this cannot be resolved.
+fn resolution(e: f64) -> f64 {
+    16.0 * f64::EPSILON * e.abs().max(f64::MIN_POSITIVE)
+}
+
+/// Backtracking from the full step along `s` (slope `g.s < 0`): Armijo, or within the
+/// energy's resolution with a lower max force when the predicted decrease is below it.
+/// Returns the accepted `(alpha, E)` with `xt`, `gt` its point and gradient, and the number of
+/// evaluations.
+#[allow(clippy::too_many_arguments)]
+fn line_search(
+    p: &mut dyn Problem,
+    x: &[f64],
+    s: &[f64],
+    e: f64,
+    fmax: f64,
+    slope: f64,
+    opt: &NewtonOptions,
+    xt: &mut [f64],
+    gt: &mut [f64],
+) -> (Option<(f64, f64)>, usize) {
+    let res = resolution(e);
+    let noisy = -0.5 * slope <= res;
+    let mut alpha = 1.0;
+    let mut evals = 0;
+    for _ in 0..=opt.max_backtracks {
+        axpy(xt, x, alpha, s);
+        let et = p.gradient(xt, gt);
+        evals += 1;
+        if et.is_finite() {
+            let armijo = et <= e + opt.c1 * alpha * slope;
+            let tiny = noisy && et <= e + res && max_abs(gt) < fmax;
+            if armijo || tiny {
+                return (Some((alpha, et)), evals);
+            }
+            let curv = et - e - slope * alpha;
+            let next = if curv > 0.0 {
+                -slope * alpha * alpha / (2.0 * curv)
+            } else {
+                0.5 * alpha
+            };
+            alpha = next.clamp(0.1 * alpha, 0.5 * alpha);
+        } else {
+            alpha *= 0.1;
+        }
+    }
+    (None, evals)
 }
 
 /// `out = x + a s`.
