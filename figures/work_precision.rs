@@ -138,7 +138,12 @@ fn build(id: char) -> anyhow::Result<Case> {
             let net = random_net(47.0)?;
             let (mut m, x) = planar_min(&net, 0.045);
             m.gamma = 0.05;
-            ("random eta=47, planar, increment 0.045 -> 0.05".to_string(), net, m, x)
+            (
+                "random eta=47, planar, increment 0.045 -> 0.05".to_string(),
+                net,
+                m,
+                x,
+            )
         }
         'b' => {
             let net = random_net(47.0)?;
@@ -146,20 +151,35 @@ fn build(id: char) -> anyhow::Result<Case> {
             let (mut m, mut x) = lift_sine(&net, 0.045, &xp)?;
             relax(&mut m, &mut x);
             m.gamma = 0.05;
-            ("random eta=47, 3D wrinkled, increment 0.045 -> 0.05".to_string(), net, m, x)
+            (
+                "random eta=47, 3D wrinkled, increment 0.045 -> 0.05".to_string(),
+                net,
+                m,
+                x,
+            )
         }
         'c' => {
             let net = random_net(47.0)?;
             let mut m = Model::new(&net, Material::from_lb(LB), Dims::Planar);
             m.gamma = 0.05;
             let x = vec![0.0; m.dim()];
-            ("random eta=47, planar, affine jump to 0.05".to_string(), net, m, x)
+            (
+                "random eta=47, planar, affine jump to 0.05".to_string(),
+                net,
+                m,
+                x,
+            )
         }
         'd' => {
             let net = random_net(47.0)?;
             let (_, xp) = planar_min(&net, 0.05);
             let (m, x) = lift_sine(&net, 0.05, &xp)?;
-            ("random eta=47, 3D from planar min + sine 1e-3".to_string(), net, m, x)
+            (
+                "random eta=47, 3D from planar min + sine 1e-3".to_string(),
+                net,
+                m,
+                x,
+            )
         }
         'e' => {
             let net = network::triangular::generate(30, 1.5, 1.5)?;
@@ -167,14 +187,24 @@ fn build(id: char) -> anyhow::Result<Case> {
             m.gamma = 0.05;
             let mut x = vec![0.0; m.dim()];
             Perturbation::Random { eps: 1e-3 }.apply(&net, &m, &mut x, 1)?;
-            ("triangular eta'=30, 3D, gamma 0.05, random z 1e-3".to_string(), net, m, x)
+            (
+                "triangular eta'=30, 3D, gamma 0.05, random z 1e-3".to_string(),
+                net,
+                m,
+                x,
+            )
         }
         'f' => {
             let net = random_net(54.0)?;
             let mut m = Model::new(&net, Material::from_lb(1.4e-4), Dims::Planar);
             m.gamma = 0.05;
             let x = vec![0.0; m.dim()];
-            ("random eta=54, l_b=1.4e-4, planar, affine jump to 0.05".to_string(), net, m, x)
+            (
+                "random eta=54, l_b=1.4e-4, planar, affine jump to 0.05".to_string(),
+                net,
+                m,
+                x,
+            )
         }
         _ => anyhow::bail!("unknown problem {id}"),
     };
@@ -216,7 +246,11 @@ fn main() -> anyhow::Result<()> {
         args.problems
             .as_deref()
             .unwrap_or(if args.quick { "a,c,e" } else { "a,b,c,d,e,f" }),
-        |t| t.chars().next().ok_or_else(|| anyhow::anyhow!("empty problem")),
+        |t| {
+            t.chars()
+                .next()
+                .ok_or_else(|| anyhow::anyhow!("empty problem"))
+        },
     )?;
     let solvers: Vec<SolverKind> = list(
         args.solvers.as_deref().unwrap_or("newton,lbfgs,fire,cg"),
@@ -240,7 +274,7 @@ fn main() -> anyhow::Result<()> {
     for &id in &problems {
         eprintln!("problem ({id})");
         let mut case = build(id)?;
-        eprintln!("  {} ({} DOF)", case.title, case.model.dim());
+        eprintln!("  ({}) {} ({} DOF)", case.id, case.title, case.model.dim());
         let first = runs.len();
         for &solver in &solvers {
             for &ftol in &tols {
@@ -363,7 +397,9 @@ fn write_outputs(
         std::env::args().collect::<Vec<_>>().join(" ")
     ));
     md.push_str("## Default solver to |E - E*|/|E*| <= 1e-10\n\n");
-    md.push_str("| problem | DOF | E* | default (newton) | CG | speed-up |\n|---|---|---|---|---|---|\n");
+    md.push_str(
+        "| problem | DOF | E* | default (newton) | CG | speed-up |\n|---|---|---|---|---|---|\n",
+    );
     for s in summaries {
         let fmt = |t: Option<f64>| t.map_or("-".to_string(), |t| format!("{t:.2} s"));
         let speed = match (s.default_seconds_1e10, s.cg_seconds_1e10) {
@@ -438,7 +474,10 @@ fn plot(
 ) -> anyhow::Result<()> {
     let panels: Vec<&ProblemSummary> = summaries
         .iter()
-        .filter(|s| runs.iter().any(|r| r.problem == s.problem && err(r).is_some()))
+        .filter(|s| {
+            runs.iter()
+                .any(|r| r.problem == s.problem && err(r).is_some())
+        })
         .collect();
     if panels.is_empty() {
         return Ok(());
@@ -467,7 +506,10 @@ fn plot(
             .margin(8)
             .x_label_area_size(36)
             .y_label_area_size(56)
-            .build_cartesian_2d((emin / 2.0..emax * 2.0).log_scale(), (tmin..tmax).log_scale())?;
+            .build_cartesian_2d(
+                (emin / 2.0..emax * 2.0).log_scale(),
+                (tmin..tmax).log_scale(),
+            )?;
         chart
             .configure_mesh()
             .x_desc(label)

@@ -887,10 +887,7 @@ fn measure_floor_culprit() {
             let dotp = u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
             let cr = u[0] * w[1] - u[1] * w[0];
             let theta = cr.abs().atan2(dotp);
-            print!(
-                " [theta {theta:.4} l0 {:.1e},{:.1e}]",
-                ba.l0, bb.l0
-            );
+            print!(" [theta {theta:.4} l0 {:.1e},{:.1e}]", ba.l0, bb.l0);
         }
         println!();
     }

@@ -78,7 +78,8 @@ impl Default for NewtonOptions {
             ordering: Ordering::default(),
             reuse_iterations: 0,
             neg_pivot_floor: 0.0,
-            chord_steps: 0,
+            // Measured on problem (c): converged in 73 s where 0 did not in 120 s.
+            chord_steps: 2,
         }
     }
 }
