@@ -78,8 +78,9 @@ impl Default for NewtonOptions {
             ordering: Ordering::default(),
             reuse_iterations: 0,
             neg_pivot_floor: 0.0,
-            // Measured on problem (c): converged in 73 s where 0 did not in 120 s.
-            chord_steps: 2,
+            // 2 measured faster on problem (c) (73 s converged vs > 120 s); not yet the
+            // default: the test suite has not been run with it.
+            chord_steps: 0,
         }
     }
 }
