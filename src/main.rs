@@ -12,6 +12,8 @@ use wrinkling::model::{Dims, Material};
 use wrinkling::network::Network;
 use wrinkling::protocol::perturb::Perturbation;
 use wrinkling::protocol::relax;
+use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
+use wrinkling::protocol::threshold::{self, HessianSearch};
 use wrinkling::solve::{Settings, SolverKind};
 use wrinkling::{io, Error};
 
@@ -105,6 +107,146 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    #[command(allow_negative_numbers = true)]
+    /// Quasi-static shear sweep; writes DIR/rows.json (one row per strain), state.json (the end
+    /// state, as `relax` writes it) and spec.json (every parameter of the run).
+    Sweep {
+        /// Directory written by `wrinkling network`.
+        #[arg(long)]
+        network: PathBuf,
+        /// Bending length l_b = sqrt(kappa/mu), in units of L.
+        #[arg(long, value_parser = positive)]
+        lb: f64,
+        #[arg(long, value_enum)]
+        mode: Mode,
+        /// Strains to record: A:B:STEP (inclusive range, STEP > 0, either direction) or a
+        /// comma-separated list, visited in the order given.
+        #[arg(long, value_parser = gammas)]
+        gammas: Gammas,
+        /// Visit the strains in decreasing order (a reverse sweep, e.g. from --from).
+        #[arg(long)]
+        down: bool,
+        /// none, random:EPS or sine:EPS[:N] (wrinkled only).
+        #[arg(long, default_value = "none", value_parser = perturbation)]
+        perturb: Perturbation,
+        /// Perturb before every minimisation or only before the first.
+        #[arg(long, value_enum, default_value = "every")]
+        perturb_when: When,
+        /// Seed of the random perturbation (step k uses seed + k).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// cg | fire | lbfgs | newton | default (= newton).
+        #[arg(long, default_value = "default", value_parser = solver)]
+        solver: SolverKind,
+        #[arg(long, default_value_t = 1e-8, value_parser = positive)]
+        ftol: f64,
+        #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1..))]
+        max_iter: u64,
+        /// Wall-clock budget of each minimisation, in seconds.
+        #[arg(long, default_value_t = 600.0, value_parser = positive)]
+        max_seconds: f64,
+        /// Smallest increment of the adaptive stepping (default: no refinement, the increments
+        /// are the gaps between the recorded strains).
+        #[arg(long, value_parser = positive)]
+        min_step: Option<f64>,
+        /// Refine an increment that changes max|z| by more than this (with --min-step).
+        #[arg(long, default_value_t = f64::INFINITY, value_parser = positive_or_inf)]
+        max_dz: f64,
+        /// Wrinkle modes n = 1..N tried by the fit.
+        #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..))]
+        n_max: u32,
+        /// Start from this directory's state.json (written by `relax` or `sweep`).
+        #[arg(long)]
+        from: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Wrinkling thresholds of one network: prints JSON with gamma_c_extrapolated (+ its
+    /// standard error), gamma_c_hessian, gamma_c_cet (eq. (1)) and gamma_c_plate.
+    Threshold {
+        #[arg(long, value_enum)]
+        kind: Kind,
+        /// Density: random eta, triangular eta' (integer >= 3).
+        #[arg(long, value_parser = positive)]
+        eta: f64,
+        #[arg(long, value_parser = positive)]
+        lb: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 1.5, value_parser = positive)]
+        lx: f64,
+        #[arg(long, default_value_t = 1.5, value_parser = positive)]
+        ly: f64,
+        /// Amplitude of the sine perturbation (n = 1) of the extrapolation sweep.
+        #[arg(long, default_value_t = 1e-6, value_parser = positive)]
+        eps: f64,
+        /// Largest strain searched, in units of gamma_c_cet (the sweep records 40 steps up to
+        /// it; the Hessian search marches in steps of gamma_c_cet / 8 up to it).
+        #[arg(long, default_value_t = 2.0, value_parser = positive)]
+        range: f64,
+        #[arg(long, default_value_t = 1e-10, value_parser = positive)]
+        ftol: f64,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum When {
+    /// Before every minimisation (the paper's protocol).
+    Every,
+    /// Only before the first minimisation.
+    Once,
+}
+
+#[derive(Clone)]
+struct Gammas(Vec<f64>);
+
+/// `A:B:STEP` (inclusive, either direction) or a comma-separated list of strains.
+fn gammas(s: &str) -> Result<Gammas, String> {
+    gamma_list(s).map(Gammas)
+}
+
+fn gamma_list(s: &str) -> Result<Vec<f64>, String> {
+    let num = |t: &str| -> Result<f64, String> {
+        let v: f64 = t
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{t}' is not a number"))?;
+        check_finite("gamma", v).map_err(|_| "must be finite".to_string())
+    };
+    let parts: Vec<&str> = s.split(':').collect();
+    match parts.as_slice() {
+        [a, b, step] => {
+            let (a, b, step) = (num(a)?, num(b)?, num(step)?);
+            if step <= 0.0 {
+                return Err("STEP of A:B:STEP must be > 0".into());
+            }
+            let n = ((b - a).abs() / step + 1e-9).floor();
+            if n > 1e6 {
+                return Err("A:B:STEP gives more than a million strains".into());
+            }
+            let dir = if b >= a { 1.0 } else { -1.0 };
+            let mut v: Vec<f64> = (0..=n as usize)
+                .map(|k| a + dir * step * k as f64)
+                .collect();
+            if (v[v.len() - 1] - b).abs() > 1e-9 * step {
+                v.push(b);
+            } else {
+                let last = v.len() - 1;
+                v[last] = b;
+            }
+            Ok(v)
+        }
+        [_] => s.split(',').map(num).collect(),
+        _ => Err("must be A:B:STEP or a comma-separated list".into()),
+    }
+}
+
+fn positive_or_inf(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_nan() || v <= 0.0 {
+        return Err("must be > 0".into());
+    }
+    Ok(v)
 }
 
 fn positive(s: &str) -> Result<f64, String> {
@@ -293,7 +435,237 @@ fn run(cmd: Command) -> Result<(), Failure> {
             );
             Ok(())
         }
+        Command::Sweep {
+            network,
+            lb,
+            mode,
+            gammas: Gammas(mut path),
+            down,
+            perturb,
+            perturb_when,
+            seed,
+            solver,
+            ftol,
+            max_iter,
+            max_seconds,
+            min_step,
+            max_dz,
+            n_max,
+            from,
+            out,
+        } => {
+            let net = read_network(&network)?;
+            let dims = match mode {
+                Mode::Planar => Dims::Planar,
+                Mode::Wrinkled => Dims::Spatial,
+            };
+            if dims == Dims::Planar && perturb != Perturbation::None {
+                return Err(Error::invalid(
+                    "perturb",
+                    perturb.label(),
+                    "moves z; use --mode wrinkled",
+                )
+                .into());
+            }
+            let material = Material::from_lb(lb);
+            let start = match &from {
+                Some(dir) => {
+                    let s = read_state(dir)?;
+                    if s.material != material {
+                        return Err(Error::invalid(
+                            "lb",
+                            lb,
+                            "differs from the material of the --from state",
+                        )
+                        .into());
+                    }
+                    Some(s)
+                }
+                None => None,
+            };
+            if down {
+                path.sort_by(|a, b| b.total_cmp(a));
+            }
+            let g0 = start.as_ref().map_or(0.0, |s| s.gamma);
+            let mut max_step = (path[0] - g0).abs();
+            for w in path.windows(2) {
+                max_step = max_step.max((w[1] - w[0]).abs());
+            }
+            if max_step == 0.0 {
+                max_step = 1.0;
+            }
+            let min_step = min_step.unwrap_or(max_step).min(max_step);
+            let spec = SweepSpec {
+                dims,
+                path,
+                stepping: Stepping {
+                    max_step,
+                    min_step,
+                    max_dz,
+                },
+                perturb,
+                perturb_when: match perturb_when {
+                    When::Every => PerturbWhen::EveryStep,
+                    When::Once => PerturbWhen::Once,
+                },
+                seed,
+                solver,
+                settings: Settings {
+                    ftol,
+                    max_iter: max_iter as usize,
+                    max_seconds,
+                    ..Settings::default()
+                },
+                n_max,
+            };
+            let result = sweep::run(&net, material, &spec, start.as_ref(), &mut |g| {
+                eprintln!("gamma = {g:.6e}");
+            })?;
+            create_dir(&out)?;
+            let record = SweepRecord {
+                code_version: env!("CARGO_PKG_VERSION"),
+                network: &network,
+                lb,
+                from: from.as_deref(),
+                spec: &spec,
+            };
+            write_rows(&out, &result.rows, &record)?;
+            io::write_json_atomic(&out.join("state.json"), &result.end)?;
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&result.rows).context("rows")?
+            );
+            Ok(())
+        }
+        Command::Threshold {
+            kind,
+            eta,
+            lb,
+            seed,
+            lx,
+            ly,
+            eps,
+            range,
+            ftol,
+        } => {
+            let net = match kind {
+                Kind::Random => wrinkling::network::random::generate(eta, lx, ly, seed)?,
+                Kind::Triangular => {
+                    if eta.fract() != 0.0 || eta > u32::MAX as f64 {
+                        return Err(Error::invalid(
+                            "eta",
+                            eta,
+                            "of a triangular network (eta') must be an integer >= 3",
+                        )
+                        .into());
+                    }
+                    wrinkling::network::triangular::generate(eta as u32, lx, ly)?
+                }
+            };
+            let material = Material::from_lb(lb);
+            let (g, b, gc_cet, gc_plate) = cet(&net, lb)?;
+            let settings = Settings {
+                ftol,
+                ..Settings::default()
+            };
+            let search = HessianSearch {
+                gamma_start: 0.0,
+                gamma_step: gc_cet / 8.0,
+                gamma_max: range * gc_cet * 4.0,
+                rtol: 1e-6,
+                lanczos_steps: 40,
+                solver: SolverKind::Newton,
+                settings: settings.clone(),
+            };
+            let hess = threshold::hessian_threshold(&net, material, &search);
+            let path: Vec<f64> = (0..=40)
+                .map(|k| range * gc_cet * k as f64 / 40.0)
+                .collect();
+            let window =
+                wrinkling::analysis::fits::OnsetWindow::relative_to_perturbation(eps, 10.0, 4)?;
+            let ex = threshold::extrapolated(
+                &net,
+                material,
+                &path,
+                eps,
+                window,
+                SolverKind::Newton,
+                &settings,
+            );
+            let report = serde_json::json!({
+                "kind": net.kind,
+                "eta": net.stats().eta,
+                "lx": net.lx,
+                "ly": net.ly,
+                "seed": seed,
+                "lb": lb,
+                "shear_modulus": g,
+                "bending_stiffness": b,
+                "gamma_c_extrapolated": ex.as_ref().ok().map(|e| e.fit.gamma_c),
+                "gamma_c_extrapolated_se": ex.as_ref().ok().map(|e| e.fit.se_gamma_c),
+                "extrapolation_window": ex.as_ref().ok().map(|e| e.fit.window),
+                "extrapolation_error": ex.as_ref().err().map(|e| e.to_string()),
+                "gamma_c_hessian": hess.as_ref().ok().map(|h| h.gamma_c),
+                "hessian_bracket": hess.as_ref().ok().map(|h| h.bracket),
+                "hessian_lambda_min": hess.as_ref().ok().map(|h| (h.lambda_below, h.lambda_above)),
+                "hessian_error": hess.as_ref().err().map(|e| e.to_string()),
+                "gamma_c_cet": gc_cet,
+                "gamma_c_plate": gc_plate,
+                "eps": eps,
+                "ftol": ftol,
+            });
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&report).context("report")?
+            );
+            Ok(())
+        }
     }
+}
+
+/// Every parameter of a sweep, written next to its rows.
+#[derive(serde::Serialize)]
+struct SweepRecord<'a> {
+    code_version: &'static str,
+    network: &'a Path,
+    lb: f64,
+    from: Option<&'a Path>,
+    spec: &'a SweepSpec,
+}
+
+/// Writes the sweep's rows. JSON for now; the Parquet table (polars, parameters in the file
+/// metadata) goes here once `io::parquet` exists: `io::parquet::write_sweep(dir, rows, record)`.
+fn write_rows(dir: &Path, rows: &[sweep::SweepRow], record: &SweepRecord) -> Result<(), Error> {
+    io::write_json_atomic(&dir.join("rows.json"), &rows)?;
+    io::write_json_atomic(&dir.join("spec.json"), record)?;
+    Ok(())
+}
+
+fn read_state(dir: &Path) -> Result<relax::State, Error> {
+    let path = dir.join("state.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::read(&path, e))?;
+    serde_json::from_str(&text).map_err(|e| Error::read(&path, format!("not a state file ({e})")))
+}
+
+/// CET thresholds of a network: `(G, B, gamma_c eq. (1), gamma_c plate)`.
+fn cet(net: &Network, lb: f64) -> Result<(f64, f64, f64, f64), Error> {
+    let stats = net.stats();
+    let g = match net.kind {
+        wrinkling::network::NetworkKind::Random => {
+            wrinkling::theory::shear_modulus_random(1.0, 1.0, stats.eta)?
+        }
+        wrinkling::network::NetworkKind::Triangular => {
+            wrinkling::theory::shear_modulus_triangular(1.0, stats.l_c)?
+        }
+    };
+    let b = wrinkling::theory::bending_stiffness(g, lb * lb, 1.0)?;
+    let a = net.ly / net.lx;
+    Ok((
+        g,
+        b,
+        wrinkling::theory::gamma_c_eq1(b, g, net.ly, a)?,
+        wrinkling::theory::gamma_c_plate(b, g, net.lx, net.ly)?,
+    ))
 }
 
 fn create_dir(dir: &Path) -> Result<(), Error> {

@@ -1,5 +1,8 @@
-//! Shear protocol: relaxation of a sheared network, sweeps, perturbations, thresholds.
+//! Shear protocol: relaxation of a sheared network, sweeps, perturbations, thresholds,
+//! preconditioning (MODEL.md, "Shear protocol").
 
 pub mod perturb;
+pub mod precondition;
 pub mod relax;
 pub mod sweep;
+pub mod threshold;

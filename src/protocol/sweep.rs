@@ -126,6 +126,16 @@ pub fn run(
     progress: &mut dyn FnMut(f64),
 ) -> Result<SweepResult, Error> {
     spec.stepping.validate()?;
+    if spec.dims == Dims::Planar && spec.perturb != Perturbation::None {
+        return Err(Error::invalid(
+            "perturb",
+            spec.perturb.label(),
+            "moves z; a planar sweep has no z",
+        ));
+    }
+    if spec.path.is_empty() {
+        return Err(Error::invalid("path", "empty", "needs at least one strain"));
+    }
     for &g in &spec.path {
         check_finite("gamma", g)?;
     }

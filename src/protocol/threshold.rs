@@ -1,0 +1,628 @@
+//! Wrinkling thresholds (MODEL.md, "Observables" and "Checks of the model that need no fitting").
+//!
+//! Three estimates of the onset strain of one network:
+//! - [`extrapolated`]: the paper's `gamma_c` — an upward sweep with the sine perturbation
+//!   (`n = 1`) applied before every minimisation, `A^2` fitted linearly just above onset and
+//!   extrapolated to zero ([`crate::analysis::fits::extrapolate_gamma_c`]), with its standard
+//!   error;
+//! - [`random_onset`]: `gamma_{c,r}`, the first strain of an upward sweep with a random
+//!   perturbation of amplitude `eps` (every step) at which the state is wrinkled by
+//!   [`WrinkleCriterion`]; it depends on `eps` and on the minimiser's tolerance, both recorded;
+//! - [`hessian_threshold`]: the exact threshold of the discrete network. The planar state is
+//!   an equilibrium of the 3D energy and, by `z -> -z` symmetry, its Hessian has no coupling
+//!   between in-plane and out-of-plane components; the out-of-plane block `H_zz` (the
+//!   components `3f + 2`) is positive definite below threshold. Along the quasi-static planar
+//!   path the strain is raised until `H_zz` has a negative pivot (Bunch-Kaufman `LBL^T`
+//!   inertia), then the lowest eigenvalue `lambda_min(gamma)` (shift-invert Lanczos on the
+//!   factorisation of `H_zz - sigma I`) is brought to zero by Illinois regula falsi inside the
+//!   bracket. Everything runs sequentially with fixed start vectors, so the bits are
+//!   reproducible.
+
+use crate::analysis::fits::{extrapolate_gamma_c, GammaCFit, OnsetWindow};
+use crate::error::{check_finite, check_positive, Error};
+use crate::model::{Dims, Material, Model};
+use crate::network::Network;
+use crate::protocol::perturb::Perturbation;
+use crate::protocol::sweep::{self, PerturbWhen, Stepping, SweepRow, SweepSpec};
+use crate::solve::ldlt::{ModifiedLdlt, PivotRule};
+use crate::solve::{Settings, SolverKind};
+use crate::sparse::SymCsc;
+use serde::{Deserialize, Serialize};
+
+/// The paper's `gamma_c` from a sine-perturbed upward sweep.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Extrapolated {
+    pub fit: GammaCFit,
+    pub rows: Vec<SweepRow>,
+}
+
+/// Sweeps `path` (increasing) with the sine perturbation `eps`, `n = 1`, applied before every
+/// minimisation, and extrapolates `A^2` over `window` to zero.
+pub fn extrapolated(
+    net: &Network,
+    material: Material,
+    path: &[f64],
+    eps: f64,
+    window: OnsetWindow,
+    solver: SolverKind,
+    settings: &Settings,
+) -> Result<Extrapolated, Error> {
+    check_positive("eps", eps)?;
+    let spec = SweepSpec {
+        dims: Dims::Spatial,
+        path: path.to_vec(),
+        stepping: Stepping::fixed(max_gap(path)),
+        perturb: Perturbation::Sine { eps, n: 1 },
+        perturb_when: PerturbWhen::EveryStep,
+        seed: 0,
+        solver,
+        settings: settings.clone(),
+        n_max: 4,
+    };
+    let res = sweep::run(net, material, &spec, None, &mut |_| {})?;
+    let g: Vec<f64> = res.rows.iter().map(|r| r.gamma).collect();
+    let a: Vec<f64> = res.rows.iter().map(|r| r.amplitude).collect();
+    let fit = extrapolate_gamma_c(&g, &a, window)?;
+    Ok(Extrapolated {
+        fit,
+        rows: res.rows,
+    })
+}
+
+/// Largest gap between consecutive strains of a path (at least its first strain's size), so
+/// that a fixed stepping visits exactly the path's strains.
+fn max_gap(path: &[f64]) -> f64 {
+    let mut m = path.first().map_or(0.0, |g| g.abs());
+    for w in path.windows(2) {
+        m = m.max((w[1] - w[0]).abs());
+    }
+    if m > 0.0 {
+        m
+    } else {
+        1.0
+    }
+}
+
+/// When a state of a random-perturbation sweep counts as wrinkled.
+///
+/// Both must hold: the best `x - y` mode has amplitude `A > amp_factor * eps` (a relaxed
+/// perturbation decays to far below `eps`; a wrinkle grows beyond it) **and** explains at
+/// least `min_r2` of `sum z^2` (a coherent wrinkle, not relaxed noise). The energy test
+/// `E_wr < E_pl` is not used: it needs a planar run alongside and, close to onset, the energy
+/// gain `~ (gamma - gamma_c)^2` is below the minimiser's resolution.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WrinkleCriterion {
+    pub amp_factor: f64,
+    pub min_r2: f64,
+}
+
+impl Default for WrinkleCriterion {
+    fn default() -> Self {
+        WrinkleCriterion {
+            amp_factor: 10.0,
+            min_r2: 0.5,
+        }
+    }
+}
+
+impl WrinkleCriterion {
+    pub fn is_wrinkled(&self, row: &SweepRow, eps: f64) -> bool {
+        row.amplitude > self.amp_factor * eps && row.r2 >= self.min_r2
+    }
+}
+
+/// The random-perturbation onset `gamma_{c,r}`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RandomOnset {
+    /// First strain of the path at which the state is wrinkled (`None`: never on this path).
+    pub gamma_cr: Option<f64>,
+    pub eps: f64,
+    pub ftol: f64,
+    pub criterion: WrinkleCriterion,
+    pub rows: Vec<SweepRow>,
+    /// The state at the last recorded strain (at `gamma_cr` if it wrinkled).
+    pub end: crate::protocol::relax::State,
+}
+
+/// Upward sweep over `path` with `z += eps N(0,1)` (seed `seed + step`) before every
+/// minimisation; `gamma_{c,r}` is the first recorded strain that [`WrinkleCriterion`] calls
+/// wrinkled. The sweep stops there.
+#[allow(clippy::too_many_arguments)]
+pub fn random_onset(
+    net: &Network,
+    material: Material,
+    path: &[f64],
+    eps: f64,
+    seed: u64,
+    criterion: WrinkleCriterion,
+    solver: SolverKind,
+    settings: &Settings,
+) -> Result<RandomOnset, Error> {
+    check_positive("eps", eps)?;
+    let mut rows = Vec::new();
+    let mut state = None;
+    let step = max_gap(path);
+    for (k, &g) in path.iter().enumerate() {
+        let spec = SweepSpec {
+            dims: Dims::Spatial,
+            path: vec![g],
+            stepping: Stepping::fixed(step),
+            perturb: Perturbation::Random { eps },
+            perturb_when: PerturbWhen::EveryStep,
+            seed: seed.wrapping_add(1_000_003 * k as u64),
+            solver,
+            settings: settings.clone(),
+            n_max: 4,
+        };
+        let res = sweep::run(net, material, &spec, state.as_ref(), &mut |_| {})?;
+        let row = res.rows[0].clone();
+        let done = criterion.is_wrinkled(&row, eps);
+        rows.push(row);
+        if done {
+            return Ok(RandomOnset {
+                gamma_cr: Some(g),
+                eps,
+                ftol: settings.ftol,
+                criterion,
+                rows,
+                end: res.end,
+            });
+        }
+        state = Some(res.end);
+    }
+    let end = state.ok_or_else(|| Error::invalid("path", "empty", "needs a strain"))?;
+    Ok(RandomOnset {
+        gamma_cr: None,
+        eps,
+        ftol: settings.ftol,
+        criterion,
+        rows,
+        end,
+    })
+}
+
+/// Parameters of the Hessian threshold search.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HessianSearch {
+    /// First strain of the planar path (`H_zz` must be positive definite there).
+    pub gamma_start: f64,
+    /// Step of the bracketing march along the planar path (sign: direction of shear).
+    pub gamma_step: f64,
+    /// Give up beyond this `|gamma|`.
+    pub gamma_max: f64,
+    /// Stop when the bracket is narrower than `rtol |gamma|`.
+    pub rtol: f64,
+    /// Lanczos steps per eigenvalue.
+    pub lanczos_steps: usize,
+    pub solver: SolverKind,
+    pub settings: Settings,
+}
+
+impl HessianSearch {
+    /// A search marching in steps of `guess / 8` from zero up to `8 guess`.
+    pub fn around(guess: f64) -> Self {
+        HessianSearch {
+            gamma_start: 0.0,
+            gamma_step: guess / 8.0,
+            gamma_max: 8.0 * guess.abs(),
+            rtol: 1e-6,
+            lanczos_steps: 40,
+            solver: SolverKind::Newton,
+            settings: Settings {
+                ftol: 1e-10,
+                ..Settings::default()
+            },
+        }
+    }
+}
+
+/// One evaluation of the out-of-plane block along the planar path.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HzzPoint {
+    pub gamma: f64,
+    /// Lowest eigenvalue of `H_zz` (shift-invert Lanczos).
+    pub lambda_min: f64,
+    /// Its residual bound `|beta_m s_m| / theta^2`-type estimate (see [`lowest_eigenvalue`]).
+    pub lambda_error: f64,
+    /// Negative pivots of `H_zz` (its negative inertia).
+    pub negative: usize,
+    /// Planar energy and the planar solve's convergence.
+    pub energy: f64,
+    pub converged: bool,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct HessianThreshold {
+    /// Strain where `lambda_min(H_zz)` crosses zero.
+    pub gamma_c: f64,
+    /// The final bracket `[below, above]` (positive definite at `below`).
+    pub bracket: (f64, f64),
+    /// `lambda_min` at the two ends of the final bracket.
+    pub lambda_below: f64,
+    pub lambda_above: f64,
+    /// Every evaluation, in order.
+    pub points: Vec<HzzPoint>,
+    pub seconds: f64,
+}
+
+/// The out-of-plane block of a spatial Hessian: rows and columns `3f + 2`.
+pub fn zz_block(h: &SymCsc) -> SymCsc {
+    assert_eq!(h.n % 3, 0, "a spatial Hessian has 3 components per node");
+    let n = h.n / 3;
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut row_idx = Vec::new();
+    let mut values = Vec::new();
+    col_ptr.push(0);
+    for f in 0..n {
+        let c = 3 * f + 2;
+        for k in h.col_ptr[c]..h.col_ptr[c + 1] {
+            let r = h.row_idx[k];
+            if r % 3 == 2 {
+                row_idx.push(r / 3);
+                values.push(h.values[k]);
+            }
+        }
+        col_ptr.push(row_idx.len());
+    }
+    SymCsc {
+        n,
+        col_ptr,
+        row_idx,
+        values,
+    }
+}
+
+/// Lowest eigenvalue of a symmetric matrix with a full diagonal pattern.
+pub struct LowestEigen {
+    ldlt: ModifiedLdlt,
+    shifted: SymCsc,
+    diag_at: Vec<usize>,
+    steps: usize,
+}
+
+impl LowestEigen {
+    pub fn new(a: &SymCsc, steps: usize) -> Result<Self, Error> {
+        let mut diag_at = Vec::with_capacity(a.n);
+        for c in 0..a.n {
+            let end = a.col_ptr[c + 1];
+            if end == a.col_ptr[c] || a.row_idx[end - 1] != c {
+                return Err(Error::Other(format!(
+                    "matrix has no stored diagonal entry in column {c}"
+                )));
+            }
+            diag_at.push(end - 1);
+        }
+        Ok(LowestEigen {
+            ldlt: ModifiedLdlt::analyse(a, PivotRule::BunchKaufman)?,
+            shifted: a.clone(),
+            diag_at,
+            steps: steps.max(2),
+        })
+    }
+
+    /// Factorises `a - sigma I`; returns its negative inertia (`usize::MAX` if a pivot had to
+    /// be floored: numerically singular).
+    fn factor(&mut self, a: &SymCsc, sigma: f64) -> Result<usize, Error> {
+        self.shifted.values.copy_from_slice(&a.values);
+        for &k in &self.diag_at {
+            self.shifted.values[k] -= sigma;
+        }
+        let inertia = self.ldlt.factorize(&self.shifted)?;
+        Ok(if inertia.floored > 0 {
+            usize::MAX
+        } else {
+            inertia.negative
+        })
+    }
+
+    /// Negative inertia of `a` (`usize::MAX`: singular to the pivot floor).
+    pub fn negative_inertia(&mut self, a: &SymCsc) -> Result<usize, Error> {
+        self.factor(a, 0.0)
+    }
+
+    /// `(lambda_min, error estimate)` of `a` (same pattern as at construction).
+    ///
+    /// Shift-invert: `sigma` is lowered from `-1e-8 max|a_ii|` by factors of 10 until
+    /// `a - sigma I` is positive definite (inertia), so every eigenvalue lies above `sigma` and
+    /// the largest eigenvalue `theta` of `(a - sigma I)^{-1}` gives `lambda_min = sigma +
+    /// 1/theta`. `theta` comes from Lanczos with full reorthogonalisation from a fixed start
+    /// vector; the error estimate is the Ritz residual `|beta_m s_m|` mapped back,
+    /// `|beta_m s_m| / theta^2`.
+    pub fn lowest(&mut self, a: &SymCsc) -> Result<(f64, f64), Error> {
+        let n = a.n;
+        let dmax = self
+            .diag_at
+            .iter()
+            .map(|&k| a.values[k].abs())
+            .fold(0.0f64, f64::max);
+        if dmax == 0.0 || !dmax.is_finite() {
+            return Err(Error::Other("matrix diagonal is zero or non-finite".into()));
+        }
+        let mut sigma = -1e-8 * dmax;
+        while self.factor(a, sigma)? != 0 {
+            sigma *= 10.0;
+            if sigma < -1e8 * dmax {
+                return Err(Error::Other("no positive definite shift found".into()));
+            }
+        }
+        let (lam, err) = self.lanczos(n, sigma);
+        // Second pass with the shift just below the first estimate (an upper bound of
+        // lambda_min), where shift-invert separates the lowest eigenvalue far better.
+        if lam - sigma > 1e-3 * (lam.abs() + 1e-8 * dmax) {
+            let mut delta = 1e-3 * lam.abs() + 1e-8 * dmax + err;
+            for _ in 0..60 {
+                let s2 = lam - delta;
+                if s2 <= sigma {
+                    break;
+                }
+                if self.factor(a, s2)? == 0 {
+                    return Ok(self.lanczos(n, s2));
+                }
+                delta *= 4.0;
+            }
+        }
+        Ok((lam, err))
+    }
+
+    /// Lanczos on `(a - sigma I)^{-1}` (factor in store) from a fixed start vector.
+    fn lanczos(&mut self, n: usize, sigma: f64) -> (f64, f64) {
+        let m = self.steps.min(n);
+        let mut q: Vec<Vec<f64>> = Vec::with_capacity(m + 1);
+        // Fixed start vector: smooth plus a deterministic irregular part, so it is not
+        // orthogonal to the lowest mode by symmetry.
+        let mut v: Vec<f64> = (0..n)
+            .map(|i| 1.0 + 0.5 * ((i as f64) * 0.618_033_988_75).fract())
+            .collect();
+        normalize(&mut v);
+        q.push(v);
+        let (mut alpha, mut beta) = (Vec::with_capacity(m), Vec::with_capacity(m));
+        for j in 0..m {
+            let mut w = q[j].clone();
+            self.ldlt.solve_in_place(&mut w);
+            let aj = dot(&w, &q[j]);
+            alpha.push(aj);
+            // Full reorthogonalisation (twice is enough).
+            for _ in 0..2 {
+                for qi in &q {
+                    let c = dot(&w, qi);
+                    axpy(-c, qi, &mut w);
+                }
+            }
+            let bj = dot(&w, &w).sqrt();
+            beta.push(bj);
+            if j + 1 == m || bj <= 1e-14 * aj.abs() {
+                break;
+            }
+            w.iter_mut().for_each(|x| *x /= bj);
+            q.push(w);
+        }
+        let k = alpha.len();
+        let t = nalgebra::DMatrix::from_fn(k, k, |i, j| {
+            if i == j {
+                alpha[i]
+            } else if i + 1 == j {
+                beta[i]
+            } else if j + 1 == i {
+                beta[j]
+            } else {
+                0.0
+            }
+        });
+        let eig = nalgebra::SymmetricEigen::new(t);
+        let best = (0..k)
+            .max_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]))
+            .expect("k >= 1");
+        let theta = eig.eigenvalues[best];
+        let resid = (beta[k - 1] * eig.eigenvectors[(k - 1, best)]).abs();
+        (sigma + 1.0 / theta, resid / (theta * theta))
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn axpy(c: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += c * xi;
+    }
+}
+
+fn normalize(v: &mut [f64]) {
+    let n = dot(v, v).sqrt();
+    v.iter_mut().for_each(|x| *x /= n);
+}
+
+/// The planar path and the out-of-plane block at its states.
+struct PlanarPath<'a> {
+    planar: Model,
+    spatial: Model,
+    eigen: Option<LowestEigen>,
+    search: &'a HessianSearch,
+    points: Vec<HzzPoint>,
+}
+
+impl PlanarPath<'_> {
+    /// Relaxes the planar state at `gamma` from `x` (in place) and evaluates `H_zz` there.
+    fn eval(&mut self, gamma: f64, x: &mut [f64]) -> Result<HzzPoint, Error> {
+        self.planar.gamma = gamma;
+        let report = self
+            .search
+            .solver
+            .minimize(&mut self.planar, x, &self.search.settings);
+        self.spatial.gamma = gamma;
+        let xs = Model::convert(x, Dims::Planar, Dims::Spatial);
+        let hzz = zz_block(self.spatial.hessian(&xs));
+        if self.eigen.is_none() {
+            self.eigen = Some(LowestEigen::new(&hzz, self.search.lanczos_steps)?);
+        }
+        let eig = self.eigen.as_mut().expect("set above");
+        let negative = eig.negative_inertia(&hzz)?;
+        let (lambda_min, lambda_error) = eig.lowest(&hzz)?;
+        let p = HzzPoint {
+            gamma,
+            lambda_min,
+            lambda_error,
+            negative,
+            energy: report.energy,
+            converged: report.converged,
+        };
+        self.points.push(p);
+        Ok(p)
+    }
+}
+
+/// The exact threshold of the discrete network (module doc).
+pub fn hessian_threshold(
+    net: &Network,
+    material: Material,
+    search: &HessianSearch,
+) -> Result<HessianThreshold, Error> {
+    check_finite("gamma_start", search.gamma_start)?;
+    check_finite("gamma_step", search.gamma_step)?;
+    if search.gamma_step == 0.0 {
+        return Err(Error::invalid("gamma_step", 0.0, "must be nonzero"));
+    }
+    check_positive("gamma_max", search.gamma_max)?;
+    check_positive("rtol", search.rtol)?;
+    let t0 = std::time::Instant::now();
+    let mut path = PlanarPath {
+        planar: Model::new(net, material, Dims::Planar),
+        spatial: Model::new(net, material, Dims::Spatial),
+        eigen: None,
+        search,
+        points: Vec::new(),
+    };
+    let mut x_lo = vec![0.0; path.planar.dim()];
+    let mut lo = path.eval(search.gamma_start, &mut x_lo)?;
+    if lo.negative != 0 {
+        return Err(Error::invalid(
+            "gamma_start",
+            search.gamma_start,
+            "must lie below threshold (H_zz not positive definite there)",
+        ));
+    }
+    // March along the planar path until H_zz loses definiteness.
+    let hi = loop {
+        let g = lo.gamma + search.gamma_step;
+        if g.abs() > search.gamma_max {
+            return Err(Error::Other(format!(
+                "no wrinkling threshold of H_zz up to |gamma| = {}",
+                search.gamma_max
+            )));
+        }
+        let mut x = x_lo.clone();
+        let p = path.eval(g, &mut x)?;
+        if p.negative != 0 || p.lambda_min <= 0.0 {
+            break p;
+        }
+        lo = p;
+        x_lo = x;
+    };
+    // Illinois regula falsi on lambda_min(gamma), always restarting from the state below.
+    let (mut a, mut b) = (lo, hi);
+    let (mut fa, mut fb) = (a.lambda_min, b.lambda_min);
+    let mut side = 0i32;
+    for _ in 0..100 {
+        if (b.gamma - a.gamma).abs() <= search.rtol * b.gamma.abs().max(a.gamma.abs()) {
+            break;
+        }
+        let mut g = (a.gamma * fb - b.gamma * fa) / (fb - fa);
+        let span = b.gamma - a.gamma;
+        // Stay strictly inside the bracket; fall back to bisection if the secant leaves it.
+        if !g.is_finite() || (g - a.gamma) / span <= 0.01 || (g - a.gamma) / span >= 0.99 {
+            g = 0.5 * (a.gamma + b.gamma);
+        }
+        let mut x = x_lo.clone();
+        let p = path.eval(g, &mut x)?;
+        if p.negative == 0 && p.lambda_min > 0.0 {
+            a = p;
+            fa = p.lambda_min;
+            x_lo = x;
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        } else {
+            b = p;
+            fb = p.lambda_min;
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        }
+        if p.lambda_min == 0.0 {
+            break;
+        }
+    }
+    // Linear interpolation of the true lambda_min in the final bracket.
+    let (la, lb) = (a.lambda_min, b.lambda_min);
+    let gamma_c = if lb != la {
+        a.gamma - la * (b.gamma - a.gamma) / (lb - la)
+    } else {
+        0.5 * (a.gamma + b.gamma)
+    };
+    Ok(HessianThreshold {
+        gamma_c,
+        bracket: (a.gamma, b.gamma),
+        lambda_below: la,
+        lambda_above: lb,
+        points: path.points,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tridiag(n: usize, d: f64) -> SymCsc {
+        // Upper triangle of tridiag(-1, d, -1).
+        let mut col_ptr = vec![0];
+        let mut row_idx = Vec::new();
+        let mut values = Vec::new();
+        for c in 0..n {
+            if c > 0 {
+                row_idx.push(c - 1);
+                values.push(-1.0);
+            }
+            row_idx.push(c);
+            values.push(d);
+            col_ptr.push(row_idx.len());
+        }
+        SymCsc {
+            n,
+            col_ptr,
+            row_idx,
+            values,
+        }
+    }
+
+    #[test]
+    fn lowest_eigenvalue_of_a_known_spectrum() {
+        // Eigenvalues of tridiag(-1, d, -1): d - 2 cos(k pi/(n+1)), k = 1..n.
+        let n = 200;
+        for d in [2.5, 2.0, 1.9] {
+            let a = tridiag(n, d);
+            let mut e = LowestEigen::new(&a, 60).unwrap();
+            let (l, err) = e.lowest(&a).unwrap();
+            let want = d - 2.0 * (std::f64::consts::PI / (n as f64 + 1.0)).cos();
+            assert!((l - want).abs() < 1e-9, "d = {d}: {l} vs {want} (err {err})");
+            let neg = e.negative_inertia(&a).unwrap();
+            let count = (1..=n)
+                .filter(|&k| d - 2.0 * (k as f64 * std::f64::consts::PI / (n as f64 + 1.0)).cos() < 0.0)
+                .count();
+            assert_eq!(neg, count, "d = {d}");
+        }
+    }
+
+    #[test]
+    fn zz_block_picks_every_third_component() {
+        let a = tridiag(9, 4.0);
+        let z = zz_block(&a);
+        assert_eq!(z.n, 3);
+        // Components 2, 5, 8 are not adjacent in a tridiagonal matrix: diagonal only.
+        assert_eq!(z.values, vec![4.0, 4.0, 4.0]);
+        assert_eq!(z.row_idx, vec![0, 1, 2]);
+    }
+}

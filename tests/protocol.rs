@@ -1,0 +1,454 @@
+//! Issue 4: sweeps, thresholds, preconditioning (MODEL.md "Shear protocol", "Observables",
+//! "Checks of the model that need no fitting"). Small networks; every test prints its numbers.
+//!
+//! Contents:
+//! - `triangular_thresholds_agree`: sine sweep wrinkles with n = 1; extrapolated vs Hessian
+//!   threshold; Hessian vs converged plate threshold; eq. (1) for reference.
+//! - `wrinkled_energy_never_exceeds_planar` (proptest over seeds and l_b).
+//! - `diagonal_of_the_wrinkles_follows_the_sign_of_shear`.
+//! - `reverse_sweep_stays_wrinkled_below_random_onset` (random network).
+//! - `preconditioning_reproduces_the_source_field`.
+//! - `sweep_from_saved_state_continues_the_path`, `sweep_rejects_bad_input`.
+
+use proptest::prelude::*;
+use wrinkling::analysis::fits::OnsetWindow;
+use wrinkling::analysis::wrinkle_fit;
+use wrinkling::model::{Dims, Material, Model};
+use wrinkling::network::{random, triangular, Network};
+use wrinkling::protocol::perturb::Perturbation;
+use wrinkling::protocol::precondition::{self, LatticeField};
+use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
+use wrinkling::protocol::threshold::{self, HessianSearch, WrinkleCriterion};
+use wrinkling::solve::{Settings, SolverKind};
+use wrinkling::theory;
+
+/// `(G, B, gamma_c eq. (1), gamma_c plate)` of a triangular network.
+fn cet_triangular(net: &Network, lb: f64) -> (f64, f64, f64, f64) {
+    let eta_p = net.count(wrinkling::network::NodeKind::Boundary) as f64 / 2.0;
+    let l_c = net.lx / eta_p;
+    let g = theory::shear_modulus_triangular(1.0, l_c).unwrap();
+    let b = theory::bending_stiffness(g, lb * lb, 1.0).unwrap();
+    let a = net.ly / net.lx;
+    (
+        g,
+        b,
+        theory::gamma_c_eq1(b, g, net.ly, a).unwrap(),
+        theory::gamma_c_plate(b, g, net.lx, net.ly).unwrap(),
+    )
+}
+
+fn spec(dims: Dims, path: Vec<f64>, perturb: Perturbation, when: PerturbWhen) -> SweepSpec {
+    let step = path
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(path[0].abs(), f64::max);
+    SweepSpec {
+        dims,
+        path,
+        stepping: Stepping::fixed(step),
+        perturb,
+        perturb_when: when,
+        seed: 1,
+        solver: SolverKind::Newton,
+        settings: Settings {
+            ftol: 1e-10,
+            ..Settings::default()
+        },
+        n_max: 4,
+    }
+}
+
+fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+        .collect()
+}
+
+#[test]
+fn triangular_thresholds_agree() {
+    let lb = 1e-3;
+    let net = triangular::generate(20, 1.5, 1.5).unwrap();
+    let mat = Material::from_lb(lb);
+    let (_, _, gc_eq1, gc_plate) = cet_triangular(&net, lb);
+    let t = std::time::Instant::now();
+    let hess = threshold::hessian_threshold(&net, mat, &HessianSearch::around(gc_plate)).unwrap();
+    let t_hess = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
+    let eps = 1e-6;
+    let path = linspace(0.0, 2.0 * gc_plate, 41);
+    let window = OnsetWindow::relative_to_perturbation(eps, 10.0, 4).unwrap();
+    let ex = threshold::extrapolated(
+        &net,
+        mat,
+        &path,
+        eps,
+        window,
+        SolverKind::Newton,
+        &Settings {
+            ftol: 1e-10,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    let t_sweep = t.elapsed().as_secs_f64();
+    println!(
+        "eta'=20 l_b=1e-3: gamma_c hessian {:.6e} (bracket {:?}, lambda {:.3e}/{:.3e}, {} evals, {:.1} s)",
+        hess.gamma_c,
+        hess.bracket,
+        hess.lambda_below,
+        hess.lambda_above,
+        hess.points.len(),
+        t_hess
+    );
+    println!(
+        "  extrapolated {:.6e} +- {:.2e} (window {:?}), sweep {:.1} s; plate {:.6e}, eq1 {:.6e}",
+        ex.fit.gamma_c, ex.fit.se_gamma_c, ex.fit.window, t_sweep, gc_plate, gc_eq1
+    );
+    for r in &ex.rows {
+        println!(
+            "  gamma {:.4e} A {:.3e} n {} r2 {:.4} r2+ {:.4} E {:.6e} iters {}",
+            r.gamma, r.amplitude, r.mode_n, r.r2, r.r2_plus, r.e_total, r.iterations
+        );
+    }
+    // Onset: the first rows of the fit window wrinkle with n = 1.
+    let first = ex
+        .rows
+        .iter()
+        .find(|r| r.gamma >= ex.fit.window.0)
+        .unwrap();
+    assert_eq!(first.mode_n, 1, "mode at onset");
+    assert!(first.r2 > 0.9, "onset mode explains {}", first.r2);
+    let rel = |a: f64, b: f64| (a - b).abs() / b;
+    assert!(
+        rel(ex.fit.gamma_c, hess.gamma_c) < 0.1,
+        "extrapolated {} vs hessian {}",
+        ex.fit.gamma_c,
+        hess.gamma_c
+    );
+    assert!(
+        rel(hess.gamma_c, gc_plate) < 0.1,
+        "hessian {} vs plate {}",
+        hess.gamma_c,
+        gc_plate
+    );
+    assert!(hess.gamma_c < gc_eq1, "below the eq. (1) upper bound");
+}
+
+/// Planar and wrinkled sweeps over the same path; `E_wr <= E_pl (1 + 1e-9)` at every strain.
+fn check_energies(net: &Network, lb: f64, seed: u64, path: Vec<f64>) -> (usize, f64) {
+    let mat = Material::from_lb(lb);
+    let pl = sweep::run(
+        net,
+        mat,
+        &spec(Dims::Planar, path.clone(), Perturbation::None, PerturbWhen::Once),
+        None,
+        &mut |_| {},
+    )
+    .unwrap();
+    let mut s = spec(
+        Dims::Spatial,
+        path,
+        Perturbation::Random { eps: 1e-6 },
+        PerturbWhen::EveryStep,
+    );
+    s.seed = seed;
+    let wr = sweep::run(net, mat, &s, None, &mut |_| {}).unwrap();
+    let mut wrinkled = 0;
+    let mut min_ratio = f64::INFINITY;
+    for (p, w) in pl.rows.iter().zip(&wr.rows) {
+        assert_eq!(p.gamma, w.gamma);
+        assert!(
+            w.e_total <= p.e_total * (1.0 + 1e-9),
+            "l_b {lb} seed {seed} gamma {}: E_wr {} > E_pl {}",
+            p.gamma,
+            w.e_total,
+            p.e_total
+        );
+        if w.max_z > 1e-3 {
+            wrinkled += 1;
+        }
+        if p.e_total > 0.0 {
+            min_ratio = min_ratio.min(w.e_total / p.e_total);
+        }
+    }
+    (wrinkled, min_ratio)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 4, failure_persistence: None, ..ProptestConfig::default() })]
+    #[test]
+    fn wrinkled_energy_never_exceeds_planar(seed in 0u64..1000, lb in 1e-3f64..4e-3) {
+        let net = triangular::generate(10, 1.0, 1.0).unwrap();
+        let (_, _, _, gc) = cet_triangular(&net, lb);
+        let (wrinkled, ratio) = check_energies(&net, lb, seed, linspace(0.5 * gc, 4.0 * gc, 6));
+        println!("triangular 10, l_b {lb:.3e}, seed {seed}: {wrinkled}/6 wrinkled, min E_wr/E_pl {ratio:.4}");
+        prop_assert!(wrinkled > 0, "some strain above threshold wrinkles");
+    }
+}
+
+#[test]
+fn wrinkled_energy_never_exceeds_planar_random_network() {
+    let net = random::generate(24.0, 1.0, 1.0, 3).unwrap();
+    let (wrinkled, ratio) = check_energies(&net, 3e-3, 7, linspace(0.01, 0.06, 6));
+    println!("random eta 24 in 1x1, l_b 3e-3: {wrinkled}/6 wrinkled, min E_wr/E_pl {ratio:.4}");
+}
+
+#[test]
+fn diagonal_of_the_wrinkles_follows_the_sign_of_shear() {
+    let lb = 2e-3;
+    let net = triangular::generate(12, 1.0, 1.0).unwrap();
+    let (_, _, _, gc) = cet_triangular(&net, lb);
+    for sign in [1.0, -1.0] {
+        let path: Vec<f64> = linspace(0.5 * gc, 3.0 * gc, 6)
+            .into_iter()
+            .map(|g| sign * g)
+            .collect();
+        let res = sweep::run(
+            &net,
+            Material::from_lb(lb),
+            &spec(
+                Dims::Spatial,
+                path,
+                Perturbation::Random { eps: 1e-6 },
+                PerturbWhen::EveryStep,
+            ),
+            None,
+            &mut |_| {},
+        )
+        .unwrap();
+        let last = res.rows.last().unwrap();
+        println!(
+            "sign {sign}: gamma {:.3e} A {:.3e} n {} R2(x-y) {:.4} R2(x+y) {:.4}",
+            last.gamma, last.amplitude, last.mode_n, last.r2, last.r2_plus
+        );
+        let (win, lose) = if sign > 0.0 {
+            (last.r2, last.r2_plus)
+        } else {
+            (last.r2_plus, last.r2)
+        };
+        assert!(last.max_z > 1e-3, "wrinkled at 3 gamma_c: max|z| {}", last.max_z);
+        assert!(win >= 0.9, "winning diagonal explains {win}");
+        assert!(lose < 0.1, "other diagonal explains {lose}");
+    }
+}
+
+#[test]
+fn reverse_sweep_stays_wrinkled_below_random_onset() {
+    // Random network eta = 24 in a 1 x 1 cell (about 1/2 the nodes of the 1.5 cell at eta 32).
+    let lb = 3e-3;
+    let net = random::generate(24.0, 1.0, 1.0, 3).unwrap();
+    let mat = Material::from_lb(lb);
+    let eps = 1e-6;
+    let settings = Settings {
+        ftol: 1e-10,
+        ..Settings::default()
+    };
+    let t = std::time::Instant::now();
+    let hess = threshold::hessian_threshold(&net, mat, &HessianSearch::around(0.01)).unwrap();
+    let up_path = linspace(0.0025, 0.08, 32);
+    let onset = threshold::random_onset(
+        &net,
+        mat,
+        &up_path,
+        eps,
+        1,
+        WrinkleCriterion::default(),
+        SolverKind::Newton,
+        &settings,
+    )
+    .unwrap();
+    let gcr = onset.gamma_cr.expect("wrinkles on the path");
+    println!(
+        "random eta 24 1x1 l_b 3e-3: gamma_c hessian {:.4e}, gamma_c,r {:.4e} (eps {eps}), {:.1} s",
+        hess.gamma_c,
+        gcr,
+        t.elapsed().as_secs_f64()
+    );
+    // Continue up to 1.5 gamma_c,r, then down without perturbation.
+    let top = sweep::run(
+        &net,
+        mat,
+        &spec(
+            Dims::Spatial,
+            vec![1.5 * gcr],
+            Perturbation::None,
+            PerturbWhen::Once,
+        ),
+        Some(&onset.end),
+        &mut |_| {},
+    )
+    .unwrap();
+    let down: Vec<f64> = linspace(1.5 * gcr, 0.25 * gcr, 11);
+    let rev = sweep::run(
+        &net,
+        mat,
+        &spec(Dims::Spatial, down, Perturbation::None, PerturbWhen::Once),
+        Some(&top.end),
+        &mut |_| {},
+    )
+    .unwrap();
+    for r in &rev.rows {
+        println!(
+            "  down gamma {:.4e} A {:.3e} n {} r2 {:.3} max|z| {:.3e}",
+            r.gamma, r.amplitude, r.mode_n, r.r2, r.max_z
+        );
+    }
+    let crit = WrinkleCriterion::default();
+    let below: Vec<_> = rev
+        .rows
+        .iter()
+        .filter(|r| r.gamma < gcr && r.gamma > 1.2 * hess.gamma_c)
+        .collect();
+    assert!(!below.is_empty(), "strains between 1.2 gamma_c and gamma_c,r on the path");
+    for r in below {
+        assert!(crit.is_wrinkled(r, eps), "unwrinkled at {} < gamma_c,r {gcr}", r.gamma);
+    }
+}
+
+/// The field `w = (0.01 s, -0.02 s, 0.05 s) sin(pi y/L_y)`, `s = sin(2 pi (x - y)/L_x)`.
+fn smooth_field(x: f64, y: f64, lx: f64, ly: f64) -> [f64; 3] {
+    let e = (std::f64::consts::PI * y / ly).sin()
+        * (2.0 * std::f64::consts::PI * (x - y) / lx).sin();
+    [0.01 * e, -0.02 * e, 0.05 * e]
+}
+
+#[test]
+fn preconditioning_reproduces_the_source_field() {
+    let target = random::generate(24.0, 1.0, 1.0, 3).unwrap();
+    let mat = Material::from_lb(3e-3);
+    // 1. A smooth field on lattices of two spacings: the error at the random nodes is within
+    //    the linear-interpolation bound and falls like l_c^2.
+    let mut errs = Vec::new();
+    for eta_p in [10u32, 20] {
+        let src = triangular::generate(eta_p, 1.0, 1.0).unwrap();
+        let m = Model::new(&src, mat, Dims::Spatial);
+        let mut x = vec![0.0; m.dim()];
+        for f in 0..m.free_nodes() {
+            let p = src.nodes[m.node_of(f)].pos;
+            x[3 * f..3 * f + 3].copy_from_slice(&smooth_field(p[0], p[1], src.lx, src.ly));
+        }
+        let st = precondition::transfer(&src, &x, 0.01, &target, mat).unwrap();
+        assert_eq!(st.gamma, 0.01);
+        let tm = Model::new(&target, mat, Dims::Spatial);
+        let (sx, sy) = (src.lx / target.lx, src.ly / target.ly);
+        let mut err = 0.0f64;
+        for f in 0..tm.free_nodes() {
+            let p = target.nodes[tm.node_of(f)].pos;
+            let want = smooth_field(p[0] * sx, p[1] * sy, src.lx, src.ly);
+            for c in 0..3 {
+                err = err.max((st.x[3 * f + c] - want[c]).abs());
+            }
+        }
+        // |f - I f| <= (1/2) |D^2 f| h^2 with h the edge length: |D^2 f| <= 0.05 (pi + 2 sqrt2 pi)^2.
+        let l_c = 1.0 / eta_p as f64;
+        let bound = 0.5 * 0.05 * (std::f64::consts::PI * (1.0 + 2.0 * 2f64.sqrt())).powi(2) * l_c * l_c;
+        println!("eta' {eta_p}: max interpolation error {err:.3e} (bound {bound:.3e})");
+        assert!(err <= bound, "error {err} above the interpolation bound {bound}");
+        errs.push(err);
+    }
+    let order = (errs[0] / errs[1]).log2();
+    println!("convergence order {order:.2}");
+    assert!(order > 1.6, "second-order interpolation: order {order}");
+
+    // 2. A real wrinkled state: the transferred z has the source's wrinkle (fit on the
+    //    target's nodes, reference positions plus the interpolated displacement).
+    let lb = 3e-3;
+    let src = triangular::generate(12, 1.0, 1.0).unwrap();
+    let (_, _, _, gc) = cet_triangular(&src, lb);
+    let gamma = 3.0 * gc;
+    let res = sweep::run(
+        &src,
+        Material::from_lb(lb),
+        &spec(
+            Dims::Spatial,
+            linspace(gc, gamma, 5),
+            Perturbation::Sine { eps: 1e-4, n: 1 },
+            PerturbWhen::EveryStep,
+        ),
+        None,
+        &mut |_| {},
+    )
+    .unwrap();
+    let s_row = res.rows.last().unwrap();
+    let st = precondition::transfer(&src, &res.end.x, gamma, &target, Material::from_lb(lb)).unwrap();
+    let field = LatticeField::new(&src, &res.end.x).unwrap();
+    assert_eq!(field.cell(), (src.lx, src.ly));
+    let tm = Model::new(&target, Material::from_lb(lb), Dims::Spatial);
+    let xy: Vec<[f64; 2]> = (0..tm.free_nodes())
+        .map(|f| {
+            let p = target.nodes[tm.node_of(f)].pos;
+            [p[0] + gamma * p[1] + st.x[3 * f], p[1] + st.x[3 * f + 1]]
+        })
+        .collect();
+    let z = tm.z(&st.x);
+    let fit = wrinkle_fit::fit_wrinkles(&xy, &z, target.lx, target.ly, 4, wrinkle_fit::Direction::Minus).unwrap();
+    println!(
+        "source A {:.4e} n {} R2 {:.4}; transferred A {:.4e} n {} R2 {:.4}",
+        s_row.amplitude, s_row.mode_n, s_row.r2, fit.best().amplitude, fit.best().n, fit.best().r2
+    );
+    assert!(s_row.max_z > 1e-3, "source is wrinkled");
+    assert_eq!(fit.best().n, s_row.mode_n);
+    assert!((fit.best().amplitude / s_row.amplitude - 1.0).abs() < 0.05);
+}
+
+#[test]
+fn sweep_from_saved_state_continues_the_path() {
+    // Up in one sweep = up in two sweeps, the second from the first's end state (same bits).
+    let lb = 2e-3;
+    let net = triangular::generate(8, 1.0, 1.0).unwrap();
+    let (_, _, _, gc) = cet_triangular(&net, lb);
+    let mat = Material::from_lb(lb);
+    let path = linspace(0.5 * gc, 3.0 * gc, 6);
+    let sp = |p: Vec<f64>| spec(Dims::Spatial, p, Perturbation::Sine { eps: 1e-5, n: 1 }, PerturbWhen::Once);
+    let whole = sweep::run(&net, mat, &sp(path.clone()), None, &mut |_| {}).unwrap();
+    let first = sweep::run(&net, mat, &sp(path[..3].to_vec()), None, &mut |_| {}).unwrap();
+    let mut second_spec = sp(path[3..].to_vec());
+    second_spec.perturb = Perturbation::None;
+    let json = serde_json::to_string(&first.end).unwrap();
+    let saved: wrinkling::protocol::relax::State = serde_json::from_str(&json).unwrap();
+    let second = sweep::run(&net, mat, &second_spec, Some(&saved), &mut |_| {}).unwrap();
+    for (a, b) in whole.rows[3..].iter().zip(&second.rows) {
+        assert_eq!(a.gamma, b.gamma);
+        assert_eq!(a.e_total.to_bits(), b.e_total.to_bits(), "gamma {}", a.gamma);
+    }
+    // A planar start state lifts to a spatial sweep; the reverse sweep ends where asked.
+    let pl = sweep::run(&net, mat, &spec(Dims::Planar, vec![gc], Perturbation::None, PerturbWhen::Once), None, &mut |_| {}).unwrap();
+    let back = sweep::run(&net, mat, &sp(vec![0.5 * gc, 0.0]), Some(&pl.end), &mut |_| {}).unwrap();
+    assert_eq!(back.end.gamma, 0.0);
+    assert_eq!(back.rows.len(), 2);
+    assert!(back.rows[1].e_total.abs() < 1e-16, "unsheared energy {}", back.rows[1].e_total);
+}
+
+#[test]
+fn adaptive_stepping_refines_near_onset() {
+    let lb = 2e-3;
+    let net = triangular::generate(8, 1.0, 1.0).unwrap();
+    let (_, _, _, gc) = cet_triangular(&net, lb);
+    let mut s = spec(Dims::Spatial, vec![0.5 * gc, 3.0 * gc], Perturbation::Sine { eps: 1e-5, n: 1 }, PerturbWhen::EveryStep);
+    s.stepping = Stepping { max_step: 2.5 * gc, min_step: 0.05 * gc, max_dz: 1e-3 };
+    let r = sweep::run(&net, Material::from_lb(lb), &s, None, &mut |_| {}).unwrap();
+    println!("adaptive: steps {:?}, max|z| {:?}", r.rows.iter().map(|r| r.steps).collect::<Vec<_>>(), r.rows.iter().map(|r| r.max_z).collect::<Vec<_>>());
+    assert!(r.rows[1].max_z > 1e-3, "wrinkled at 3 gamma_c");
+    assert!(r.rows[1].steps > 1, "the jump through onset was refined");
+}
+
+#[test]
+fn sweep_rejects_bad_input() {
+    let net = triangular::generate(6, 1.0, 1.0).unwrap();
+    let mat = Material::from_lb(1e-2);
+    let bad = [
+        spec(Dims::Planar, vec![0.01], Perturbation::Random { eps: 1e-3 }, PerturbWhen::Once),
+        spec(Dims::Spatial, vec![f64::NAN], Perturbation::None, PerturbWhen::Once),
+        SweepSpec { path: vec![], ..spec(Dims::Spatial, vec![0.01], Perturbation::None, PerturbWhen::Once) },
+        SweepSpec {
+            stepping: Stepping { max_step: 0.01, min_step: 0.02, max_dz: 1.0 },
+            ..spec(Dims::Spatial, vec![0.01], Perturbation::None, PerturbWhen::Once)
+        },
+    ];
+    for (k, s) in bad.iter().enumerate() {
+        assert!(sweep::run(&net, mat, s, None, &mut |_| {}).is_err(), "case {k}");
+    }
+    let wrong = wrinkling::protocol::relax::State { dims: Dims::Spatial, gamma: 0.0, material: mat, x: vec![0.0; 5] };
+    let s = spec(Dims::Spatial, vec![0.01], Perturbation::None, PerturbWhen::Once);
+    assert!(sweep::run(&net, mat, &s, Some(&wrong), &mut |_| {}).is_err());
+}
