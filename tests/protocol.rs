@@ -370,6 +370,8 @@ fn preconditioning_reproduces_the_source_field() {
     )
     .unwrap();
     let s_row = res.rows.last().unwrap();
+    // A target cell of the source's realised height, so that no rescaling shifts the phase.
+    let target = random::generate(24.0, src.lx, src.ly, 3).unwrap();
     let st = precondition::transfer(&src, &res.end.x, gamma, &target, Material::from_lb(lb)).unwrap();
     let field = LatticeField::new(&src, &res.end.x).unwrap();
     assert_eq!(field.cell(), (src.lx, src.ly));
