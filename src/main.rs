@@ -578,9 +578,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
                 settings: settings.clone(),
             };
             let hess = threshold::hessian_threshold(&net, material, &search);
-            let path: Vec<f64> = (0..=40)
-                .map(|k| range * gc_cet * k as f64 / 40.0)
-                .collect();
+            let path: Vec<f64> = (0..=40).map(|k| range * gc_cet * k as f64 / 40.0).collect();
             let window =
                 wrinkling::analysis::fits::OnsetWindow::relative_to_perturbation(eps, 10.0, 4)?;
             let ex = threshold::extrapolated(

@@ -607,10 +607,15 @@ mod tests {
             let mut e = LowestEigen::new(&a, 60).unwrap();
             let (l, err) = e.lowest(&a).unwrap();
             let want = d - 2.0 * (std::f64::consts::PI / (n as f64 + 1.0)).cos();
-            assert!((l - want).abs() < 1e-9, "d = {d}: {l} vs {want} (err {err})");
+            assert!(
+                (l - want).abs() < 1e-9,
+                "d = {d}: {l} vs {want} (err {err})"
+            );
             let neg = e.negative_inertia(&a).unwrap();
             let count = (1..=n)
-                .filter(|&k| d - 2.0 * (k as f64 * std::f64::consts::PI / (n as f64 + 1.0)).cos() < 0.0)
+                .filter(|&k| {
+                    d - 2.0 * (k as f64 * std::f64::consts::PI / (n as f64 + 1.0)).cos() < 0.0
+                })
                 .count();
             assert_eq!(neg, count, "d = {d}");
         }
