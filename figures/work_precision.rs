@@ -12,7 +12,6 @@ use plotters::prelude::*;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
-use wrinkling::analysis::wrinkle_fit;
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network::{self, Network};
 use wrinkling::protocol::perturb::Perturbation;
@@ -224,15 +223,7 @@ fn amplitude(net: &Network, model: &Model, x: &[f64]) -> Option<f64> {
     if model.dims != Dims::Spatial {
         return None;
     }
-    let d = model.dims.per_node();
-    let xy: Vec<[f64; 2]> = (0..model.free_nodes())
-        .map(|f| {
-            let p = net.nodes[model.node_of(f)].pos;
-            [p[0] + model.gamma * p[1] + x[d * f], p[1] + x[d * f + 1]]
-        })
-        .collect();
-    let zs = model.z(x);
-    let (minus, _) = wrinkle_fit::fit_both(&xy, &zs, net.lx, net.ly, N_MAX).ok()?;
+    let (minus, _) = wrinkling::protocol::sweep::wrinkle_fits(net, model, x, N_MAX).ok()?;
     Some(minus.best().amplitude)
 }
 

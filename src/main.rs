@@ -396,18 +396,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
             out,
         } => {
             let net = read_network(&network)?;
-            let dims = match mode {
-                Mode::Planar => Dims::Planar,
-                Mode::Wrinkled => Dims::Spatial,
-            };
-            if dims == Dims::Planar && perturb != Perturbation::None {
-                return Err(Error::invalid(
-                    "perturb",
-                    perturb.label(),
-                    "moves z; use --mode wrinkled",
-                )
-                .into());
-            }
+            let dims = dims_of(mode, perturb)?;
             let settings = Settings {
                 ftol,
                 max_iter: max_iter as usize,
@@ -455,18 +444,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
             out,
         } => {
             let net = read_network(&network)?;
-            let dims = match mode {
-                Mode::Planar => Dims::Planar,
-                Mode::Wrinkled => Dims::Spatial,
-            };
-            if dims == Dims::Planar && perturb != Perturbation::None {
-                return Err(Error::invalid(
-                    "perturb",
-                    perturb.label(),
-                    "moves z; use --mode wrinkled",
-                )
-                .into());
-            }
+            let dims = dims_of(mode, perturb)?;
             let material = Material::from_lb(lb);
             let start = match &from {
                 Some(dir) => {
@@ -664,6 +642,19 @@ fn cet(net: &Network, lb: f64) -> Result<(f64, f64, f64, f64), Error> {
         wrinkling::theory::gamma_c_eq1(b, g, net.ly, a)?,
         wrinkling::theory::gamma_c_plate(b, g, net.lx, net.ly)?,
     ))
+}
+
+/// The degrees of freedom of a mode; a perturbation (it moves z) needs the wrinkled mode.
+fn dims_of(mode: Mode, perturb: Perturbation) -> Result<Dims, Error> {
+    match mode {
+        Mode::Planar if perturb != Perturbation::None => Err(Error::invalid(
+            "perturb",
+            perturb.label(),
+            "moves z; use --mode wrinkled",
+        )),
+        Mode::Planar => Ok(Dims::Planar),
+        Mode::Wrinkled => Ok(Dims::Spatial),
+    }
 }
 
 fn create_dir(dir: &Path) -> Result<(), Error> {

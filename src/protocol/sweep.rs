@@ -241,6 +241,24 @@ impl Totals {
     }
 }
 
+/// The wrinkle fits of state `x` along `x - y` and `x + y`, on the current (sheared) in-plane
+/// positions of the free nodes.
+pub fn wrinkle_fits(
+    net: &Network,
+    model: &Model,
+    x: &[f64],
+    n_max: u32,
+) -> Result<(wrinkle_fit::WrinkleFit, wrinkle_fit::WrinkleFit), Error> {
+    let d = model.dims.per_node();
+    let xy: Vec<[f64; 2]> = (0..model.free_nodes())
+        .map(|f| {
+            let p = net.nodes[model.node_of(f)].pos;
+            [p[0] + model.gamma * p[1] + x[d * f], p[1] + x[d * f + 1]]
+        })
+        .collect();
+    wrinkle_fit::fit_both(&xy, &model.z(x), net.lx, net.ly, n_max)
+}
+
 fn record(
     net: &Network,
     model: &mut Model,
@@ -250,16 +268,8 @@ fn record(
     last: &Report,
 ) -> Result<SweepRow, Error> {
     let e = model.energies(x);
-    // The fit uses the current (sheared) in-plane positions of the free nodes.
-    let d = model.dims.per_node();
-    let xy: Vec<[f64; 2]> = (0..model.free_nodes())
-        .map(|f| {
-            let p = net.nodes[model.node_of(f)].pos;
-            [p[0] + model.gamma * p[1] + x[d * f], p[1] + x[d * f + 1]]
-        })
-        .collect();
     let zs = model.z(x);
-    let (minus, plus) = wrinkle_fit::fit_both(&xy, &zs, net.lx, net.ly, n_max)?;
+    let (minus, plus) = wrinkle_fits(net, model, x, n_max)?;
     let (minus, plus) = (minus.best(), plus.best());
     Ok(SweepRow {
         gamma: model.gamma,
