@@ -42,6 +42,6 @@ network kind eta seed out:
 bench:
     cargo run --release --bin work_precision -- --out paper
 
-# The same, quick: problems a, c, e, three tolerances, 20 s per run (about 1-2 minutes).
+# The same, quick: problems a, c, e, three tolerances, 20 s budget per run.
 bench-quick:
     cargo run --release --bin work_precision -- --quick --out paper

@@ -20,7 +20,7 @@ use wrinkling::solve::{Settings, SolverKind};
 #[derive(Parser)]
 #[command(about = "Work-precision benchmark of the minimisers (issue 3)")]
 struct Args {
-    /// Quick mode: problems a,c,e, three tolerances, 20 s budget (about 1-2 minutes).
+    /// Quick mode: problems a,c,e, three tolerances, 20 s budget.
     #[arg(long)]
     quick: bool,
     /// Problems to run (comma-separated subset of a,b,c,d,e,f).
