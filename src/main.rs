@@ -347,27 +347,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
             ly,
             out,
         } => {
-            let (net, generation) = match kind {
-                Kind::Random => {
-                    let (net, report) =
-                        wrinkling::network::random::generate_with_report(eta, lx, ly, seed)?;
-                    (net, Some(report))
-                }
-                Kind::Triangular => {
-                    if eta.fract() != 0.0 || eta > u32::MAX as f64 {
-                        return Err(Error::invalid(
-                            "eta",
-                            eta,
-                            "of a triangular network (eta') must be an integer >= 3",
-                        )
-                        .into());
-                    }
-                    (
-                        wrinkling::network::triangular::generate(eta as u32, lx, ly)?,
-                        None,
-                    )
-                }
-            };
+            let (net, generation) = generate(kind, eta, lx, ly, seed)?;
             let summary = relax::network_summary(&net, eta, seed, generation)?;
             create_dir(&out)?;
             io::write_json_atomic(&out.join("network.json"), &net)?;
@@ -526,20 +506,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
             range,
             ftol,
         } => {
-            let net = match kind {
-                Kind::Random => wrinkling::network::random::generate(eta, lx, ly, seed)?,
-                Kind::Triangular => {
-                    if eta.fract() != 0.0 || eta > u32::MAX as f64 {
-                        return Err(Error::invalid(
-                            "eta",
-                            eta,
-                            "of a triangular network (eta') must be an integer >= 3",
-                        )
-                        .into());
-                    }
-                    wrinkling::network::triangular::generate(eta as u32, lx, ly)?
-                }
-            };
+            let (net, _) = generate(kind, eta, lx, ly, seed)?;
             let material = Material::from_lb(lb);
             let (g, b, gc_cet, gc_plate) = cet(&net, lb)?;
             let settings = Settings {
@@ -642,6 +609,36 @@ fn cet(net: &Network, lb: f64) -> Result<(f64, f64, f64, f64), Error> {
         wrinkling::theory::gamma_c_eq1(b, g, net.ly, a)?,
         wrinkling::theory::gamma_c_plate(b, g, net.lx, net.ly)?,
     ))
+}
+
+/// Generates the network of `kind`; for triangular networks `eta` is `eta'`, an integer.
+fn generate(
+    kind: Kind,
+    eta: f64,
+    lx: f64,
+    ly: f64,
+    seed: u64,
+) -> Result<(Network, Option<wrinkling::network::random::Report>), Error> {
+    match kind {
+        Kind::Random => {
+            let (net, report) =
+                wrinkling::network::random::generate_with_report(eta, lx, ly, seed)?;
+            Ok((net, Some(report)))
+        }
+        Kind::Triangular => {
+            if eta.fract() != 0.0 || eta > u32::MAX as f64 {
+                return Err(Error::invalid(
+                    "eta",
+                    eta,
+                    "of a triangular network (eta') must be an integer >= 3",
+                ));
+            }
+            Ok((
+                wrinkling::network::triangular::generate(eta as u32, lx, ly)?,
+                None,
+            ))
+        }
+    }
 }
 
 /// The degrees of freedom of a mode; a perturbation (it moves z) needs the wrinkled mode.
