@@ -15,6 +15,9 @@ pub enum Error {
     Read { path: PathBuf, reason: String },
     #[error("cannot write {path}: {reason}")]
     Write { path: PathBuf, reason: String },
+    /// A configuration file that does not parse or names an unknown key or preset.
+    #[error("{0}")]
+    Config(String),
     #[error("{0}")]
     Other(String),
 }

@@ -16,8 +16,10 @@ pub mod model;
 pub mod network;
 pub mod numerics;
 pub mod protocol;
+pub mod scene;
 pub mod solve;
 pub mod sparse;
 pub mod theory;
+pub mod verify;
 
 pub use error::Error;

@@ -161,6 +161,21 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// The reproduction report: checks every claim of paper/claims.toml against the figures'
+    /// JSON of a preset and writes REPORT.md; exits 1 when a must-hold claim differs.
+    Verify {
+        #[arg(long, default_value = "paper")]
+        preset: String,
+        #[arg(long, default_value = "paper/claims.toml")]
+        claims: PathBuf,
+        /// Directory of the figures' JSON (default: figures/<preset>).
+        #[arg(long)]
+        figures: Option<PathBuf>,
+        /// Report file (default: paper/REPORT.md for the paper preset, else
+        /// figures/<preset>/REPORT.md).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Wrinkling thresholds of one network: prints JSON with gamma_c_extrapolated (+ its
     /// standard error), gamma_c_hessian, gamma_c_cet (eq. (1)) and gamma_c_plate.
     Threshold {
@@ -276,7 +291,7 @@ struct Failure {
 impl From<Error> for Failure {
     fn from(e: Error) -> Self {
         let code = match e {
-            Error::Invalid { .. } | Error::Read { .. } => 2,
+            Error::Invalid { .. } | Error::Read { .. } | Error::Config(_) => 2,
             _ => 1,
         };
         Failure {
@@ -288,10 +303,12 @@ impl From<Error> for Failure {
 
 impl From<anyhow::Error> for Failure {
     fn from(error: anyhow::Error) -> Self {
-        let code = if error
-            .downcast_ref::<Error>()
-            .is_some_and(|e| matches!(e, Error::Invalid { .. } | Error::Read { .. }))
-        {
+        let code = if error.downcast_ref::<Error>().is_some_and(|e| {
+            matches!(
+                e,
+                Error::Invalid { .. } | Error::Read { .. } | Error::Config(_)
+            )
+        }) {
             2
         } else {
             1
@@ -339,6 +356,35 @@ fn main() -> ExitCode {
 
 fn run(cmd: Command) -> Result<(), Failure> {
     match cmd {
+        Command::Verify {
+            preset,
+            claims,
+            figures,
+            out,
+        } => {
+            let claims = wrinkling::verify::load_claims(&claims)?;
+            let fig_dir = figures.unwrap_or_else(|| PathBuf::from(format!("figures/{preset}")));
+            let (default_out, prefix) = wrinkling::verify::default_report(&preset);
+            let out = out.unwrap_or(default_out);
+            let (checked, md) = wrinkling::verify::verify(&claims, &fig_dir, &preset, &prefix)?;
+            io::write_atomic(&out, md.as_bytes())?;
+            for c in &checked {
+                println!("{:<26} {:<13} {}", c.id, c.verdict.label(), c.reproduced);
+            }
+            println!("report: {}", out.display());
+            let failed: Vec<&str> = checked
+                .iter()
+                .filter(|c| c.must_hold && c.verdict == wrinkling::verify::Verdict::Differs)
+                .map(|c| c.id.as_str())
+                .collect();
+            if !failed.is_empty() {
+                return Err(Failure {
+                    code: 1,
+                    error: anyhow::anyhow!("must-hold claims differ: {}", failed.join(", ")),
+                });
+            }
+            Ok(())
+        }
         Command::Network {
             kind,
             eta,

@@ -467,3 +467,87 @@ impl ser::Serializer for CellSerializer {
         not_scalar("an enum variant with data")
     }
 }
+
+/// The rows of a frame written by [`frame`], back as `T` (fields by column name; every float
+/// bit-exact, as written).
+pub fn rows<T: serde::de::DeserializeOwned>(df: &DataFrame) -> Result<Vec<T>, Error> {
+    let cols = df.columns();
+    (0..df.height())
+        .map(|r| {
+            let mut fields = Vec::with_capacity(cols.len());
+            for c in cols {
+                let v = c
+                    .get(r)
+                    .map_err(|e| Error::Other(format!("table row {r}: {e}")))?;
+                let cell = match v {
+                    AnyValue::Null => Cell::Null,
+                    AnyValue::Float64(x) => Cell::F64(x),
+                    AnyValue::Int64(x) => Cell::I64(x),
+                    AnyValue::UInt64(x) => Cell::U64(x),
+                    AnyValue::Boolean(x) => Cell::Bool(x),
+                    AnyValue::String(s) => Cell::Str(s.to_string()),
+                    AnyValue::StringOwned(s) => Cell::Str(s.to_string()),
+                    other => {
+                        return Err(Error::Other(format!(
+                            "table column {}: unsupported type {}",
+                            c.name(),
+                            other.dtype()
+                        )))
+                    }
+                };
+                fields.push((c.name().to_string(), cell));
+            }
+            T::deserialize(serde::de::value::MapDeserializer::<
+                _,
+                serde::de::value::Error,
+            >::new(fields.into_iter()))
+            .map_err(|e| Error::Other(format!("table row {r}: {e}")))
+        })
+        .collect()
+}
+
+impl<'de> serde::de::IntoDeserializer<'de, serde::de::value::Error> for Cell {
+    type Deserializer = Cell;
+    fn into_deserializer(self) -> Cell {
+        self
+    }
+}
+
+impl<'de> serde::de::Deserializer<'de> for Cell {
+    type Error = serde::de::value::Error;
+
+    fn deserialize_any<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        match self {
+            Cell::Null => v.visit_none(),
+            Cell::F64(x) => v.visit_f64(x),
+            Cell::I64(x) => v.visit_i64(x),
+            Cell::U64(x) => v.visit_u64(x),
+            Cell::Bool(x) => v.visit_bool(x),
+            Cell::Str(s) => v.visit_string(s),
+        }
+    }
+
+    fn deserialize_option<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        match self {
+            Cell::Null => v.visit_none(),
+            other => v.visit_some(other),
+        }
+    }
+
+    fn deserialize_enum<V: serde::de::Visitor<'de>>(
+        self,
+        _name: &'static str,
+        _variants: &'static [&'static str],
+        v: V,
+    ) -> Result<V::Value, Self::Error> {
+        match self {
+            Cell::Str(s) => v.visit_enum(serde::de::IntoDeserializer::into_deserializer(s)),
+            _ => Err(serde::de::Error::custom("enum column must hold strings")),
+        }
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+        unit unit_struct newtype_struct seq tuple tuple_struct map struct identifier ignored_any
+    }
+}

@@ -1,0 +1,241 @@
+//! Fig. 2(b): `E_wr/E_pl` of random networks swept up with a random perturbation and back
+//! down from the wrinkled end state (hysteresis), and of the same networks preconditioned with
+//! the wrinkled field of a regular network of matched moduli at `gamma_0`.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::Arc;
+use wrinkling::model::Dims;
+use wrinkling::protocol::perturb::Perturbation;
+use wrinkling::protocol::threshold::WrinkleCriterion;
+use wrinkling::scene::continuum::Continuum;
+use wrinkling::scene::figure::{self, Figure};
+use wrinkling::scene::plot::{self, Chart, Series, Style};
+use wrinkling::scene::stats::{check_converged, energy_ratio, mean_curve};
+use wrinkling::scene::task::{NetworkSpec, Output, Start, SweepConfig, Task};
+use wrinkling::Error;
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Precondition {
+    /// Regular source network `eta'` and cell.
+    eta_prime: u32,
+    lx: f64,
+    ly: f64,
+    /// Strains at which the source's wrinkled state is transferred.
+    gamma0: Vec<f64>,
+    /// Perturbation of the source's own up-sweep.
+    perturb: String,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Config {
+    eta: f64,
+    seeds: Vec<u64>,
+    lx: f64,
+    ly: f64,
+    sweep: SweepConfig,
+    precondition: Precondition,
+}
+
+struct Fig;
+
+/// Per seed: wrinkled up, planar, down, then one preconditioned sweep per `gamma0`.
+fn per_seed(cfg: &Config) -> usize {
+    3 + cfg.precondition.gamma0.len()
+}
+
+impl Figure for Fig {
+    const NAME: &'static str = "fig2b_hysteresis";
+    type Config = Config;
+
+    fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
+        let path = cfg.sweep.gammas.values()?;
+        let pc = &cfg.precondition;
+        let source = NetworkSpec::triangular(pc.eta_prime, pc.lx, pc.ly);
+        let mut quiet = cfg.sweep.clone();
+        quiet.perturb = "none".into();
+        let mut src_cfg = cfg.sweep.clone();
+        src_cfg.perturb = pc.perturb.clone();
+        let mut v = Vec::new();
+        for &seed in &cfg.seeds {
+            let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed);
+            let [up, planar] = cfg.sweep.pair(&net)?;
+            let Task::Sweep(up_t) = &up else {
+                unreachable!()
+            };
+            let mut down_path: Vec<f64> = path.iter().rev().skip(1).copied().collect();
+            if down_path.is_empty() {
+                down_path.push(path[0]);
+            }
+            let down = cfg.sweep.task(
+                &net,
+                Dims::Spatial,
+                down_path,
+                Start::Continue(Box::new(up_t.clone())),
+            )?;
+            v.extend([up.clone(), planar, Task::Sweep(down)]);
+            for &g0 in &pc.gamma0 {
+                let src_path: Vec<f64> = path.iter().copied().filter(|&g| g <= g0).collect();
+                let rest: Vec<f64> = path.iter().copied().filter(|&g| g >= g0).collect();
+                if src_path.last() != Some(&g0) {
+                    return Err(Error::invalid(
+                        "gamma0",
+                        g0,
+                        "must be one of the sweep's strains",
+                    ));
+                }
+                let src = src_cfg.task(&source, Dims::Spatial, src_path, Start::Reference)?;
+                let pre = quiet.task(
+                    &net,
+                    Dims::Spatial,
+                    rest,
+                    Start::Precondition(Box::new(src)),
+                )?;
+                v.push(Task::Sweep(pre));
+            }
+        }
+        Ok(v)
+    }
+
+    fn render(
+        cfg: &Config,
+        _tasks: &[Task],
+        outputs: &[Arc<Output>],
+        stem: &Path,
+    ) -> Result<serde_json::Value, Error> {
+        let n = per_seed(cfg);
+        let (mut up, mut down) = (Vec::new(), Vec::new());
+        let mut pre: Vec<Vec<Vec<(f64, f64)>>> = vec![Vec::new(); cfg.precondition.gamma0.len()];
+        let mut failed = Vec::new();
+        let mut onset = Vec::new();
+        let eps = match Perturbation::parse(&cfg.sweep.perturb)? {
+            Perturbation::Random { eps } | Perturbation::Sine { eps, .. } => eps,
+            Perturbation::None => 0.0,
+        };
+        let criterion = WrinkleCriterion::default();
+        for (s, &seed) in cfg.seeds.iter().enumerate() {
+            let o = &outputs[s * n..(s + 1) * n];
+            let planar = match o[1]
+                .rows()
+                .map_err(|e| e.to_string())
+                .and_then(|p| check_converged(p).map(|_| p))
+            {
+                Ok(p) => p,
+                Err(e) => {
+                    failed.push(format!("seed {seed} planar: {e}"));
+                    continue;
+                }
+            };
+            let ud = o[0]
+                .rows()
+                .and_then(|u| Ok((u, o[2].rows()?)))
+                .map_err(|e| e.to_string());
+            match ud.and_then(|(u, d)| {
+                check_converged(u).map_err(|e| format!("up {e}"))?;
+                check_converged(d).map_err(|e| format!("down {e}"))?;
+                Ok((u, d))
+            }) {
+                Ok((u, d)) => {
+                    // gamma_c,r: the first recorded strain of the up-sweep that is wrinkled.
+                    if let Some(r) = u.iter().find(|r| criterion.is_wrinkled(r, eps)) {
+                        let c = Continuum::of(
+                            &NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed),
+                            cfg.sweep.lb,
+                        )?;
+                        onset.push(r.gamma / c.gamma_c_plate);
+                    }
+                    up.push(energy_ratio(u, planar)?);
+                    let mut d = energy_ratio(d, planar)?;
+                    d.reverse();
+                    down.push(d);
+                }
+                Err(e) => failed.push(format!("seed {seed}: {e}")),
+            }
+            for (k, out) in o[3..].iter().enumerate() {
+                match out
+                    .rows()
+                    .map_err(|e| e.to_string())
+                    .and_then(|r| check_converged(r).map(|_| r))
+                {
+                    Ok(r) => pre[k].push(energy_ratio(r, planar)?),
+                    Err(e) => failed.push(format!("seed {seed} preconditioned: {e}")),
+                }
+            }
+        }
+        let (mu, md) = (mean_curve(&up), mean_curve(&down));
+        let pts = |m: &[(f64, f64, f64)]| m.iter().map(|&(g, v, _)| (g, v)).collect::<Vec<_>>();
+        let errs = |m: &[(f64, f64, f64)]| m.iter().map(|&(_, v, s)| (v - s, v + s)).collect();
+        let mut chart = Chart {
+            title: format!("hysteresis and preconditioning, random η = {}", cfg.eta),
+            x_label: "γ".into(),
+            y_label: "E_wr / E_pl".into(),
+            ..Chart::default()
+        };
+        chart.series.push(
+            Series::new("up (random perturbation) →", pts(&mu), Style::LinePoints, 1)
+                .with_err(errs(&mu)),
+        );
+        chart.series.push(
+            Series::new("down from the wrinkled state ←", pts(&md), Style::Dashed, 1)
+                .with_err(errs(&md)),
+        );
+        // Hysteresis: strains where the down sweep lies below the up sweep.
+        let mut loop_strains = Vec::new();
+        let mut max_gap = 0.0f64;
+        for (u, d) in mu.iter().zip(&md) {
+            if u.0 == d.0 {
+                let gap = u.1 - d.1;
+                max_gap = max_gap.max(gap);
+                if gap > 1e-3 {
+                    loop_strains.push(u.0);
+                }
+            }
+        }
+        let mut pre_json = Vec::new();
+        for (k, &g0) in cfg.precondition.gamma0.iter().enumerate() {
+            let mp = mean_curve(&pre[k]);
+            chart.series.push(
+                Series::new(
+                    format!("preconditioned at γ_0 = {g0}"),
+                    pts(&mp),
+                    Style::LinePoints,
+                    2 + k,
+                )
+                .with_err(errs(&mp)),
+            );
+            let diffs: Vec<f64> = mp
+                .iter()
+                .filter_map(|p| mu.iter().find(|u| u.0 == p.0).map(|u| p.1 - u.1))
+                .collect();
+            pre_json.push(serde_json::json!({
+                "gamma0": g0,
+                "curve": mp,
+                "mean_ratio_minus_up": wrinkling::scene::stats::mean_std(&diffs).0,
+                "fraction_lower_than_up": diffs.iter().filter(|d| **d < 0.0).count() as f64 / diffs.len().max(1) as f64,
+                "lower_at_highest_strain": diffs.last().map(|d| *d < 0.0),
+            }));
+        }
+        plot::save(&chart, stem, plot::SIZE)?;
+        Ok(serde_json::json!({
+            "eta": cfg.eta,
+            "realisations": up.len(),
+            "failed": failed,
+            "onset_over_plate": onset,
+            "up": mu,
+            "down": md,
+            "hysteresis_max_gap": max_gap,
+            "hysteresis_strains": loop_strains,
+            "hysteresis_width": match (loop_strains.first(), loop_strains.last()) {
+                (Some(a), Some(b)) => b - a + cfg.sweep.gammas.step,
+                _ => 0.0,
+            },
+            "preconditioned": pre_json,
+        }))
+    }
+}
+
+fn main() -> std::process::ExitCode {
+    figure::main::<Fig>()
+}

@@ -1,0 +1,154 @@
+//! Fig. 3(b): the amplitude collapse of Fig. 3(a) for random networks preconditioned at
+//! several strains `gamma_0` (the wrinkled field of a matched regular network transferred).
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::Arc;
+use wrinkling::analysis::collapse::collapse;
+use wrinkling::model::Dims;
+use wrinkling::scene::continuum::Continuum;
+use wrinkling::scene::figure::{self, Figure};
+use wrinkling::scene::plot::{self, Chart, Series, Style};
+use wrinkling::scene::task::{NetworkSpec, Output, Start, SweepConfig, Task};
+use wrinkling::Error;
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Precondition {
+    eta_prime: u32,
+    lx: f64,
+    ly: f64,
+    gamma0: Vec<f64>,
+    perturb: String,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Config {
+    eta: f64,
+    seed: u64,
+    lx: f64,
+    ly: f64,
+    sweep: SweepConfig,
+    precondition: Precondition,
+}
+
+struct Fig;
+
+impl Figure for Fig {
+    const NAME: &'static str = "fig3b_collapse_random";
+    type Config = Config;
+
+    fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
+        let path = cfg.sweep.gammas.values()?;
+        let pc = &cfg.precondition;
+        let source = NetworkSpec::triangular(pc.eta_prime, pc.lx, pc.ly);
+        let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, cfg.seed);
+        let mut quiet = cfg.sweep.clone();
+        quiet.perturb = "none".into();
+        let mut src_cfg = cfg.sweep.clone();
+        src_cfg.perturb = pc.perturb.clone();
+        let mut v = Vec::new();
+        for &g0 in &pc.gamma0 {
+            let src_path: Vec<f64> = path.iter().copied().filter(|&g| g <= g0).collect();
+            if src_path.last() != Some(&g0) {
+                return Err(Error::invalid(
+                    "gamma0",
+                    g0,
+                    "must be one of the sweep's strains",
+                ));
+            }
+            let rest: Vec<f64> = path.iter().copied().filter(|&g| g >= g0).collect();
+            let src = src_cfg.task(&source, Dims::Spatial, src_path, Start::Reference)?;
+            v.push(Task::Sweep(quiet.task(
+                &net,
+                Dims::Spatial,
+                rest,
+                Start::Precondition(Box::new(src)),
+            )?));
+        }
+        Ok(v)
+    }
+
+    fn render(
+        cfg: &Config,
+        tasks: &[Task],
+        outputs: &[Arc<Output>],
+        stem: &Path,
+    ) -> Result<serde_json::Value, Error> {
+        let c = Continuum::of(tasks[0].network(), cfg.sweep.lb)?;
+        let mut chart = Chart {
+            title: format!("amplitude collapse, preconditioned random η = {}", cfg.eta),
+            x_label: "(γ/ξ)^1/2".into(),
+            y_label: "A~ / λ".into(),
+            ..Chart::default()
+        };
+        let mut curves: Vec<Vec<(f64, f64)>> = Vec::new();
+        let mut json = Vec::new();
+        for (k, (&g0, out)) in cfg.precondition.gamma0.iter().zip(outputs).enumerate() {
+            let rows = match out.rows() {
+                Ok(r) => r,
+                Err(e) => {
+                    json.push(serde_json::json!({"gamma0": g0, "failed": e.to_string()}));
+                    curves.push(Vec::new());
+                    continue;
+                }
+            };
+            let g: Vec<f64> = rows.iter().map(|r| r.gamma).collect();
+            let a: Vec<f64> = rows.iter().map(|r| r.amplitude).collect();
+            let l: Vec<f64> = rows.iter().map(|r| r.wavelength).collect();
+            let pts = collapse(&g, &a, &l, cfg.sweep.lb, c.l_c, c.ly)?;
+            let xy: Vec<(f64, f64)> = pts
+                .iter()
+                .map(|p| (p.sqrt_gamma_t, p.amp_t_over_lambda))
+                .collect();
+            chart.series.push(Series::new(
+                format!("γ_0 = {g0}"),
+                xy.clone(),
+                Style::LinePoints,
+                k,
+            ));
+            json.push(serde_json::json!({
+                "gamma0": g0,
+                "points": xy,
+                "modes": rows.iter().map(|r| r.mode_n).collect::<Vec<_>>(),
+                "gammas": g,
+            }));
+            curves.push(
+                rows.iter()
+                    .map(|r| (r.gamma, r.amplitude / r.wavelength))
+                    .collect(),
+            );
+        }
+        // Spread between curves at the strains they share: max/min of A/lambda minus one.
+        let mut spread = 0.0f64;
+        if let Some(first) = curves.iter().find(|c| !c.is_empty()) {
+            for &(g, _) in first {
+                let v: Vec<f64> = curves
+                    .iter()
+                    .filter_map(|c| c.iter().find(|p| p.0 == g).map(|p| p.1))
+                    .collect();
+                if v.len() >= 2 {
+                    let (lo, hi) = v
+                        .iter()
+                        .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+                    if lo > 0.0 {
+                        spread = spread.max(hi / lo - 1.0);
+                    }
+                }
+            }
+        }
+        plot::save(&chart, stem, plot::SIZE)?;
+        Ok(serde_json::json!({
+            "eta": cfg.eta,
+            "eta_realised": c.eta,
+            "l_c": c.l_c,
+            "curves": json,
+            "max_relative_spread_between_gamma0": spread,
+        }))
+    }
+}
+
+fn main() -> std::process::ExitCode {
+    figure::main::<Fig>()
+}

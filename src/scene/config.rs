@@ -1,0 +1,140 @@
+//! Figure configurations (issue 5, "How they run"): one committed TOML file per figure with a
+//! table per preset (`[paper]`, `[quick]`), every parameter spelled out, unknown keys refused.
+//!
+//! Shared pieces of a configuration ([`Range`], [`SolverConfig`]) live here so every figure
+//! spells strains and solver settings the same way.
+
+use crate::error::{check_positive, Error};
+use crate::solve::{Settings, SolverKind};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Reads preset `preset` of the configuration file `path` into `T` (which should refuse
+/// unknown fields). Errors name the file, the preset and the offending key.
+pub fn load<T: DeserializeOwned>(path: &Path, preset: &str) -> Result<T, Error> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
+    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        Error::Config(format!("{}: {}", path.display(), one_line(&e.to_string())))
+    })?;
+    let presets: Vec<String> = table.keys().cloned().collect();
+    let value = table.remove(preset).ok_or_else(|| {
+        Error::Config(format!(
+            "{}: no preset `{preset}` (presets: {})",
+            path.display(),
+            presets.join(", ")
+        ))
+    })?;
+    T::deserialize(value).map_err(|e| {
+        Error::Config(format!(
+            "{} [{preset}]: {}",
+            path.display(),
+            one_line(&e.to_string())
+        ))
+    })
+}
+
+/// TOML's errors come with a source excerpt over several lines; the first line names the
+/// problem, the rest is kept on one line.
+fn one_line(s: &str) -> String {
+    s.split('\n')
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('|') && !l.starts_with("-->"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Strains `from, from + step, ..., to` (inclusive within a relative `1e-9` of `step`), built
+/// by multiplication so every value is `from + k * step` rounded once.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Range {
+    pub from: f64,
+    pub to: f64,
+    pub step: f64,
+}
+
+impl Range {
+    pub fn values(&self) -> Result<Vec<f64>, Error> {
+        crate::error::check_finite("range from", self.from)?;
+        crate::error::check_finite("range to", self.to)?;
+        check_positive("range step", self.step)?;
+        if self.to < self.from {
+            return Err(Error::invalid(
+                "range to",
+                self.to,
+                "must not be below `from`",
+            ));
+        }
+        let n = ((self.to - self.from) / self.step + 1e-9).floor() as usize;
+        if n > 100_000 {
+            return Err(Error::invalid(
+                "range step",
+                self.step,
+                "gives more than 1e5 strains",
+            ));
+        }
+        Ok((0..=n).map(|k| self.from + k as f64 * self.step).collect())
+    }
+}
+
+/// The minimiser and its stopping criteria.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverConfig {
+    pub kind: SolverKind,
+    pub ftol: f64,
+    pub max_iter: usize,
+    pub max_seconds: f64,
+}
+
+impl SolverConfig {
+    pub fn settings(&self) -> Result<Settings, Error> {
+        check_positive("solver ftol", self.ftol)?;
+        check_positive("solver max_seconds", self.max_seconds)?;
+        if self.max_iter == 0 {
+            return Err(Error::invalid("solver max_iter", 0, "must be >= 1"));
+        }
+        Ok(Settings {
+            ftol: self.ftol,
+            max_iter: self.max_iter,
+            max_seconds: self.max_seconds,
+            ..Settings::default()
+        })
+    }
+}
+
+/// A sweep over `path` with a fixed step equal to the largest gap of the path (so it visits
+/// exactly the recorded strains), the paper's protocol otherwise: perturb before every
+/// minimisation (spatial runs), warm start from the previous strain.
+pub fn sweep_spec(
+    dims: crate::model::Dims,
+    path: Vec<f64>,
+    perturb: &str,
+    seed: u64,
+    solver: &SolverConfig,
+    n_max: u32,
+) -> Result<crate::protocol::sweep::SweepSpec, Error> {
+    use crate::protocol::perturb::Perturbation;
+    use crate::protocol::sweep::{PerturbWhen, Stepping, SweepSpec};
+    let perturb = match dims {
+        crate::model::Dims::Planar => Perturbation::None,
+        crate::model::Dims::Spatial => Perturbation::parse(perturb)?,
+    };
+    let mut gap = path.first().map_or(0.0, |g: &f64| g.abs());
+    for w in path.windows(2) {
+        gap = f64::max(gap, (w[1] - w[0]).abs());
+    }
+    let gap = check_positive("largest strain step", gap)?;
+    Ok(SweepSpec {
+        dims,
+        path,
+        stepping: Stepping::fixed(gap),
+        perturb,
+        perturb_when: PerturbWhen::EveryStep,
+        seed,
+        solver: solver.kind,
+        settings: solver.settings()?,
+        n_max,
+    })
+}

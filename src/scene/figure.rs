@@ -1,0 +1,170 @@
+//! What every figure binary shares (issue 5): the command line, loading the preset, running
+//! the tasks through the cache, writing `<out>/<name>.{svg,png,json}` and printing the headline
+//! numbers. A figure itself only says which tasks it needs and how to draw their results.
+//!
+//! `--list-tasks` prints one line per task (key and label) and `--task KEY` runs just that
+//! task into the cache, so the same tasks can be handed to a cluster scheduler unchanged (one
+//! array job per key) before the figure is drawn from the cache.
+
+use super::runner::{Cost, Runner};
+use super::task::{Output, Task};
+use crate::error::Error;
+use crate::io::cache::Key;
+use clap::Parser;
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+
+#[derive(Parser, Debug)]
+pub struct FigureArgs {
+    /// Preset of the figure's configuration: paper (the paper's parameters) or quick.
+    #[arg(long, default_value = "quick")]
+    pub preset: String,
+    /// Configuration file (default: figures/<name>.toml).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Task cache directory.
+    #[arg(long, default_value = "data")]
+    pub data: PathBuf,
+    /// Output directory (default: figures/<preset>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the tasks (key and description) and exit.
+    #[arg(long)]
+    pub list_tasks: bool,
+    /// Run only the task with this key (or unique key prefix) into the cache, and exit.
+    #[arg(long)]
+    pub task: Option<String>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// A figure of the paper.
+pub trait Figure {
+    /// File stem: `fig2a_critical_shear`.
+    const NAME: &'static str;
+    type Config: DeserializeOwned + Serialize;
+    /// Every task the figure draws from.
+    fn tasks(cfg: &Self::Config) -> Result<Vec<Task>, Error>;
+    /// Draws the figure to `stem.{svg,png}` from the outputs (`outputs[i]` of `tasks[i]`) and
+    /// returns its headline numbers.
+    fn render(
+        cfg: &Self::Config,
+        tasks: &[Task],
+        outputs: &[Arc<Output>],
+        stem: &Path,
+    ) -> Result<serde_json::Value, Error>;
+}
+
+/// The figure's JSON file.
+#[derive(Serialize, serde::Deserialize, Debug)]
+pub struct Record {
+    pub figure: String,
+    pub preset: String,
+    pub config: serde_json::Value,
+    pub headline: serde_json::Value,
+    pub cost: Cost,
+    pub files: Vec<String>,
+    pub model_version: String,
+}
+
+/// Runs figure `F` with `args`; returns the record written.
+pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<Record>, Error> {
+    let config_path = args
+        .config
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("figures/{}.toml", F::NAME)));
+    let cfg: F::Config = super::config::load(&config_path, &args.preset)?;
+    let tasks = F::tasks(&cfg)?;
+    if args.list_tasks {
+        for t in &tasks {
+            println!("{} {}", Key::of(t)?.hex(), t.label());
+        }
+        return Ok(None);
+    }
+    let runner = Runner::new(&args.data, !args.quiet)?;
+    if let Some(prefix) = &args.task {
+        let found: Vec<&Task> = tasks
+            .iter()
+            .filter(|t| Key::of(*t).is_ok_and(|k| k.hex().starts_with(prefix.as_str())))
+            .collect();
+        return match found.as_slice() {
+            [t] => {
+                let (_, cost) = runner.run(std::slice::from_ref(*t))?;
+                eprintln!(
+                    "task {}: {} computed, {} cached",
+                    prefix, cost.computed, cost.cache_hits
+                );
+                Ok(None)
+            }
+            [] => Err(Error::invalid(
+                "--task",
+                prefix,
+                "names no task of this figure",
+            )),
+            _ => Err(Error::invalid(
+                "--task",
+                prefix,
+                "is the prefix of several keys",
+            )),
+        };
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("figures/{}", args.preset)));
+    std::fs::create_dir_all(&out).map_err(|e| Error::write(&out, e))?;
+    let (outputs, cost) = runner.run(&tasks)?;
+    let stem = out.join(F::NAME);
+    let headline = F::render(&cfg, &tasks, &outputs, &stem)?;
+    let record = Record {
+        figure: F::NAME.into(),
+        preset: args.preset.clone(),
+        config: serde_json::to_value(&cfg).map_err(|e| Error::Other(e.to_string()))?,
+        headline,
+        cost,
+        files: ["svg", "png"]
+            .iter()
+            .map(|e| format!("{}.{e}", F::NAME))
+            .collect(),
+        model_version: crate::io::cache::MODEL_VERSION.into(),
+    };
+    crate::io::write_json_atomic(&stem.with_extension("json"), &record)?;
+    Ok(Some(record))
+}
+
+/// `main` of a figure binary: one line per error, exit code 2 for bad input.
+pub fn main<F: Figure>() -> ExitCode {
+    let args = FigureArgs::parse();
+    match run::<F>(&args) {
+        Ok(Some(r)) => {
+            println!(
+                "{} [{}]: {}",
+                r.figure,
+                r.preset,
+                serde_json::to_string(&r.headline).unwrap_or_default()
+            );
+            println!(
+                "cost: {:.1} s wall, {} tasks ({} cached, {} computed), {:.1} s in minimisers, {} evaluations",
+                r.cost.wall_seconds,
+                r.cost.tasks,
+                r.cost.cache_hits,
+                r.cost.computed,
+                r.cost.solver_seconds,
+                r.cost.evaluations
+            );
+            ExitCode::SUCCESS
+        }
+        Ok(None) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(match e {
+                Error::Invalid { .. } | Error::Read { .. } | Error::Config(_) => 2,
+                _ => 1,
+            })
+        }
+    }
+}

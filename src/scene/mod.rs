@@ -1,0 +1,12 @@
+//! From configurations to figures (DESIGN.md, "The flow"): [`config`] reads a figure's preset,
+//! [`task`] describes and computes one unit of work, [`runner`] obtains tasks through the
+//! content-addressed cache in parallel, [`plot`] holds the shared plotting style, and
+//! [`figure`] is the harness every figure binary (`figures/*.rs`) runs in.
+
+pub mod config;
+pub mod continuum;
+pub mod figure;
+pub mod plot;
+pub mod runner;
+pub mod stats;
+pub mod task;

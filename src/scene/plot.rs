@@ -1,0 +1,333 @@
+//! The shared plotting style (issue 5): every figure is drawn once as SVG and once as PNG from
+//! the same description, axes labelled with symbols, legends, log scales where the paper has
+//! them.
+//!
+//! Text needs a TrueType font (plotters' `ab_glyph` backend measures and renders glyphs with
+//! it): `WRINKLING_FONT`, else DejaVu Sans where Debian puts it (`fonts-dejavu-core`).
+
+use crate::error::Error;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+pub const SIZE: (u32, u32) = (900, 640);
+
+const FONT_CANDIDATES: &[&str] = &[
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+];
+
+/// Registers the plot font once per process.
+pub fn ensure_font() -> Result<(), Error> {
+    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+    FONT.get_or_init(|| {
+        let path = std::env::var_os("WRINKLING_FONT")
+            .map(PathBuf::from)
+            .or_else(|| {
+                FONT_CANDIDATES
+                    .iter()
+                    .map(PathBuf::from)
+                    .find(|p| p.exists())
+            })
+            .ok_or_else(|| {
+                "no TrueType font for plot labels: install fonts-dejavu-core or set WRINKLING_FONT"
+                    .to_string()
+            })?;
+        let bytes = std::fs::read(&path).map_err(|e| format!("font {}: {e}", path.display()))?;
+        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+            .map_err(|_| format!("font {}: not a TrueType font", path.display()))
+    })
+    .clone()
+    .map_err(Error::Other)
+}
+
+/// A palette that prints and reads well (Okabe-Ito).
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
+    RGBColor(240, 228, 66),
+];
+
+pub fn color(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Style {
+    Line,
+    Points,
+    /// Open circles (a second kind of measurement on the same axes).
+    Hollow,
+    LinePoints,
+    Dashed,
+}
+
+/// One data series; `err` holds `(low, high)` error bars per point.
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    pub err: Option<Vec<(f64, f64)>>,
+    pub style: Style,
+    pub color: RGBColor,
+}
+
+impl Series {
+    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, style: Style, c: usize) -> Self {
+        Series {
+            label: label.into(),
+            points,
+            err: None,
+            style,
+            color: color(c),
+        }
+    }
+
+    pub fn with_err(mut self, err: Vec<(f64, f64)>) -> Self {
+        self.err = Some(err);
+        self
+    }
+}
+
+/// An x-y chart.
+#[derive(Clone, Debug, Default)]
+pub struct Chart {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub x_log: bool,
+    pub y_log: bool,
+    pub series: Vec<Series>,
+    /// Explicit ranges; default: the data's, padded.
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+}
+
+impl Chart {
+    fn range(&self, pick: impl Fn(&(f64, f64)) -> f64, log: bool, errs: bool) -> (f64, f64) {
+        let mut v: Vec<f64> = Vec::new();
+        for s in &self.series {
+            v.extend(s.points.iter().map(&pick));
+            if errs {
+                if let Some(e) = &s.err {
+                    v.extend(e.iter().flat_map(|&(a, b)| [a, b]));
+                }
+            }
+        }
+        let v: Vec<f64> = v
+            .into_iter()
+            .filter(|x| x.is_finite() && (!log || *x > 0.0))
+            .collect();
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        if !lo.is_finite() {
+            return if log { (0.1, 10.0) } else { (0.0, 1.0) };
+        }
+        if log {
+            (lo / 1.3, hi * 1.3)
+        } else {
+            let pad = if hi > lo {
+                0.05 * (hi - lo)
+            } else {
+                0.5 * lo.abs().max(1e-12)
+            };
+            (lo - pad, hi + pad)
+        }
+    }
+
+    /// Draws into `area`.
+    pub fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), Error> {
+        let (x0, x1) = self
+            .x_range
+            .unwrap_or_else(|| self.range(|p| p.0, self.x_log, false));
+        let (y0, y1) = self
+            .y_range
+            .unwrap_or_else(|| self.range(|p| p.1, self.y_log, true));
+        macro_rules! body {
+            ($x:expr, $y:expr) => {{
+                let mut chart = ChartBuilder::on(area)
+                    .caption(&self.title, ("sans-serif", 22))
+                    .margin(12)
+                    .x_label_area_size(48)
+                    .y_label_area_size(72)
+                    .build_cartesian_2d($x, $y)
+                    .map_err(plot_err)?;
+                chart
+                    .configure_mesh()
+                    .x_desc(&self.x_label)
+                    .y_desc(&self.y_label)
+                    .label_style(("sans-serif", 15))
+                    .axis_desc_style(("sans-serif", 18))
+                    .light_line_style(RGBColor(235, 235, 235))
+                    .draw()
+                    .map_err(plot_err)?;
+                for s in &self.series {
+                    let c = s.color;
+                    let pts: Vec<(f64, f64)> = s
+                        .points
+                        .iter()
+                        .copied()
+                        .filter(|p| p.0.is_finite() && p.1.is_finite())
+                        .collect();
+                    let anno = match s.style {
+                        Style::Line | Style::LinePoints => chart
+                            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
+                            .map_err(plot_err)?,
+                        Style::Dashed => chart
+                            .draw_series(DashedLineSeries::new(
+                                pts.clone(),
+                                8,
+                                5,
+                                c.stroke_width(2),
+                            ))
+                            .map_err(plot_err)?,
+                        Style::Points => chart
+                            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
+                            .map_err(plot_err)?,
+                        Style::Hollow => chart
+                            .draw_series(pts.iter().map(|&p| Circle::new(p, 6, c.stroke_width(2))))
+                            .map_err(plot_err)?,
+                    };
+                    if !s.label.is_empty() {
+                        anno.label(&s.label).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3))
+                        });
+                    }
+                    if s.style == Style::LinePoints {
+                        chart
+                            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))
+                            .map_err(plot_err)?;
+                    }
+                    if let Some(err) = &s.err {
+                        chart
+                            .draw_series(
+                                s.points
+                                    .iter()
+                                    .zip(err)
+                                    .filter(|(p, e)| {
+                                        p.0.is_finite() && e.0.is_finite() && e.1.is_finite()
+                                    })
+                                    .map(|(p, e)| {
+                                        ErrorBar::new_vertical(
+                                            p.0,
+                                            e.0,
+                                            p.1,
+                                            e.1,
+                                            c.stroke_width(1),
+                                            6,
+                                        )
+                                    }),
+                            )
+                            .map_err(plot_err)?;
+                    }
+                }
+                chart
+                    .configure_series_labels()
+                    .label_font(("sans-serif", 15))
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .position(SeriesLabelPosition::UpperLeft)
+                    .draw()
+                    .map_err(plot_err)?;
+            }};
+        }
+        match (self.x_log, self.y_log) {
+            (false, false) => body!(x0..x1, y0..y1),
+            (true, false) => body!((x0..x1).log_scale(), y0..y1),
+            (false, true) => body!(x0..x1, (y0..y1).log_scale()),
+            (true, true) => body!((x0..x1).log_scale(), (y0..y1).log_scale()),
+        }
+        Ok(())
+    }
+}
+
+pub fn plot_err<E: std::fmt::Display>(e: E) -> Error {
+    Error::Other(format!("plot: {e}"))
+}
+
+/// Something that draws itself on any plotters backend.
+pub trait Drawing {
+    fn draw_on<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), Error>;
+}
+
+impl Drawing for Chart {
+    fn draw_on<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), Error> {
+        self.draw(area)
+    }
+}
+
+/// Panels side by side.
+pub struct Row<'a, D: Drawing>(pub &'a [D]);
+
+impl<D: Drawing> Drawing for Row<'_, D> {
+    fn draw_on<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), Error> {
+        let parts = area.split_evenly((1, self.0.len().max(1)));
+        for (d, a) in self.0.iter().zip(parts.iter()) {
+            d.draw_on(a)?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes `stem.svg` and `stem.png` (each atomically); returns their paths.
+pub fn save<D: Drawing>(d: &D, stem: &Path, size: (u32, u32)) -> Result<Vec<PathBuf>, Error> {
+    ensure_font()?;
+    let svg_path = stem.with_extension("svg");
+    let png_path = stem.with_extension("png");
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        d.draw_on(&root)?;
+        root.present().map_err(plot_err)?;
+    }
+    crate::io::write_atomic(&svg_path, svg.as_bytes())?;
+    // The bitmap backend encodes by file extension and writes in place: draw to a temporary
+    // `.png` beside the target, then rename it over (atomic, like every other write).
+    let tmp = png_path.with_file_name(format!(
+        ".{}.tmp{}.png",
+        stem.file_name()
+            .map_or("plot".into(), |s| s.to_string_lossy()),
+        std::process::id()
+    ));
+    {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        d.draw_on(&root)?;
+        root.present().map_err(plot_err)?;
+    }
+    std::fs::rename(&tmp, &png_path).map_err(|e| Error::write(&png_path, e))?;
+    Ok(vec![svg_path, png_path])
+}
+
+/// Viridis-like colour map on `t in [0, 1]` (five anchor colours, linear in between).
+pub fn colormap(t: f64) -> RGBColor {
+    const A: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    } * 4.0;
+    let i = (t.floor() as usize).min(3);
+    let f = t - i as f64;
+    let (a, b) = (A[i], A[i + 1]);
+    let mix = |p: f64, q: f64| (p + f * (q - p)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}

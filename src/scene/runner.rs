@@ -1,0 +1,194 @@
+//! Runs a figure's tasks (issue 5, "How they run"): each task's result comes from the cache
+//! (`data/`) when its key is there and is computed and stored otherwise; independent tasks run
+//! in parallel with rayon, a progress bar shows tasks done, the ETA and the strains reached.
+//!
+//! Parents (the tasks a sweep starts from) are run first, level by level, each distinct task
+//! once: no worker ever waits for another, and a rerun after a kill finds every finished task
+//! in the cache and computes only the rest. Results do not depend on the thread count (each
+//! task is a deterministic function of its description).
+
+use super::task::{decode, encode, Output, Task};
+use crate::error::Error;
+use crate::io::cache::{Cache, Key, Outcome, Stats};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// What running a figure's tasks cost.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct Cost {
+    /// Distinct tasks (parents included).
+    pub tasks: usize,
+    pub cache_hits: u64,
+    pub computed: u64,
+    /// Damaged entries found, recomputed and replaced: `(key, reason)`.
+    pub corrupt: Vec<(String, String)>,
+    /// Wall time of [`Runner::run`].
+    pub wall_seconds: f64,
+    /// Summed minimiser time, iterations, energy evaluations and factorisations of the tasks
+    /// computed in this run (cached ones cost nothing now).
+    pub solver_seconds: f64,
+    pub iterations: u64,
+    pub evaluations: u64,
+    pub factorizations: u64,
+}
+
+pub struct Runner {
+    cache: Cache,
+    progress: bool,
+}
+
+impl Runner {
+    /// A runner over the cache at `dir`; `progress` draws a bar on stderr (only on a terminal).
+    pub fn new(dir: impl Into<std::path::PathBuf>, progress: bool) -> Result<Self, Error> {
+        Ok(Runner {
+            cache: Cache::open(dir)?,
+            progress,
+        })
+    }
+
+    pub fn cache(&self) -> &Cache {
+        &self.cache
+    }
+
+    /// The outputs of `tasks`, in order, and what they cost.
+    pub fn run(&self, tasks: &[Task]) -> Result<(Vec<Arc<Output>>, Cost), Error> {
+        let t0 = Instant::now();
+        let before = self.cache.stats();
+        // Distinct tasks by depth (parents first).
+        let mut levels: Vec<Vec<(Key, Task)>> = Vec::new();
+        let mut seen: HashMap<String, usize> = HashMap::new();
+        let mut keys = Vec::with_capacity(tasks.len());
+        for t in tasks {
+            keys.push(self.add(t, &mut levels, &mut seen)?);
+        }
+        let total: usize = levels.iter().map(Vec::len).sum();
+        let bar = self.bar(total as u64);
+        let done: Mutex<HashMap<String, Arc<Output>>> = Mutex::new(HashMap::new());
+        let work = Mutex::new(Cost::default());
+        for level in &levels {
+            let results: Vec<Result<(), Error>> = level
+                .par_iter()
+                .map(|(key, task)| {
+                    let parent = match task.parent() {
+                        Some(p) => {
+                            let k = Key::of(&p)?;
+                            Some(done.lock().unwrap()[&k.hex()].clone())
+                        }
+                        None => None,
+                    };
+                    let out = self.obtain(key, task, parent.as_deref(), &bar, &work)?;
+                    done.lock().unwrap().insert(key.hex(), Arc::new(out));
+                    bar.inc(1);
+                    Ok(())
+                })
+                .collect();
+            results.into_iter().collect::<Result<Vec<()>, Error>>()?;
+        }
+        bar.finish_and_clear();
+        let done = done.into_inner().unwrap();
+        let outputs = keys.iter().map(|k| done[&k.hex()].clone()).collect();
+        let after = self.cache.stats();
+        let mut cost = work.into_inner().unwrap();
+        cost.tasks = total;
+        cost.cache_hits = after.hits - before.hits;
+        cost.computed = after.misses - before.misses;
+        cost.corrupt = after.corrupt[before.corrupt.len()..].to_vec();
+        cost.wall_seconds = t0.elapsed().as_secs_f64();
+        Ok((outputs, cost))
+    }
+
+    /// Registers `task` and its ancestors; returns its key.
+    fn add(
+        &self,
+        task: &Task,
+        levels: &mut Vec<Vec<(Key, Task)>>,
+        seen: &mut HashMap<String, usize>,
+    ) -> Result<Key, Error> {
+        let key = Key::of(task)?;
+        if seen.contains_key(&key.hex()) {
+            return Ok(key);
+        }
+        let depth = match task.parent() {
+            Some(p) => {
+                let pk = self.add(&p, levels, seen)?;
+                seen[&pk.hex()] + 1
+            }
+            None => 0,
+        };
+        if levels.len() <= depth {
+            levels.resize_with(depth + 1, Vec::new);
+        }
+        levels[depth].push((key.clone(), task.clone()));
+        seen.insert(key.hex(), depth);
+        Ok(key)
+    }
+
+    /// The cached output of `task`, or computes and stores it.
+    fn obtain(
+        &self,
+        key: &Key,
+        task: &Task,
+        parent: Option<&Output>,
+        bar: &ProgressBar,
+        work: &Mutex<Cost>,
+    ) -> Result<Output, Error> {
+        let params = serde_json::to_value(task)
+            .map_err(|e| Error::Other(format!("task description: {e}")))?;
+        let mut computed: Option<Output> = None;
+        let (entry, outcome) = self.cache.get_or_compute(key, || {
+            let label = task.label();
+            let mut progress = |g: f64| bar.set_message(format!("{label}: gamma = {g:.4}"));
+            let out = task
+                .compute(parent, &mut progress)
+                .map_err(|e| Error::Other(format!("task {} ({label}): {e}", &key.hex()[..12])))?;
+            let files = encode(&out, &params)?;
+            computed = Some(out);
+            Ok(files)
+        })?;
+        if let Outcome::Hit = outcome {
+            return decode(&entry).map_err(|e| {
+                Error::Other(format!(
+                    "cache entry {} passed its checksums but does not decode: {e}",
+                    key.hex()
+                ))
+            });
+        }
+        let out = computed.expect("computed on a miss");
+        if let Output::Sweep { rows, .. } = &out {
+            let mut w = work.lock().unwrap();
+            for r in rows {
+                w.solver_seconds += r.seconds;
+                w.iterations += r.iterations as u64;
+                w.evaluations += r.evaluations as u64;
+                w.factorizations += r.factorizations as u64;
+            }
+        } else if let Output::Hessian(t) = &out {
+            work.lock().unwrap().solver_seconds += t.seconds;
+        }
+        Ok(out)
+    }
+
+    fn bar(&self, total: u64) -> ProgressBar {
+        if !self.progress {
+            return ProgressBar::hidden();
+        }
+        let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:30}] {pos}/{len} tasks, ETA {eta} {wide_msg}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        bar.enable_steady_tick(std::time::Duration::from_millis(500));
+        bar
+    }
+
+    /// Cache counters since this runner was made.
+    pub fn stats(&self) -> Stats {
+        self.cache.stats()
+    }
+}

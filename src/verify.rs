@@ -1,0 +1,460 @@
+//! The reproduction report (issue 6): every claim of `paper/claims.toml` measured on the
+//! figures' JSON, with a verdict, written as Markdown.
+//!
+//! A claim's measurement is the arm of [`measure`] named by its id; the TOML holds what was
+//! published, the tolerance and why. A claim whose figure was not run, or whose presets do not
+//! include the one verified, is `not computed` (never a pass).
+
+use crate::error::Error;
+use serde::Deserialize;
+use serde_json::Value;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct Claims {
+    pub claim: Vec<Claim>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct Claim {
+    pub id: String,
+    pub statement: String,
+    pub source: String,
+    pub published: String,
+    pub figure: String,
+    pub measure: String,
+    #[serde(default)]
+    pub tolerance: Option<[f64; 2]>,
+    #[serde(default)]
+    pub tolerance_reason: Option<String>,
+    pub presets: Vec<String>,
+    pub must_hold: bool,
+    /// The physics of a known difference, printed when the claim differs.
+    #[serde(default)]
+    pub explanation: Option<String>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    Reproduced,
+    Differs,
+    NotComputed,
+}
+
+impl Verdict {
+    pub fn label(self) -> &'static str {
+        match self {
+            Verdict::Reproduced => "reproduced",
+            Verdict::Differs => "differs",
+            Verdict::NotComputed => "not computed",
+        }
+    }
+}
+
+#[derive(Debug, serde::Serialize)]
+pub struct Checked {
+    pub id: String,
+    pub verdict: Verdict,
+    /// The measured value(s), as text.
+    pub reproduced: String,
+    pub must_hold: bool,
+}
+
+/// Reads the claims file.
+pub fn load_claims(path: &Path) -> Result<Claims, Error> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
+    toml::from_str(&text).map_err(|e| {
+        Error::Config(format!(
+            "{}: {}",
+            path.display(),
+            e.to_string().lines().next().unwrap_or("")
+        ))
+    })
+}
+
+fn num(v: &Value) -> Option<f64> {
+    v.as_f64()
+}
+
+fn within(x: f64, t: [f64; 2]) -> bool {
+    x >= t[0] && x <= t[1]
+}
+
+fn families<'a>(h: &'a Value, kind: &str) -> Vec<&'a Value> {
+    h["families"]
+        .as_array()
+        .map(|a| a.iter().filter(|f| f["kind"] == kind).collect())
+        .unwrap_or_default()
+}
+
+/// The measurement of claim `c` on its figure's headline `h`: the value as text and whether it
+/// lies within tolerance. `Err` names what is missing.
+pub fn measure(c: &Claim, h: &Value) -> Result<(String, bool), String> {
+    let tol = c.tolerance.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+    let missing = |what: &str| format!("{what} missing in {}", c.figure);
+    // Every value of a list must lie within tolerance.
+    let all = |vals: Vec<(String, Option<f64>)>| -> Result<(String, bool), String> {
+        if vals.is_empty() {
+            return Err(missing("values"));
+        }
+        let mut ok = true;
+        let mut text = Vec::new();
+        for (label, v) in vals {
+            match v {
+                Some(x) if x.is_finite() => {
+                    ok &= within(x, tol);
+                    text.push(format!("{x:.4} ({label})"));
+                }
+                _ => {
+                    ok = false;
+                    text.push(format!("none ({label})"));
+                }
+            }
+        }
+        Ok((text.join(", "), ok))
+    };
+    match c.id.as_str() {
+        "alpha_regular" | "alpha_random" => {
+            let kind = if c.id == "alpha_regular" {
+                "triangular"
+            } else {
+                "random"
+            };
+            all(families(h, kind)
+                .into_iter()
+                .map(|f| {
+                    let se = num(&f["alpha_se"]).unwrap_or(f64::NAN);
+                    (format!("eta {} +- {se:.3}", f["eta"]), num(&f["alpha"]))
+                })
+                .collect())
+        }
+        "regular_eq1" => all(families(h, "triangular")
+            .into_iter()
+            .map(|f| (format!("eta' {}", f["eta"]), num(&f["ratio_to_eq1"][0])))
+            .collect()),
+        "exact_vs_plate" => all(families(h, "triangular")
+            .into_iter()
+            .map(|f| {
+                (
+                    format!("eta' {}", f["eta"]),
+                    num(&f["ratio_hessian_to_plate"][0]),
+                )
+            })
+            .collect()),
+        "wrinkles_45" => {
+            let s = h["snapshots"]
+                .as_array()
+                .ok_or_else(|| missing("snapshots"))?;
+            let mut ok = !s.is_empty();
+            let mut text = Vec::new();
+            for x in s {
+                let (m, p) = (num(&x["r2_minus"]), num(&x["r2_plus"]));
+                let (m, p) = (m.unwrap_or(f64::NAN), p.unwrap_or(f64::NAN));
+                ok &= within(m, tol) && p <= 0.1 * m;
+                text.push(format!("R2- {m:.3}, R2+ {p:.4} at gamma {}", x["gamma"]));
+            }
+            Ok((text.join("; "), ok))
+        }
+        "fig1_mode" => all(h["snapshots"]
+            .as_array()
+            .ok_or_else(|| missing("snapshots"))?
+            .iter()
+            .map(|x| (format!("gamma {}", x["gamma"]), num(&x["mode_n"])))
+            .collect()),
+        "random_later" => {
+            let r = h["onset_over_plate"]
+                .as_array()
+                .ok_or_else(|| missing("onset_over_plate"))?;
+            all(r
+                .iter()
+                .map(|x| ("gamma_c,r / gamma_c,plate".into(), num(x)))
+                .collect())
+        }
+        "hysteresis" => {
+            let s = h["hysteresis_strains"]
+                .as_array()
+                .ok_or_else(|| missing("hysteresis_strains"))?;
+            Ok((
+                format!(
+                    "loop at {} strains, width {:.3}, largest gap {:.4}",
+                    s.len(),
+                    num(&h["hysteresis_width"]).unwrap_or(0.0),
+                    num(&h["hysteresis_max_gap"]).unwrap_or(0.0)
+                ),
+                !s.is_empty(),
+            ))
+        }
+        "max_gain" => all(h["densities"]
+            .as_array()
+            .ok_or_else(|| missing("densities"))?
+            .iter()
+            .map(|d| {
+                (
+                    format!("eta {} at gamma {}", d["eta"], d["gamma_of_max_gain"]),
+                    num(&d["max_gain"]),
+                )
+            })
+            .collect()),
+        "denser_gain_more" => {
+            let b = h["denser_gain_more"]
+                .as_bool()
+                .ok_or_else(|| missing("denser_gain_more"))?;
+            let g: Vec<String> = h["densities"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|d| {
+                    format!(
+                        "{:.3} (eta {})",
+                        num(&d["max_gain"]).unwrap_or(f64::NAN),
+                        d["eta"]
+                    )
+                })
+                .collect();
+            Ok((format!("gains {}", g.join(", ")), b))
+        }
+        "ratio_to_one" => all(h["densities"]
+            .as_array()
+            .ok_or_else(|| missing("densities"))?
+            .iter()
+            .map(|d| {
+                (
+                    format!("eta {} at gamma {}", d["eta"], d["gamma_last"]),
+                    num(&d["ratio_at_last_strain"]),
+                )
+            })
+            .collect()),
+        "preconditioned_lower" => {
+            let p = h["preconditioned"]
+                .as_array()
+                .ok_or_else(|| missing("preconditioned"))?;
+            let (text, mut ok) = all(p
+                .iter()
+                .map(|x| {
+                    (
+                        format!("gamma_0 {}", x["gamma0"]),
+                        num(&x["fraction_lower_than_up"]),
+                    )
+                })
+                .collect())?;
+            ok &= p
+                .iter()
+                .all(|x| x["lower_at_highest_strain"] == Value::Bool(true));
+            Ok((text, ok))
+        }
+        "wavelength_eq2" => {
+            let (k, n) = (num(&h["modes_within_one_of_eq2"]), num(&h["modes_total"]));
+            let (k, n) = (
+                k.ok_or_else(|| missing("modes"))?,
+                n.ok_or_else(|| missing("modes"))?,
+            );
+            let f = if n > 0.0 { k / n } else { f64::NAN };
+            Ok((format!("{f:.3} ({k} of {n} states)"), within(f, tol)))
+        }
+        "collapse_max" => all(vec![(
+            format!(
+                "{} curves with an interior maximum",
+                h["curves_with_interior_maximum"]
+            ),
+            num(&h["sqrt_gamma_t_max_mean"]),
+        )]),
+        "xi_range" => {
+            let r = &h["xi_range"];
+            let (a, b) = (
+                num(&r[0]).unwrap_or(f64::NAN),
+                num(&r[1]).unwrap_or(f64::NAN),
+            );
+            Ok((
+                format!("{a:.2e} .. {b:.2e}"),
+                within(a, tol) && within(b, tol),
+            ))
+        }
+        "precondition_no_collapse" => all(vec![(
+            "largest spread".into(),
+            num(&h["max_relative_spread_between_gamma0"]),
+        )]),
+        "stretching_dominated" => all(h["densities"]
+            .as_array()
+            .ok_or_else(|| missing("densities"))?
+            .iter()
+            .map(|d| {
+                (
+                    format!("eta {}", d["eta"]),
+                    num(&d["fraction_wrinkled_less_bending"]),
+                )
+            })
+            .collect()),
+        "moduli" => all(h["densities"]
+            .as_array()
+            .ok_or_else(|| missing("densities"))?
+            .iter()
+            .map(|d| {
+                (
+                    format!("eta {}: G/G_affine", d["eta"]),
+                    num(&d["shear_modulus_ratio"]),
+                )
+            })
+            .collect()),
+        other => Err(format!(
+            "no measurement is implemented for claim id `{other}`"
+        )),
+    }
+}
+
+/// Checks every claim against `figures/<preset>/*.json` in `fig_dir`; returns the verdicts
+/// and the Markdown report.
+pub fn verify(
+    claims: &Claims,
+    fig_dir: &Path,
+    preset: &str,
+    image_prefix: &str,
+) -> Result<(Vec<Checked>, String), Error> {
+    let mut checked = Vec::new();
+    let mut figs: Vec<(String, Option<Value>)> = Vec::new();
+    for c in &claims.claim {
+        if !figs.iter().any(|(n, _)| *n == c.figure) {
+            let p = fig_dir.join(format!("{}.json", c.figure));
+            let v = match std::fs::read_to_string(&p) {
+                Ok(t) => Some(serde_json::from_str::<Value>(&t).map_err(|e| Error::read(&p, e))?),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+                Err(e) => return Err(Error::read(&p, e)),
+            };
+            figs.push((c.figure.clone(), v));
+        }
+    }
+    let mut notes = String::new();
+    for c in &claims.claim {
+        let fig = figs
+            .iter()
+            .find(|(n, _)| *n == c.figure)
+            .and_then(|(_, v)| v.as_ref());
+        let (verdict, reproduced) = match fig {
+            None => (
+                Verdict::NotComputed,
+                format!("{} not run for preset {preset}", c.figure),
+            ),
+            Some(f) => match measure(c, &f["headline"]) {
+                Ok((text, _)) if !c.presets.iter().any(|p| p == preset) => (
+                    Verdict::NotComputed,
+                    format!(
+                        "needs preset {} (this preset measures {text})",
+                        c.presets.join("/")
+                    ),
+                ),
+                Ok((text, true)) => (Verdict::Reproduced, text),
+                Ok((text, false)) => (Verdict::Differs, text),
+                Err(e) => (Verdict::NotComputed, e),
+            },
+        };
+        if verdict == Verdict::Differs {
+            let _ = writeln!(
+                notes,
+                "- **{}**: {}",
+                c.id,
+                c.explanation
+                    .as_deref()
+                    .unwrap_or("open question: no explanation yet.")
+            );
+        }
+        checked.push(Checked {
+            id: c.id.clone(),
+            verdict,
+            reproduced,
+            must_hold: c.must_hold,
+        });
+    }
+    let mut md = String::new();
+    let _ = writeln!(md, "# Reproduction report ({preset} preset)\n");
+    let _ = writeln!(
+        md,
+        "Written by `wrinkling verify --preset {preset}` from the figures' JSON in `{}` and \
+         `paper/claims.toml`. Verdicts: `reproduced` (within the stated tolerance), `differs`, \
+         `not computed` (figure not run, or the claim needs another preset).\n",
+        fig_dir.display()
+    );
+    let count = |v: Verdict| checked.iter().filter(|c| c.verdict == v).count();
+    let _ = writeln!(
+        md,
+        "{} claims: {} reproduced, {} differ, {} not computed.\n",
+        checked.len(),
+        count(Verdict::Reproduced),
+        count(Verdict::Differs),
+        count(Verdict::NotComputed)
+    );
+    let _ = writeln!(
+        md,
+        "| claim | source | published | reproduced | tolerance | verdict |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for (c, k) in claims.claim.iter().zip(&checked) {
+        let tol = match (c.tolerance, &c.tolerance_reason) {
+            (Some(t), Some(r)) => format!("[{}, {}]: {r}", t[0], t[1]),
+            (Some(t), None) => format!("[{}, {}]", t[0], t[1]),
+            (None, Some(r)) => r.clone(),
+            (None, None) => "qualitative".into(),
+        };
+        let _ = writeln!(
+            md,
+            "| **{}**{}: {} | {} | {} | {} | {} | {} |",
+            c.id,
+            if c.must_hold { " (must hold)" } else { "" },
+            c.statement,
+            c.source,
+            c.published,
+            k.reproduced,
+            tol,
+            k.verdict.label()
+        );
+    }
+    if !notes.is_empty() {
+        let _ = writeln!(md, "\n## Where we differ, and why\n\n{notes}");
+    }
+    let _ = writeln!(md, "\n## Figures and what they cost\n");
+    let _ = writeln!(
+        md,
+        "| figure | wall time (s) | tasks | cached | computed | minimiser time (s) | evaluations |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    for (name, v) in &figs {
+        match v {
+            Some(v) => {
+                let c = &v["cost"];
+                let _ = writeln!(
+                    md,
+                    "| {name} | {:.1} | {} | {} | {} | {:.1} | {} |",
+                    num(&c["wall_seconds"]).unwrap_or(f64::NAN),
+                    c["tasks"],
+                    c["cache_hits"],
+                    c["computed"],
+                    num(&c["solver_seconds"]).unwrap_or(f64::NAN),
+                    c["evaluations"]
+                );
+            }
+            None => {
+                let _ = writeln!(md, "| {name} | not run | | | | | |");
+            }
+        }
+    }
+    for (name, v) in &figs {
+        if v.is_some() {
+            let _ = writeln!(md, "\n### {name}\n\n![{name}]({image_prefix}{name}.svg)");
+        }
+    }
+    Ok((checked, md))
+}
+
+/// Where the report of `preset` goes by default, and the image path prefix from there.
+pub fn default_report(preset: &str) -> (PathBuf, String) {
+    if preset == "paper" {
+        (PathBuf::from("paper/REPORT.md"), "../figures/paper/".into())
+    } else {
+        (
+            PathBuf::from(format!("figures/{preset}/REPORT.md")),
+            String::new(),
+        )
+    }
+}
