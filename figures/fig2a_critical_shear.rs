@@ -82,6 +82,9 @@ impl Figure for Fig {
                 "needs path_to > path_from and room for the onset window",
             ));
         }
+        for &lb in &cfg.lb {
+            wrinkling::error::check_positive("lb", lb)?;
+        }
         let mut tasks = Vec::new();
         for (_, spec, lb) in Self::realisations(cfg) {
             let guess = Continuum::of(&spec, lb)?.gamma_c_plate;

@@ -1,0 +1,166 @@
+//! The figure pipeline end to end (issues 5-7): configuration errors, the cache across a
+//! SIGKILL, damaged entries, thread-count independence, the task list, and the quick preset's
+//! headline numbers (snapshots and physics invariants).
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+const FIG2A: &str = env!("CARGO_BIN_EXE_fig2a_critical_shear");
+const TINY: &str = "tests/fixtures/fig2a_tiny.toml";
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wrinkling-figtest-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn tiny(data: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(FIG2A);
+    c.args(["--config", TINY, "--preset", "tiny", "--quiet", "--data"])
+        .arg(data)
+        .arg("--out")
+        .arg(out)
+        .args(extra);
+    c
+}
+
+fn headline(out: &Path, name: &str) -> Value {
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join(format!("{name}.json"))).unwrap())
+            .unwrap();
+    v["headline"].clone()
+}
+
+fn cost(out: &Path, name: &str) -> Value {
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join(format!("{name}.json"))).unwrap())
+            .unwrap();
+    v["cost"].clone()
+}
+
+fn entries(data: &Path) -> usize {
+    std::fs::read_dir(data).map_or(0, |r| {
+        r.flatten()
+            .filter(|e| e.path().join("MANIFEST.json").exists())
+            .count()
+    })
+}
+
+#[test]
+fn bad_configurations_exit_2_and_write_nothing() {
+    for (preset, needle) in [
+        ("bad_key", "unknown field `sine_epss`"),
+        ("bad_lb", "lb must be finite and > 0"),
+        ("no_such_preset", "no preset `no_such_preset`"),
+    ] {
+        let (data, out) = (tmp(&format!("bad-{preset}-d")), tmp(&format!("bad-{preset}-o")));
+        let o = Command::new(FIG2A)
+            .args(["--config", TINY, "--preset", preset, "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{preset}: {err}");
+        assert!(err.contains(needle), "{preset}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{preset}: one line: {err}");
+        assert!(!data.exists() && !out.exists(), "{preset}: nothing written");
+    }
+    let o = Command::new(FIG2A)
+        .args(["--config", "tests/fixtures/missing.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("missing.toml"));
+}
+
+/// Kill a run part-way with SIGKILL, rerun: the result equals an uninterrupted run's, the
+/// finished tasks come from the cache; a damaged entry is detected and recomputed; the same
+/// run with 1 and 2 threads gives identical numbers.
+#[test]
+fn killed_run_resumes_to_identical_results_and_damage_is_recomputed() {
+    let (ref_data, ref_out) = (tmp("ref-d"), tmp("ref-o"));
+    let o = tiny(&ref_data, &ref_out, &[])
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let reference = headline(&ref_out, "fig2a_critical_shear");
+    let total = entries(&ref_data);
+    assert!(total >= 10, "tiny run has its tasks: {total}");
+
+    // Interrupted run: kill once some, not all, tasks are cached.
+    let (data, out) = (tmp("kill-d"), tmp("kill-o"));
+    let mut child = tiny(&data, &out, &[])
+        .env("RAYON_NUM_THREADS", "1")
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while entries(&data) < 2 && t0.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let partial = entries(&data);
+    assert!(partial >= 2, "some tasks finished before the kill");
+    assert!(!out.join("fig2a_critical_shear.json").exists() || partial == total);
+    let o = tiny(&data, &out, &[])
+        .env("RAYON_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(headline(&out, "fig2a_critical_shear"), reference, "1 thread, resumed = 2 threads");
+    let c = cost(&out, "fig2a_critical_shear");
+    assert!(c["cache_hits"].as_u64().unwrap() >= partial as u64 - 1, "{c}");
+    // No temporary directory survives the rerun.
+    let leftovers = std::fs::read_dir(&data)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .count();
+    assert_eq!(leftovers, 0);
+
+    // Damage one payload: detected, reported, recomputed, same result.
+    let victim = std::fs::read_dir(&data)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.join("rows.parquet").exists())
+        .unwrap();
+    let f = victim.join("rows.parquet");
+    let mut bytes = std::fs::read(&f).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0xff;
+    std::fs::write(&f, &bytes).unwrap();
+    let o = tiny(&data, &out, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c = cost(&out, "fig2a_critical_shear");
+    assert_eq!(c["corrupt"].as_array().unwrap().len(), 1, "{c}");
+    assert_eq!(c["computed"].as_u64(), Some(0), "{c}");
+    assert_eq!(headline(&out, "fig2a_critical_shear"), reference);
+    for d in [ref_data, ref_out, data, out] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn tasks_can_be_listed_and_run_one_by_one() {
+    let (data, out) = (tmp("list-d"), tmp("list-o"));
+    let o = tiny(&data, &out, &["--list-tasks"]).output().unwrap();
+    assert!(o.status.success());
+    let list = String::from_utf8_lossy(&o.stdout).into_owned();
+    let keys: Vec<&str> = list.lines().map(|l| l.split(' ').next().unwrap()).collect();
+    assert_eq!(keys.len(), 12, "2 families x 3 l_b x (sweep + Hessian):\n{list}");
+    assert!(keys.iter().all(|k| k.len() == 64));
+    assert!(!data.exists(), "listing computes nothing");
+    let o = tiny(&data, &out, &["--task", &keys[0][..16]]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(entries(&data), 1);
+    assert!(data.join(keys[0]).join("MANIFEST.json").exists());
+    let o = tiny(&data, &out, &["--task", "ffffffffffffffff"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(data);
+}
