@@ -108,20 +108,20 @@ enum Command {
         out: PathBuf,
     },
     #[command(allow_negative_numbers = true)]
-    /// Quasi-static shear sweep; writes DIR/rows.json (one row per strain), state.json (the end
-    /// state, as `relax` writes it) and spec.json (every parameter of the run).
+    /// Quasi-static shear sweep; writes DIR/rows.parquet (one row per strain, every parameter
+    /// of the run in the file metadata) and state.json (the end state, as `relax` writes it).
     Sweep {
         /// Directory written by `wrinkling network`.
         #[arg(long)]
         network: PathBuf,
         /// Bending length l_b = sqrt(kappa/mu), in units of L.
-        #[arg(long, value_parser = positive)]
+        #[arg(long, value_parser = positive, allow_hyphen_values = true)]
         lb: f64,
         #[arg(long, value_enum)]
         mode: Mode,
         /// Strains to record: A:B:STEP (inclusive range, STEP > 0, either direction) or a
         /// comma-separated list, visited in the order given.
-        #[arg(long, value_parser = gammas)]
+        #[arg(long, value_parser = gammas, allow_hyphen_values = true)]
         gammas: Gammas,
         /// Visit the strains in decreasing order (a reverse sweep, e.g. from --from).
         #[arg(long)]
@@ -138,19 +138,19 @@ enum Command {
         /// cg | fire | lbfgs | newton | default (= newton).
         #[arg(long, default_value = "default", value_parser = solver)]
         solver: SolverKind,
-        #[arg(long, default_value_t = 1e-8, value_parser = positive)]
+        #[arg(long, default_value_t = 1e-8, value_parser = positive, allow_hyphen_values = true)]
         ftol: f64,
         #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1..))]
         max_iter: u64,
         /// Wall-clock budget of each minimisation, in seconds.
-        #[arg(long, default_value_t = 600.0, value_parser = positive)]
+        #[arg(long, default_value_t = 600.0, value_parser = positive, allow_hyphen_values = true)]
         max_seconds: f64,
         /// Smallest increment of the adaptive stepping (default: no refinement, the increments
         /// are the gaps between the recorded strains).
-        #[arg(long, value_parser = positive)]
+        #[arg(long, value_parser = positive, allow_hyphen_values = true)]
         min_step: Option<f64>,
         /// Refine an increment that changes max|z| by more than this (with --min-step).
-        #[arg(long, default_value_t = f64::INFINITY, value_parser = positive_or_inf)]
+        #[arg(long, default_value_t = f64::INFINITY, value_parser = positive_or_inf, allow_hyphen_values = true)]
         max_dz: f64,
         /// Wrinkle modes n = 1..N tried by the fit.
         #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..))]
@@ -161,30 +161,31 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    #[command(allow_negative_numbers = true)]
     /// Wrinkling thresholds of one network: prints JSON with gamma_c_extrapolated (+ its
     /// standard error), gamma_c_hessian, gamma_c_cet (eq. (1)) and gamma_c_plate.
     Threshold {
         #[arg(long, value_enum)]
         kind: Kind,
         /// Density: random eta, triangular eta' (integer >= 3).
-        #[arg(long, value_parser = positive)]
+        #[arg(long, value_parser = positive, allow_hyphen_values = true)]
         eta: f64,
-        #[arg(long, value_parser = positive)]
+        #[arg(long, value_parser = positive, allow_hyphen_values = true)]
         lb: f64,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        #[arg(long, default_value_t = 1.5, value_parser = positive)]
+        #[arg(long, default_value_t = 1.5, value_parser = positive, allow_hyphen_values = true)]
         lx: f64,
-        #[arg(long, default_value_t = 1.5, value_parser = positive)]
+        #[arg(long, default_value_t = 1.5, value_parser = positive, allow_hyphen_values = true)]
         ly: f64,
         /// Amplitude of the sine perturbation (n = 1) of the extrapolation sweep.
-        #[arg(long, default_value_t = 1e-6, value_parser = positive)]
+        #[arg(long, default_value_t = 1e-6, value_parser = positive, allow_hyphen_values = true)]
         eps: f64,
         /// Largest strain searched, in units of gamma_c_cet (the sweep records 40 steps up to
         /// it; the Hessian search marches in steps of gamma_c_cet / 8 up to it).
-        #[arg(long, default_value_t = 2.0, value_parser = positive)]
+        #[arg(long, default_value_t = 2.0, value_parser = positive, allow_hyphen_values = true)]
         range: f64,
-        #[arg(long, default_value_t = 1e-10, value_parser = positive)]
+        #[arg(long, default_value_t = 1e-10, value_parser = positive, allow_hyphen_values = true)]
         ftol: f64,
     },
 }
@@ -423,12 +424,14 @@ fn run(cmd: Command) -> Result<(), Failure> {
             from,
             out,
         } => {
-            let net = read_network(&network)?;
+            let (net, net_bytes) = read_network_bytes(&network)?;
             let dims = dims_of(mode, perturb)?;
             let material = Material::from_lb(lb);
+            let mut from_hash = None;
             let start = match &from {
                 Some(dir) => {
-                    let s = read_state(dir)?;
+                    let (s, hash) = read_state(dir)?;
+                    from_hash = Some(hash);
                     if s.material != material {
                         return Err(Error::invalid(
                             "lb",
@@ -479,16 +482,28 @@ fn run(cmd: Command) -> Result<(), Failure> {
             let result = sweep::run(&net, material, &spec, start.as_ref(), &mut |g| {
                 eprintln!("gamma = {g:.6e}");
             })?;
-            create_dir(&out)?;
             let record = SweepRecord {
                 code_version: env!("CARGO_PKG_VERSION"),
-                network: &network,
+                model_version: io::cache::MODEL_VERSION,
+                network: network_record(&network, &net, &net_bytes)?,
                 lb,
-                from: from.as_deref(),
+                from: start
+                    .as_ref()
+                    .zip(from.as_deref())
+                    .map(|(s, dir)| FromRecord {
+                        dir,
+                        gamma: s.gamma,
+                        dims: s.dims,
+                        blake3: from_hash.clone().unwrap_or_default(),
+                    }),
                 spec: &spec,
             };
-            write_rows(&out, &result.rows, &record)?;
+            let params = serde_json::to_value(&record)
+                .map_err(|e| Error::Other(format!("sweep parameters: {e}")))?;
+            create_dir(&out)?;
+            // The end state first: rows.parquet, written last, marks a finished sweep.
             io::write_json_atomic(&out.join("state.json"), &result.end)?;
+            io::parquet::write_rows(&out.join("rows.parquet"), &result.rows, &params)?;
             println!(
                 "{}",
                 serde_json::to_string_pretty(&result.rows).context("rows")?
@@ -566,28 +581,87 @@ fn run(cmd: Command) -> Result<(), Failure> {
     }
 }
 
-/// Every parameter of a sweep, written next to its rows.
+/// Every parameter of a sweep: the metadata of its `rows.parquet` (under
+/// [`io::parquet::PARAMS_KEY`]). An infinite `max_dz` (no refinement) is stored as `null`.
 #[derive(serde::Serialize)]
 struct SweepRecord<'a> {
     code_version: &'static str,
-    network: &'a Path,
+    model_version: &'static str,
+    network: NetworkRecord<'a>,
     lb: f64,
-    from: Option<&'a Path>,
+    from: Option<FromRecord<'a>>,
     spec: &'a SweepSpec,
 }
 
-/// Writes the sweep's rows. JSON for now; the Parquet table (polars, parameters in the file
-/// metadata) goes here once `io::parquet` exists: `io::parquet::write_sweep(dir, rows, record)`.
-fn write_rows(dir: &Path, rows: &[sweep::SweepRow], record: &SweepRecord) -> Result<(), Error> {
-    io::write_json_atomic(&dir.join("rows.json"), &rows)?;
-    io::write_json_atomic(&dir.join("spec.json"), record)?;
-    Ok(())
+/// The network a sweep ran on: its directory, what `wrinkling network` recorded about it
+/// (kind, target and realised density, seed, cell) and the blake3 hash of `network.json`.
+#[derive(serde::Serialize)]
+struct NetworkRecord<'a> {
+    dir: &'a Path,
+    kind: wrinkling::network::NetworkKind,
+    lx: f64,
+    ly: f64,
+    /// Realised density (random `eta`, triangular `eta'`).
+    eta: f64,
+    /// From `summary.json` when the directory has one.
+    eta_target: Option<f64>,
+    seed: Option<u64>,
+    free_nodes: usize,
+    bonds: usize,
+    blake3: String,
 }
 
-fn read_state(dir: &Path) -> Result<relax::State, Error> {
+/// The state a sweep started from (`--from`).
+#[derive(serde::Serialize)]
+struct FromRecord<'a> {
+    dir: &'a Path,
+    gamma: f64,
+    dims: Dims,
+    /// blake3 hash of its `state.json`.
+    blake3: String,
+}
+
+fn network_record<'a>(
+    dir: &'a Path,
+    net: &Network,
+    bytes: &[u8],
+) -> Result<NetworkRecord<'a>, Error> {
+    let summary = dir.join("summary.json");
+    let (eta_target, seed) = if summary.is_file() {
+        let text = std::fs::read_to_string(&summary).map_err(|e| Error::read(&summary, e))?;
+        let s: relax::NetworkSummary = serde_json::from_str(&text)
+            .map_err(|e| Error::read(&summary, format!("not a network summary ({e})")))?;
+        if s.kind != net.kind || s.lx != net.lx || s.ly != net.ly {
+            return Err(Error::read(
+                &summary,
+                "describes another network than network.json",
+            ));
+        }
+        (Some(s.eta_target), Some(s.seed))
+    } else {
+        (None, None)
+    };
+    Ok(NetworkRecord {
+        dir,
+        kind: net.kind,
+        lx: net.lx,
+        ly: net.ly,
+        eta: net.stats().eta,
+        eta_target,
+        seed,
+        free_nodes: net.free_nodes(),
+        bonds: net.bonds.len(),
+        blake3: blake3::hash(bytes).to_hex().to_string(),
+    })
+}
+
+/// The state in `dir/state.json` and the blake3 hash of the file.
+fn read_state(dir: &Path) -> Result<(relax::State, String), Error> {
     let path = dir.join("state.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::read(&path, e))?;
-    serde_json::from_str(&text).map_err(|e| Error::read(&path, format!("not a state file ({e})")))
+    let bytes = std::fs::read(&path).map_err(|e| Error::read(&path, e))?;
+    let state: relax::State = serde_json::from_slice(&bytes)
+        .map_err(|e| Error::read(&path, format!("not a state file ({e})")))?;
+    Ok((state, blake3::hash(&bytes).to_hex().to_string()))
 }
 
 /// CET thresholds of a network: `(G, B, gamma_c eq. (1), gamma_c plate)`.
@@ -659,10 +733,15 @@ fn create_dir(dir: &Path) -> Result<(), Error> {
 }
 
 fn read_network(dir: &Path) -> Result<Network, Error> {
+    read_network_bytes(dir).map(|(net, _)| net)
+}
+
+/// The network in `dir/network.json` and the file's bytes.
+fn read_network_bytes(dir: &Path) -> Result<(Network, Vec<u8>), Error> {
     let path = dir.join("network.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::read(&path, e))?;
-    let net: Network = serde_json::from_str(&text)
+    let bytes = std::fs::read(&path).map_err(|e| Error::read(&path, e))?;
+    let net: Network = serde_json::from_slice(&bytes)
         .map_err(|e| Error::read(&path, format!("not a network file ({e})")))?;
     net.validate().map_err(|e| Error::read(&path, e))?;
-    Ok(net)
+    Ok((net, bytes))
 }

@@ -61,6 +61,48 @@ fn network_writes_its_files_and_summary() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
+/// Runs `args` (whitespace-separated; `{net}`, `{out}`, `{state}` substituted) and asserts the
+/// bad-input contract: exit code 2, one line on stderr naming `names`, nothing on stdout.
+fn assert_rejected(template: &str, names: &str, subst: &[(&str, &str)]) {
+    let args: Vec<String> = template
+        .split_whitespace()
+        .map(|a| {
+            subst
+                .iter()
+                .fold(a.to_string(), |a, (k, v)| a.replace(k, v))
+        })
+        .collect();
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = run(&args, None);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: not one line: {err}"
+    );
+    assert!(
+        err.contains(names),
+        "{args:?}: error does not name {names}: {err}"
+    );
+    assert!(o.stdout.is_empty(), "{args:?} printed a result");
+}
+
+/// Every file under `dir` with its bytes (empty if `dir` does not exist).
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .map(|e| {
+            let p = e.unwrap().path();
+            let b = std::fs::read(&p).unwrap();
+            (p, b)
+        })
+        .collect();
+    v.sort();
+    v
+}
+
 #[test]
 fn bad_input_is_one_line_exit_2_and_writes_nothing() {
     let net = scratch("bad-net");
@@ -80,260 +122,232 @@ fn bad_input_is_one_line_exit_2_and_writes_nothing() {
     let out = scratch("bad-out");
     let o_str = out.to_str().unwrap().to_string();
     let n_str = net.to_str().unwrap().to_string();
-    let cases: Vec<(Vec<&str>, &str)> = vec![
-        (
-            vec![
-                "network", "--kind", "random", "--eta", "-3", "--out", &o_str,
-            ],
-            "--eta",
-        ),
-        (
-            vec![
-                "network", "--kind", "random", "--eta", "nan", "--out", &o_str,
-            ],
-            "--eta",
-        ),
-        (
-            vec!["network", "--kind", "random", "--eta", "3", "--out", &o_str],
-            "eta",
-        ),
-        (
-            vec![
+    // A valid state of another (larger) network, a truncated state file and one with a NaN.
+    let other = scratch("bad-other");
+    let good = scratch("bad-state");
+    for (dir, eta) in [(&other, "10"), (&good, "8")] {
+        let o = run(
+            &[
                 "network",
                 "--kind",
-                "hexagonal",
+                "triangular",
                 "--eta",
-                "30",
+                eta,
                 "--out",
-                &o_str,
+                dir.to_str().unwrap(),
             ],
+            None,
+        );
+        assert!(o.status.success());
+        let o = run(
+            &[
+                "relax",
+                "--network",
+                dir.to_str().unwrap(),
+                "--gamma",
+                "0.01",
+                "--mode",
+                "planar",
+                "--lb",
+                "1e-3",
+                "--out",
+                dir.to_str().unwrap(),
+            ],
+            None,
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let truncated = scratch("bad-truncated");
+    std::fs::create_dir_all(&truncated).unwrap();
+    let state = std::fs::read(good.join("state.json")).unwrap();
+    std::fs::write(truncated.join("state.json"), &state[..state.len() / 2]).unwrap();
+    let nonfinite = scratch("bad-nonfinite");
+    std::fs::create_dir_all(&nonfinite).unwrap();
+    let mut st: serde_json::Value = serde_json::from_slice(&state).unwrap();
+    // serde_json writes a NaN or an infinity as null.
+    st["x"][0] = serde_json::Value::Null;
+    std::fs::write(nonfinite.join("state.json"), st.to_string()).unwrap();
+    let subst = [
+        ("{net}", n_str.as_str()),
+        ("{out}", o_str.as_str()),
+        ("{other}", other.to_str().unwrap()),
+        ("{good}", good.to_str().unwrap()),
+        ("{truncated}", truncated.to_str().unwrap()),
+        ("{nonfinite}", nonfinite.to_str().unwrap()),
+    ];
+    let relax = "relax --network {net} --gamma 0.01 --mode planar --lb 1e-3 --out {out}";
+    let sweep =
+        "sweep --network {net} --lb 1e-3 --mode wrinkled --gammas 0:0.002:0.001 --out {out}";
+    let threshold = "threshold --kind triangular --eta 8 --lb 1e-3 --lx 1 --ly 1";
+    let cases: Vec<(String, &str)> = vec![
+        // network: density, cell, kind.
+        ("network --kind random --eta -3 --out {out}".into(), "--eta"),
+        (
+            "network --kind random --eta nan --out {out}".into(),
+            "--eta",
+        ),
+        (
+            "network --kind random --eta inf --out {out}".into(),
+            "--eta",
+        ),
+        ("network --kind random --eta 0 --out {out}".into(), "--eta"),
+        ("network --kind random --eta 3 --out {out}".into(), "eta"),
+        ("network --kind random --eta 5.9 --out {out}".into(), "eta"),
+        (
+            "network --kind hexagonal --eta 30 --out {out}".into(),
             "--kind",
         ),
         (
-            vec![
-                "network", "--kind", "random", "--eta", "30", "--lx", "0", "--out", &o_str,
-            ],
+            "network --kind random --eta 30 --lx 0 --out {out}".into(),
             "--lx",
         ),
         (
-            vec![
-                "network",
-                "--kind",
-                "triangular",
-                "--eta",
-                "2",
-                "--out",
-                &o_str,
-            ],
+            "network --kind random --eta 30 --lx nan --out {out}".into(),
+            "--lx",
+        ),
+        (
+            "network --kind random --eta 30 --ly -1.5 --out {out}".into(),
+            "--ly",
+        ),
+        (
+            "network --kind random --eta 30 --ly inf --out {out}".into(),
+            "--ly",
+        ),
+        (
+            "network --kind triangular --eta 2 --out {out}".into(),
             "eta",
         ),
         (
-            vec![
-                "network",
-                "--kind",
-                "triangular",
-                "--eta",
-                "20.5",
-                "--out",
-                &o_str,
-            ],
+            "network --kind triangular --eta 20.5 --out {out}".into(),
             "eta",
         ),
+        // relax: material, strain, mode, perturbation, solver, tolerances, files.
+        (relax.replace("--lb 1e-3", "--lb 0"), "--lb"),
+        (relax.replace("--lb 1e-3", "--lb -1e-3"), "--lb"),
+        (relax.replace("--lb 1e-3", "--lb inf"), "--lb"),
+        (relax.replace("--gamma 0.01", "--gamma inf"), "--gamma"),
+        (relax.replace("--gamma 0.01", "--gamma nan"), "--gamma"),
+        (relax.replace("planar", "curly"), "--mode"),
         (
-            vec![
-                "relax",
-                "--network",
-                &n_str,
-                "--gamma",
-                "0.01",
-                "--mode",
-                "planar",
-                "--lb",
-                "0",
-                "--out",
-                &o_str,
-            ],
-            "--lb",
-        ),
-        (
-            vec![
-                "relax",
-                "--network",
-                &n_str,
-                "--gamma",
-                "0.01",
-                "--mode",
-                "planar",
-                "--lb",
-                "-1e-3",
-                "--out",
-                &o_str,
-            ],
-            "--lb",
-        ),
-        (
-            vec![
-                "relax",
-                "--network",
-                &n_str,
-                "--gamma",
-                "inf",
-                "--mode",
-                "planar",
-                "--lb",
-                "1e-3",
-                "--out",
-                &o_str,
-            ],
-            "--gamma",
-        ),
-        (
-            vec![
-                "relax",
-                "--network",
-                &n_str,
-                "--gamma",
-                "0.01",
-                "--mode",
-                "curly",
-                "--lb",
-                "1e-3",
-                "--out",
-                &o_str,
-            ],
-            "--mode",
-        ),
-        (
-            vec![
-                "relax",
-                "--network",
-                &n_str,
-                "--gamma",
-                "0.01",
-                "--mode",
-                "wrinkled",
-                "--perturb",
-                "gauss:1",
-                "--lb",
-                "1e-3",
-                "--out",
-                &o_str,
-            ],
+            relax.replace("planar", "wrinkled --perturb gauss:1"),
             "perturb",
         ),
         (
-            vec![
-                "relax",
-                "--network",
-                &n_str,
-                "--gamma",
-                "0.01",
-                "--mode",
-                "planar",
-                "--perturb",
-                "sine:1e-3",
-                "--lb",
-                "1e-3",
-                "--out",
-                &o_str,
-            ],
+            relax.replace("planar", "wrinkled --perturb random:-1"),
             "perturb",
         ),
         (
-            vec![
-                "relax",
-                "--network",
-                &n_str,
-                "--gamma",
-                "0.01",
-                "--mode",
-                "planar",
-                "--solver",
-                "magic",
-                "--lb",
-                "1e-3",
-                "--out",
-                &o_str,
-            ],
+            relax.replace("planar", "planar --perturb sine:1e-3"),
+            "perturb",
+        ),
+        (relax.replace("planar", "planar --solver magic"), "solver"),
+        (relax.replace("planar", "planar --ftol 0"), "--ftol"),
+        (relax.replace("planar", "planar --ftol nan"), "--ftol"),
+        (relax.replace("planar", "planar --ftol -1e-8"), "--ftol"),
+        (relax.replace("planar", "planar --max-iter 0"), "--max-iter"),
+        (
+            relax.replace("planar", "planar --max-seconds 0"),
+            "--max-seconds",
+        ),
+        (relax.replace("{net}", "/nonexistent/net"), "network.json"),
+        // sweep: strains, material, tolerances, stepping, solver, files.
+        (sweep.replace("0:0.002:0.001", "0:0.002:0"), "--gammas"),
+        (sweep.replace("0:0.002:0.001", "0:0.002:-0.001"), "--gammas"),
+        (sweep.replace("0:0.002:0.001", "0:0.002:nan"), "--gammas"),
+        (sweep.replace("0:0.002:0.001", "0:inf:0.001"), "--gammas"),
+        (sweep.replace("0:0.002:0.001", "0,0.001,nan"), "--gammas"),
+        (sweep.replace("0:0.002:0.001", "0:1e9:1e-3"), "--gammas"),
+        (sweep.replace("0:0.002:0.001", "0:0.002"), "--gammas"),
+        (sweep.replace("--lb 1e-3", "--lb 0"), "--lb"),
+        (sweep.replace("--lb 1e-3", "--lb -1e-3"), "--lb"),
+        (sweep.replace("--lb 1e-3", "--lb nan"), "--lb"),
+        (sweep.replace("wrinkled", "wrinkled --ftol 0"), "--ftol"),
+        (sweep.replace("wrinkled", "wrinkled --ftol inf"), "--ftol"),
+        (
+            sweep.replace("wrinkled", "wrinkled --max-seconds -1"),
+            "--max-seconds",
+        ),
+        (
+            sweep.replace("wrinkled", "wrinkled --max-iter 0"),
+            "--max-iter",
+        ),
+        (
+            sweep.replace("wrinkled", "wrinkled --min-step 0"),
+            "--min-step",
+        ),
+        (
+            sweep.replace("wrinkled", "wrinkled --max-dz nan"),
+            "--max-dz",
+        ),
+        (sweep.replace("wrinkled", "wrinkled --max-dz 0"), "--max-dz"),
+        (sweep.replace("wrinkled", "wrinkled --n-max 0"), "--n-max"),
+        (
+            sweep.replace("wrinkled", "wrinkled --solver magic"),
             "solver",
         ),
         (
-            vec![
-                "relax",
-                "--network",
-                &n_str,
-                "--gamma",
-                "0.01",
-                "--mode",
-                "planar",
-                "--ftol",
-                "0",
-                "--lb",
-                "1e-3",
-                "--out",
-                &o_str,
-            ],
-            "--ftol",
+            sweep.replace("wrinkled", "wrinkled --perturb-when sometimes"),
+            "--perturb-when",
         ),
+        (sweep.replace("wrinkled", "curly"), "--mode"),
         (
-            vec![
-                "relax",
-                "--network",
-                "/nonexistent/net",
-                "--gamma",
-                "0.01",
-                "--mode",
-                "planar",
-                "--lb",
-                "1e-3",
-                "--out",
-                &o_str,
-            ],
-            "network.json",
+            sweep.replace("wrinkled", "planar --perturb random:1e-6"),
+            "perturb",
         ),
+        (sweep.replace("{net}", "/nonexistent/net"), "network.json"),
+        (format!("{sweep} --from /nonexistent/state"), "state.json"),
+        (format!("{sweep} --from {{truncated}}"), "state.json"),
+        (format!("{sweep} --from {{nonfinite}}"), "state.json"),
+        (format!("{sweep} --from {{other}}"), "start state"),
+        (
+            format!("{sweep} --from {{good}}").replace("--lb 1e-3", "--lb 2e-3"),
+            "lb",
+        ),
+        // threshold: the same parameters.
+        (threshold.replace("triangular", "hexagonal"), "--kind"),
+        (threshold.replace("--eta 8", "--eta 0"), "--eta"),
+        ("threshold --kind random --eta 4 --lb 1e-3".into(), "eta"),
+        (threshold.replace("--lb 1e-3", "--lb nan"), "--lb"),
+        (threshold.replace("--lx 1", "--lx 0"), "--lx"),
+        (threshold.replace("--ly 1", "--ly -1"), "--ly"),
+        (format!("{threshold} --eps 0"), "--eps"),
+        (format!("{threshold} --range inf"), "--range"),
+        (format!("{threshold} --ftol 0"), "--ftol"),
     ];
-    for (args, names) in cases {
-        let o = run(&args, None);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert_eq!(
-            err.trim_end().lines().count(),
-            1,
-            "{args:?}: not one line: {err}"
-        );
-        assert!(
-            err.contains(names),
-            "{args:?}: error does not name {names}: {err}"
-        );
+    for (args, names) in &cases {
+        assert_rejected(args, names, &subst);
         assert!(!out.exists(), "{args:?} wrote {out:?}");
     }
-    // A corrupt network file: an error naming it, nothing written.
-    std::fs::write(
-        net.join("network.json"),
-        "{\"kind\": \"random\", \"lx\": 1.5",
-    )
-    .unwrap();
-    let o = run(
-        &[
-            "relax",
-            "--network",
-            &n_str,
-            "--gamma",
-            "0.01",
-            "--mode",
-            "planar",
-            "--lb",
-            "1e-3",
-            "--out",
-            &o_str,
-        ],
-        None,
-    );
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("network.json"), "{err}");
-    assert!(!out.exists());
-    std::fs::remove_dir_all(&net).unwrap();
+    // A corrupt or truncated network file: an error naming it, nothing written.
+    let text = std::fs::read_to_string(net.join("network.json")).unwrap();
+    for bad in [
+        "{\"kind\": \"random\", \"lx\": 1.5".to_string(),
+        text[..text.len() / 2].to_string(),
+        "{\"kind\": \"random\"}".to_string(),
+    ] {
+        std::fs::write(net.join("network.json"), bad).unwrap();
+        for args in [relax, sweep] {
+            assert_rejected(args, "network.json", &subst);
+            assert!(!out.exists());
+        }
+    }
+    // An existing output directory is left as it was when the input is bad.
+    std::fs::write(net.join("network.json"), &text).unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("rows.parquet"), b"an earlier run").unwrap();
+    let before = snapshot(&out);
+    for args in [
+        format!("{sweep} --from {{truncated}}"),
+        format!("{sweep} --from {{other}}"),
+        sweep.replace("--lb 1e-3", "--lb 0"),
+        relax.replace("planar", "planar --ftol nan"),
+    ] {
+        assert_rejected(&args, "", &subst);
+        assert_eq!(snapshot(&out), before, "{args} changed {out:?}");
+    }
+    for d in [&net, &out, &other, &good, &truncated, &nonfinite] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
 }
 
 #[test]
@@ -389,5 +403,188 @@ fn relax_is_bit_identical_with_one_and_two_threads() {
         std::fs::remove_dir_all(&out).unwrap();
     }
     assert_eq!(results[0], results[1]);
+    std::fs::remove_dir_all(&net).unwrap();
+}
+
+/// `wrinkling network` into a fresh scratch directory.
+fn network(name: &str, args: &[&str]) -> PathBuf {
+    let dir = scratch(name);
+    let mut a = vec!["network"];
+    a.extend_from_slice(args);
+    a.extend_from_slice(&["--out", dir.to_str().unwrap()]);
+    let o = run(&a, None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    dir
+}
+
+/// `wrinkling sweep --network NET ARGS --out OUT` with `threads` threads.
+fn sweep(net: &Path, args: &[&str], out: &Path, threads: Option<usize>) {
+    let mut a = vec!["sweep", "--network", net.to_str().unwrap()];
+    a.extend_from_slice(args);
+    a.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    let o = run(&a, threads);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn f64_column(t: &wrinkling::io::parquet::Table, name: &str) -> Vec<f64> {
+    let c = t.frame.column(name).unwrap().f64().unwrap().clone();
+    c.into_no_null_iter().collect()
+}
+
+#[test]
+fn sweep_writes_parquet_with_its_parameters_and_continues_from_its_state() {
+    use wrinkling::io::parquet;
+    let net = network(
+        "sweep-net",
+        &[
+            "--kind",
+            "triangular",
+            "--eta",
+            "8",
+            "--lx",
+            "1",
+            "--ly",
+            "1",
+        ],
+    );
+    let up = scratch("sweep-up");
+    let args = [
+        "--lb",
+        "2e-3",
+        "--mode",
+        "wrinkled",
+        "--gammas",
+        "0.002:0.006:0.002",
+        "--perturb",
+        "sine:1e-5",
+        "--perturb-when",
+        "once",
+        "--seed",
+        "9",
+        "--ftol",
+        "1e-10",
+    ];
+    sweep(&net, &args, &up, None);
+    let mut files: Vec<String> = std::fs::read_dir(&up)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    files.sort();
+    assert_eq!(files, ["rows.parquet", "state.json"]);
+    let t = parquet::read(&up.join("rows.parquet")).unwrap();
+    assert_eq!(f64_column(&t, "gamma"), [0.002, 0.004, 0.006]);
+    assert_eq!(t.model_version(), Some(wrinkling::io::cache::MODEL_VERSION));
+    let p = t.params().unwrap();
+    println!("{p:#}");
+    let n = &p["network"];
+    assert_eq!(n["kind"], "triangular");
+    assert_eq!(n["eta"], 8.0);
+    assert_eq!(n["eta_target"], 8.0);
+    assert_eq!(n["seed"], 1);
+    assert_eq!(n["lx"], 1.0);
+    assert!(n["ly"].as_f64().unwrap() > 0.0);
+    let net_bytes = std::fs::read(net.join("network.json")).unwrap();
+    assert_eq!(n["blake3"], blake3::hash(&net_bytes).to_hex().to_string());
+    assert_eq!(p["lb"], 2e-3);
+    assert_eq!(p["code_version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(p["model_version"], wrinkling::io::cache::MODEL_VERSION);
+    assert!(p["from"].is_null());
+    let s = &p["spec"];
+    assert_eq!(s["dims"], "spatial");
+    assert_eq!(s["path"], serde_json::json!([0.002, 0.004, 0.006]));
+    assert_eq!(
+        s["perturb"],
+        serde_json::json!({"kind": "sine", "eps": 1e-5, "n": 1})
+    );
+    assert_eq!(s["perturb_when"], "once");
+    assert_eq!(s["seed"], 9);
+    assert_eq!(s["solver"], "newton");
+    assert_eq!(s["settings"]["ftol"], 1e-10);
+    assert_eq!(s["settings"]["max_iter"], 100_000);
+    assert_eq!(s["n_max"], 8);
+    let end = json(&up.join("state.json"));
+    assert_eq!(end["gamma"], 0.006);
+
+    // Back down from the saved end state.
+    let down = scratch("sweep-down");
+    sweep(
+        &net,
+        &[
+            "--lb",
+            "2e-3",
+            "--mode",
+            "wrinkled",
+            "--gammas",
+            "0.004,0",
+            "--down",
+            "--from",
+            up.to_str().unwrap(),
+        ],
+        &down,
+        None,
+    );
+    let t = parquet::read(&down.join("rows.parquet")).unwrap();
+    assert_eq!(f64_column(&t, "gamma"), [0.004, 0.0]);
+    let e = f64_column(&t, "e_total");
+    assert!(e[1].abs() < 1e-16, "unsheared energy {}", e[1]);
+    let p = t.params().unwrap();
+    assert_eq!(p["from"]["gamma"], 0.006);
+    let state_bytes = std::fs::read(up.join("state.json")).unwrap();
+    assert_eq!(
+        p["from"]["blake3"],
+        blake3::hash(&state_bytes).to_hex().to_string()
+    );
+    assert_eq!(json(&down.join("state.json"))["gamma"], 0.0);
+    for d in [&net, &up, &down] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn sweep_is_bit_identical_with_one_and_two_threads_and_on_repeat() {
+    use wrinkling::io::parquet;
+    // Random network, wrinkled branch, a fresh random perturbation before every increment.
+    let net = network(
+        "det-sweep-net",
+        &[
+            "--kind", "random", "--eta", "30", "--lx", "1", "--ly", "1", "--seed", "3",
+        ],
+    );
+    let args = [
+        "--lb",
+        "5e-3",
+        "--mode",
+        "wrinkled",
+        "--gammas",
+        "0.01:0.04:0.01",
+        "--perturb",
+        "random:1e-6",
+        "--seed",
+        "5",
+    ];
+    let mut runs = Vec::new();
+    for (k, threads) in [1, 2, 2].into_iter().enumerate() {
+        let out = scratch(&format!("det-sweep-{k}"));
+        sweep(&net, &args, &out, Some(threads));
+        let mut t = parquet::read(&out.join("rows.parquet")).unwrap();
+        let max_z = f64_column(&t, "max_z");
+        let c = t.frame.column("converged").unwrap().bool().unwrap().clone();
+        let conv: Vec<bool> = (0..c.len()).map(|i| c.get(i).unwrap()).collect();
+        println!("threads {threads}: max|z| {max_z:?}, converged {conv:?}");
+        assert!(conv.iter().all(|&c| c), "every strain converged");
+        assert!(
+            max_z.iter().any(|&z| z > 1e-3),
+            "the sweep reaches the wrinkled branch"
+        );
+        // Timing aside, the table's bytes: every float's bits and the metadata.
+        let _ = t.frame.drop_in_place("seconds").unwrap();
+        let params = t.params().unwrap();
+        let bytes = parquet::frame_to_bytes(&mut t.frame, &params).unwrap();
+        let state = std::fs::read(out.join("state.json")).unwrap();
+        runs.push((bytes, state));
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+    assert!(runs[0] == runs[1], "1 vs 2 threads differ");
+    assert!(runs[1] == runs[2], "repeated run differs");
     std::fs::remove_dir_all(&net).unwrap();
 }

@@ -4,7 +4,8 @@
 //! Contents:
 //! - `triangular_thresholds_agree`: sine sweep wrinkles with n = 1; extrapolated vs Hessian
 //!   threshold; Hessian vs converged plate threshold; eq. (1) for reference.
-//! - `wrinkled_energy_never_exceeds_planar` (proptest over seeds and l_b).
+//! - `wrinkled_energy_never_exceeds_planar` (triangular) and `..._random_network` (proptests
+//!   over seeds and l_b).
 //! - `diagonal_of_the_wrinkles_follows_the_sign_of_shear`.
 //! - `reverse_sweep_stays_wrinkled_below_random_onset` (random network).
 //! - `preconditioning_reproduces_the_source_field`.
@@ -196,12 +197,22 @@ proptest! {
     }
 }
 
-#[test]
-#[ignore = "takes minutes on the 2-core machine: too slow for the suite until the solver is faster (issue 3)"]
-fn wrinkled_energy_never_exceeds_planar_random_network() {
-    let net = random::generate(24.0, 1.0, 1.0, 1).unwrap();
-    let (wrinkled, ratio) = check_energies(&net, 3e-3, 7, linspace(0.01, 0.06, 6));
-    println!("random eta 24 in 1x1, l_b 3e-3: {wrinkled}/6 wrinkled, min E_wr/E_pl {ratio:.4}");
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2, failure_persistence: None, ..ProptestConfig::default() })]
+    /// Random networks of 1 x 1 cells (eta 24..32: ~10 Newton iterations per increment).
+    #[test]
+    fn wrinkled_energy_never_exceeds_planar_random_network(
+        seed in 0u64..1000, eta in 24.0f64..32.0, lb in 3e-3f64..5e-3,
+    ) {
+        let net = match random::generate(eta, 1.0, 1.0, seed) {
+            Ok(net) => net,
+            // Some seeds miss the 2% density rule in a cell this small: a refusal.
+            Err(_) => return Err(TestCaseError::reject("not realisable in a 1 x 1 cell")),
+        };
+        let (wrinkled, ratio) = check_energies(&net, lb, seed, linspace(0.01, 0.05, 5));
+        println!("random eta {eta:.1} seed {seed} in 1x1, l_b {lb:.3e}: {wrinkled}/5 wrinkled, min E_wr/E_pl {ratio:.4}");
+        prop_assert!(wrinkled > 0, "some strain above threshold wrinkles");
+    }
 }
 
 #[test]

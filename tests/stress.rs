@@ -182,3 +182,312 @@ fn near_straight_filaments_have_accurate_gradients() {
         norm2.sqrt()
     );
 }
+
+/// Every float of a sweep row.
+fn row_floats(r: &wrinkling::protocol::sweep::SweepRow) -> [f64; 11] {
+    [
+        r.gamma,
+        r.e_stretch,
+        r.e_bend,
+        r.e_total,
+        r.amplitude,
+        r.wavelength,
+        r.r2,
+        r.r2_plus,
+        r.max_z,
+        r.max_force,
+        r.gradient_floor,
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 6, failure_persistence: None, .. ProptestConfig::default() })]
+
+    /// Whole sweeps (affine step, perturbation, Newton, wrinkle fit) at the edges of the
+    /// parameter range: whatever the solver manages within its small budget, every number of
+    /// every row and of the end state is finite, and a row that is not converged says why.
+    #[test]
+    fn sweeps_at_extreme_parameters_give_finite_results(
+        eta in 8.0f64..30.0, seed in 0u64..1000, log_lb in -5.0f64..-1.0,
+        gamma in 0.05f64..0.5, sign in prop::bool::ANY, eps in 1e-8f64..0.1,
+    ) {
+        use wrinkling::protocol::perturb::Perturbation;
+        use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
+        use wrinkling::solve::{Settings, SolverKind};
+        let net = match random::generate(eta, 1.0, 1.0, seed) {
+            Ok(net) => net,
+            Err(_) => return Err(TestCaseError::reject("realisation refused")),
+        };
+        let g = if sign { gamma } else { -gamma };
+        let spec = SweepSpec {
+            dims: Dims::Spatial,
+            path: vec![0.5 * g, g],
+            stepping: Stepping::fixed(0.5 * gamma),
+            perturb: Perturbation::Random { eps },
+            perturb_when: PerturbWhen::EveryStep,
+            seed,
+            solver: SolverKind::Newton,
+            settings: Settings { ftol: 1e-10, max_iter: 40, max_seconds: 1.0, ..Settings::default() },
+            n_max: 4,
+        };
+        let res = sweep::run(&net, Material::from_lb(10f64.powf(log_lb)), &spec, None, &mut |_| {}).unwrap();
+        for r in &res.rows {
+            prop_assert!(row_floats(r).iter().all(|v| v.is_finite()), "{r:?}");
+            prop_assert!(r.converged == (r.stop_reason == "converged"), "{r:?}");
+        }
+        prop_assert!(finite(&res.end.x));
+    }
+}
+
+#[test]
+fn sweeps_of_a_network_with_sub_1e6_segments_stay_finite() {
+    use wrinkling::protocol::perturb::Perturbation;
+    use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
+    use wrinkling::solve::{Settings, SolverKind};
+    for gap in [1e-6, 1e-8] {
+        let net = network_with_short_segment(gap);
+        for (lb, eps) in [(1e-5, 1e-3), (1e-1, 0.1)] {
+            let spec = SweepSpec {
+                dims: Dims::Spatial,
+                path: vec![0.1, 0.3],
+                stepping: Stepping::fixed(0.1),
+                perturb: Perturbation::Random { eps },
+                perturb_when: PerturbWhen::EveryStep,
+                seed: 3,
+                solver: SolverKind::Newton,
+                settings: Settings {
+                    ftol: 1e-10,
+                    max_iter: 200,
+                    max_seconds: 5.0,
+                    ..Settings::default()
+                },
+                n_max: 2,
+            };
+            let res = sweep::run(&net, Material::from_lb(lb), &spec, None, &mut |_| {}).unwrap();
+            for r in &res.rows {
+                println!(
+                    "gap {gap} l_b {lb} eps {eps}: gamma {} E {:.3e} |F| {:.2e} {}",
+                    r.gamma, r.e_total, r.max_force, r.stop_reason
+                );
+                assert!(row_floats(r).iter().all(|v| v.is_finite()), "{r:?}");
+            }
+            assert!(finite(&res.end.x));
+        }
+    }
+}
+
+#[test]
+fn straight_and_nearly_straight_angles_have_exact_gradients() {
+    // theta from exactly 0 to 1e-2, in and out of plane: energy exact, gradient finite and
+    // against central differences of the energy (theta^2 is smooth at 0: no digits lost).
+    let (k, la, lb) = (1e-6, 1e-3, 2e-3);
+    // Axis-aligned, so that the angle of the constructed pair is theta to full precision.
+    let b1 = V3::new(1e-3, 0.0, 0.0);
+    for (theta, out_of_plane) in [0.0, 1e-300, 1e-12, 1e-8, 1e-6, 1e-4, 1e-2]
+        .into_iter()
+        .flat_map(|t| [(t, false), (t, true)])
+    {
+        let (c, s) = (2e-3 * f64::cos(theta), 2e-3 * f64::sin(theta));
+        let b2 = if out_of_plane {
+            V3::new(c, 0.0, s)
+        } else {
+            V3::new(c, s, 0.0)
+        };
+        let (e, g1, g2) = bend(k, la, lb, &b1, &b2);
+        let (h11, h12, h22) = bend_hessian(k, la, lb, &b1, &b2);
+        assert!(e.is_finite() && finite(g1.as_slice()) && finite(g2.as_slice()));
+        assert!(finite(h11.as_slice()) && finite(h12.as_slice()) && finite(h22.as_slice()));
+        let want = k * theta * theta / (la + lb);
+        assert!(
+            (e - want).abs() <= 1e-12 * want + 1e-300,
+            "theta {theta}: {e} vs {want}"
+        );
+        if theta < 1e-8 {
+            // |g| = 2 k theta / ((la + lb) r): vanishes with theta.
+            assert!(g1.norm() <= 2.0 * k * 1e-8 / ((la + lb) * b1.norm()) * 1.01);
+            continue;
+        }
+        let h = 1e-3 * theta * b1.norm();
+        for c in 0..3 {
+            let mut d = V3::zeros();
+            d[c] = h;
+            let fd =
+                (bend(k, la, lb, &(b1 + d), &b2).0 - bend(k, la, lb, &(b1 - d), &b2).0) / (2.0 * h);
+            assert!(
+                (fd - g1[c]).abs() <= 1e-6 * g1.norm(),
+                "theta {theta} component {c}: {} vs {fd}",
+                g1[c]
+            );
+        }
+    }
+}
+
+/// The sum of `v` exactly (Shewchuk's expansion, as in Python's `math.fsum`), rounded once.
+fn exact_sum(v: &[f64]) -> f64 {
+    let mut partials: Vec<f64> = Vec::new();
+    for &x in v {
+        let mut x = x;
+        let mut i = 0;
+        for j in 0..partials.len() {
+            let mut y = partials[j];
+            if x.abs() < y.abs() {
+                std::mem::swap(&mut x, &mut y);
+            }
+            let hi = x + y;
+            let lo = y - (hi - x);
+            if lo != 0.0 {
+                partials[i] = lo;
+                i += 1;
+            }
+            x = hi;
+        }
+        partials.truncate(i);
+        partials.push(x);
+    }
+    // The partials are non-overlapping and increasing: their float sum from the top is within
+    // one rounding of the exact value, which is all a 1e-13 check needs.
+    partials.iter().rev().fold(0.0, |s, p| s + p)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 8, failure_persistence: None, .. ProptestConfig::default() })]
+
+    /// 10^5 positive terms spread over `decades` orders of magnitude (energies are sums of
+    /// non-negative terms of very different sizes): the compensated sum is within 1e-13 of the
+    /// exact sum, relative.
+    #[test]
+    fn sums_of_1e5_terms_are_accurate_to_1e13(seed in 0u64..1_000_000, decades in 1.0f64..30.0) {
+        let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let v: Vec<f64> = (0..100_000)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                let u = (s >> 11) as f64 / (1u64 << 53) as f64;
+                10f64.powf(-decades * u)
+            })
+            .collect();
+        let exact = exact_sum(&v);
+        let ours = wrinkling::numerics::sum(v.iter().copied());
+        let naive: f64 = v.iter().sum();
+        prop_assert!((ours - exact).abs() <= 1e-13 * exact, "ours {ours} exact {exact} naive {naive}");
+    }
+}
+
+#[test]
+fn model_energy_of_1e5_terms_is_the_exact_sum_of_its_terms() {
+    // A triangular lattice with ~1.2e5 bonds under shear and a smooth out-of-plane field,
+    // kappa = 0 so that bond_energies are exactly the stretching terms.
+    let net = wrinkling::network::triangular::generate(200, 1.0, 1.0).unwrap();
+    let mut model = Model::new(&net, Material::from_lb(1e-300), Dims::Spatial);
+    assert_eq!(model.material.kappa, 0.0);
+    model.gamma = 0.05;
+    let x: Vec<f64> = (0..model.dim())
+        .map(|k| 1e-3 * ((k as f64) * 0.37).sin() * if k % 3 == 2 { 10.0 } else { 1.0 })
+        .collect();
+    let terms = model.bond_energies(&x);
+    assert!(terms.len() >= 100_000, "{} terms", terms.len());
+    let exact = exact_sum(&terms);
+    let e = model.energies(&x);
+    assert_eq!(e.bend, 0.0);
+    let naive: f64 = terms.iter().sum();
+    println!(
+        "{} terms: energy rel. error {:.2e}, naive sum {:.2e}",
+        terms.len(),
+        (e.stretch - exact).abs() / exact,
+        (naive - exact).abs() / exact
+    );
+    assert!((e.stretch - exact).abs() <= 1e-13 * exact);
+    assert!((model.energy(&x) - exact).abs() <= 1e-13 * exact);
+}
+
+/// A model whose energy is only resolved to `quantum` (gradient and Hessian exact): near the
+/// minimum no step can show a decrease, so a solver cannot make progress there.
+struct Coarse {
+    model: Model,
+    quantum: f64,
+}
+
+impl wrinkling::solve::Problem for Coarse {
+    fn dim(&self) -> usize {
+        self.model.dim()
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        (self.model.energy(x) / self.quantum).round() * self.quantum
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        self.model.gradient(x, g);
+        self.energy(x)
+    }
+    fn hessian(&mut self, x: &[f64]) -> Option<&wrinkling::sparse::SymCsc> {
+        Some(self.model.hessian(x))
+    }
+    fn gradient_floor(&mut self, x: &[f64]) -> f64 {
+        wrinkling::protocol::relax::gradient_floor(&mut self.model, x, false)
+    }
+}
+
+#[test]
+fn a_solver_that_cannot_make_progress_says_so() {
+    use wrinkling::solve::{Settings, SolverKind, StopReason};
+    let net = wrinkling::network::triangular::generate(6, 1.0, 1.0).unwrap();
+    let settings = Settings {
+        ftol: 1e-13,
+        max_iter: 100_000,
+        max_seconds: 60.0,
+        ..Settings::default()
+    };
+    for solver in [
+        SolverKind::Newton,
+        SolverKind::Cg,
+        SolverKind::Lbfgs,
+        SolverKind::Fire,
+    ] {
+        let mut model = Model::new(&net, Material::from_lb(1e-2), Dims::Planar);
+        model.gamma = 0.05;
+        let e0 = model.energy(&vec![0.0; model.dim()]);
+        let mut p = Coarse {
+            model,
+            quantum: 1e-6 * e0,
+        };
+        let mut x = vec![0.0; p.model.dim()];
+        let r = solver.minimize(&mut p, &mut x, &settings);
+        let mut g = vec![0.0; x.len()];
+        p.model.gradient(&x, &mut g);
+        let fmax = wrinkling::numerics::max_abs(&g);
+        println!(
+            "{}: {:?} after {} iterations, max force {:.2e} (reported {:.2e}), tol {:.2e}",
+            solver.name(),
+            r.stop_reason,
+            r.iterations,
+            fmax,
+            r.max_force,
+            r.effective_tol
+        );
+        assert_eq!(r.max_force, fmax, "{}: reported force", solver.name());
+        assert!(r.converged == (r.stop_reason == StopReason::Converged));
+        if r.converged {
+            assert!(
+                fmax <= r.effective_tol,
+                "{}: converged at {fmax}",
+                solver.name()
+            );
+        } else {
+            // Stopped by its own detection, long before the budgets.
+            assert!(
+                matches!(
+                    r.stop_reason,
+                    StopReason::Stagnated | StopReason::LineSearchFailed
+                ),
+                "{}: {:?}",
+                solver.name(),
+                r.stop_reason
+            );
+            assert!(r.iterations < settings.max_iter && r.seconds < settings.max_seconds);
+        }
+        if solver != SolverKind::Fire {
+            // The energy-based solvers need the energy to see progress: they cannot converge.
+            assert!(!r.converged, "{}: {r:?}", solver.name());
+        }
+    }
+}
