@@ -1,7 +1,8 @@
-//! Numerical stress (issue 7): extreme stiffness ratios, densities, strains and perturbations
-//! never produce NaN or infinity; gradients stay accurate near straight filaments and on
-//! segments far shorter than `1e-6 L`; folded angles (theta -> pi) stay finite.
-
+//! Numerical stress (issue 7, item 4): extreme stiffness ratios, densities, strains and
+//! perturbations never produce NaN or infinity, neither in energies nor in whole sweeps (rows and
+//! end states); gradients stay accurate near straight filaments (theta from 0 to 1e-2) and on
+//! segments far shorter than `1e-6 L`; folded angles (theta -> pi) stay finite; a solver that
+//! cannot make progress stops and says so; sums of 10^5 terms are accurate to 1e-13.
 use proptest::prelude::*;
 use wrinkling::model::kernels::{bend, bend_hessian, V3};
 use wrinkling::model::{Dims, Material, Model};
@@ -401,93 +402,95 @@ fn model_energy_of_1e5_terms_is_the_exact_sum_of_its_terms() {
     assert!((model.energy(&x) - exact).abs() <= 1e-13 * exact);
 }
 
-/// A model whose energy is only resolved to `quantum` (gradient and Hessian exact): near the
-/// minimum no step can show a decrease, so a solver cannot make progress there.
-struct Coarse {
-    model: Model,
-    quantum: f64,
+/// `E = sum |x_i| + x_i^2 / 2` with the one-sided gradient `sign+(x_i) + x_i` (`sign+(0) = 1`):
+/// bounded below, minimal at 0, but `max |g| >= 1` everywhere (a kink, like a folded angle),
+/// so no solver can converge and every one must notice that it stopped making progress.
+struct Kink {
+    hessian: wrinkling::sparse::SymCsc,
 }
 
-impl wrinkling::solve::Problem for Coarse {
+impl Kink {
+    fn new(n: usize) -> Self {
+        Kink {
+            hessian: wrinkling::sparse::SymCsc {
+                n,
+                col_ptr: (0..=n).collect(),
+                row_idx: (0..n).collect(),
+                values: vec![1.0; n],
+            },
+        }
+    }
+}
+
+impl wrinkling::solve::Problem for Kink {
     fn dim(&self) -> usize {
-        self.model.dim()
+        self.hessian.n
     }
     fn energy(&mut self, x: &[f64]) -> f64 {
-        (self.model.energy(x) / self.quantum).round() * self.quantum
+        wrinkling::numerics::sum(x.iter().map(|v| v.abs() + 0.5 * v * v))
     }
     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
-        self.model.gradient(x, g);
+        for (gi, xi) in g.iter_mut().zip(x) {
+            *gi = if *xi >= 0.0 { 1.0 } else { -1.0 } + xi;
+        }
         self.energy(x)
     }
-    fn hessian(&mut self, x: &[f64]) -> Option<&wrinkling::sparse::SymCsc> {
-        Some(self.model.hessian(x))
+    fn hessian(&mut self, _x: &[f64]) -> Option<&wrinkling::sparse::SymCsc> {
+        Some(&self.hessian)
     }
-    fn gradient_floor(&mut self, x: &[f64]) -> f64 {
-        wrinkling::protocol::relax::gradient_floor(&mut self.model, x, false)
-    }
+}
+
+/// Minimises [`Kink`] with `solver`: the report must say `converged = false` with a stagnation
+/// or line-search reason, reached by the solver's own detection well before the budgets.
+fn check_stagnation(solver: wrinkling::solve::SolverKind, max_seconds: f64) {
+    use wrinkling::solve::{Settings, StopReason};
+    let settings = Settings {
+        ftol: 1e-8,
+        max_iter: 100_000,
+        max_seconds,
+        ..Settings::default()
+    };
+    let mut p = Kink::new(10);
+    let mut x: Vec<f64> = (0..10).map(|i| 0.5 + 0.1 * i as f64).collect();
+    let r = solver.minimize(&mut p, &mut x, &settings);
+    let e = wrinkling::solve::Problem::energy(&mut p, &x);
+    println!(
+        "{}: {:?} after {} iterations, {} evaluations, {:.3} s; E {e:.2e}, max force {:.2e}",
+        solver.name(),
+        r.stop_reason,
+        r.iterations,
+        r.evaluations,
+        r.seconds,
+        r.max_force
+    );
+    assert!(!r.converged, "{}: {r:?}", solver.name());
+    assert!(r.max_force >= 1.0);
+    assert!(
+        matches!(
+            r.stop_reason,
+            StopReason::Stagnated | StopReason::LineSearchFailed
+        ),
+        "{}: {:?}",
+        solver.name(),
+        r.stop_reason
+    );
+    assert!(r.iterations < settings.max_iter && r.seconds < 0.5 * settings.max_seconds);
+    assert!(
+        e < 1.0,
+        "{}: stopped at E {e}, far from the minimum",
+        solver.name()
+    );
 }
 
 #[test]
 fn a_solver_that_cannot_make_progress_says_so() {
-    use wrinkling::solve::{Settings, SolverKind, StopReason};
-    let net = wrinkling::network::triangular::generate(6, 1.0, 1.0).unwrap();
-    let settings = Settings {
-        ftol: 1e-13,
-        max_iter: 100_000,
-        max_seconds: 60.0,
-        ..Settings::default()
-    };
+    use wrinkling::solve::SolverKind;
     for solver in [
         SolverKind::Newton,
         SolverKind::Cg,
         SolverKind::Lbfgs,
         SolverKind::Fire,
     ] {
-        let mut model = Model::new(&net, Material::from_lb(1e-2), Dims::Planar);
-        model.gamma = 0.05;
-        let e0 = model.energy(&vec![0.0; model.dim()]);
-        let mut p = Coarse {
-            model,
-            quantum: 1e-6 * e0,
-        };
-        let mut x = vec![0.0; p.model.dim()];
-        let r = solver.minimize(&mut p, &mut x, &settings);
-        let mut g = vec![0.0; x.len()];
-        p.model.gradient(&x, &mut g);
-        let fmax = wrinkling::numerics::max_abs(&g);
-        println!(
-            "{}: {:?} after {} iterations, max force {:.2e} (reported {:.2e}), tol {:.2e}",
-            solver.name(),
-            r.stop_reason,
-            r.iterations,
-            fmax,
-            r.max_force,
-            r.effective_tol
-        );
-        assert_eq!(r.max_force, fmax, "{}: reported force", solver.name());
-        assert!(r.converged == (r.stop_reason == StopReason::Converged));
-        if r.converged {
-            assert!(
-                fmax <= r.effective_tol,
-                "{}: converged at {fmax}",
-                solver.name()
-            );
-        } else {
-            // Stopped by its own detection, long before the budgets.
-            assert!(
-                matches!(
-                    r.stop_reason,
-                    StopReason::Stagnated | StopReason::LineSearchFailed
-                ),
-                "{}: {:?}",
-                solver.name(),
-                r.stop_reason
-            );
-            assert!(r.iterations < settings.max_iter && r.seconds < settings.max_seconds);
-        }
-        if solver != SolverKind::Fire {
-            // The energy-based solvers need the energy to see progress: they cannot converge.
-            assert!(!r.converged, "{}: {r:?}", solver.name());
-        }
+        check_stagnation(solver, 20.0);
     }
 }
