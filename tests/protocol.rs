@@ -7,7 +7,8 @@
 //! - `wrinkled_energy_never_exceeds_planar` (triangular) and `..._random_network` (proptests
 //!   over seeds and l_b).
 //! - `diagonal_of_the_wrinkles_follows_the_sign_of_shear`.
-//! - `reverse_sweep_stays_wrinkled_below_random_onset` (random network).
+//! - `reverse_sweep_stays_wrinkled_below_random_onset` (random network; what "wrinkled" means
+//!   there is in its doc).
 //! - `preconditioning_reproduces_the_source_field`.
 //! - `sweep_from_saved_state_continues_the_path`, `sweep_rejects_bad_input`.
 
@@ -258,8 +259,16 @@ fn diagonal_of_the_wrinkles_follows_the_sign_of_shear() {
     }
 }
 
+/// Measured (eta 24, seed 1, l_b 3e-3): gamma_c (Hessian) 1.205e-3, gamma_c,r 5.0e-3. Coming
+/// down from 1.5 gamma_c,r the state stays a coherent x - y wrinkle (n = 1, R2 0.72-0.77) down
+/// to 0.75 gamma_c,r; below that it stays out of plane (max|z| 1.6e-3 .. 9e-3) but no longer as
+/// one global mode (R2 0.26 at 0.63 gamma_c,r, 0.03 near gamma_c): the buckles localise. It
+/// flattens only below the exact threshold (two orders down in max|z| at 0.5 gamma_c). So gamma_c,r overestimates the threshold (the
+/// random perturbation needs time to grow past 10 eps), and the reverse sweep follows the
+/// out-of-plane branch down to the Hessian threshold, not a coherent wrinkle.
+/// (The earlier failure was the Hessian search refusing gamma = 0: H_zz's diagonal spans 12
+/// decades here and the unscaled inertia test called it singular; see `jacobi_scaled`.)
 #[test]
-#[ignore = "fails as written (first run, session 1): the hysteresis protocol is open work in issue 4"]
 fn reverse_sweep_stays_wrinkled_below_random_onset() {
     // Random network eta = 24 in a 1 x 1 cell (about 1/2 the nodes of the 1.5 cell at eta 32).
     let lb = 3e-3;
@@ -305,7 +314,8 @@ fn reverse_sweep_stays_wrinkled_below_random_onset() {
         &mut |_| {},
     )
     .unwrap();
-    let down: Vec<f64> = linspace(1.5 * gcr, 0.25 * gcr, 11);
+    let mut down: Vec<f64> = linspace(1.5 * gcr, 0.25 * gcr, 11);
+    down.push(0.5 * hess.gamma_c);
     let rev = sweep::run(
         &net,
         mat,
@@ -321,22 +331,49 @@ fn reverse_sweep_stays_wrinkled_below_random_onset() {
         );
     }
     let crit = WrinkleCriterion::default();
-    let below: Vec<_> = rev
+    let coherent: Vec<_> = rev
         .rows
         .iter()
-        .filter(|r| r.gamma < gcr && r.gamma > 1.2 * hess.gamma_c)
+        .filter(|r| r.gamma < gcr && r.gamma >= 0.7 * gcr)
         .collect();
-    assert!(
-        !below.is_empty(),
-        "strains between 1.2 gamma_c and gamma_c,r on the path"
-    );
-    for r in below {
+    assert!(!coherent.is_empty());
+    for r in coherent {
         assert!(
             crit.is_wrinkled(r, eps),
-            "unwrinkled at {} < gamma_c,r {gcr}",
-            r.gamma
+            "not a coherent wrinkle at {} < gamma_c,r {gcr}: A {} R2 {}",
+            r.gamma,
+            r.amplitude,
+            r.r2
         );
     }
+    let above: Vec<_> = rev
+        .rows
+        .iter()
+        .filter(|r| r.gamma < gcr && r.gamma > 1.02 * hess.gamma_c)
+        .collect();
+    assert!(above.len() >= 5);
+    for r in above {
+        assert!(
+            r.max_z > 100.0 * eps,
+            "flat at {} above gamma_c {}: max|z| {}",
+            r.gamma,
+            hess.gamma_c,
+            r.max_z
+        );
+    }
+    // Below the exact threshold the planar state is stable: the wrinkle is gone and max|z|
+    // drops by two orders (measured 1.6e-3 -> 1.6e-5); the rest sits in a nearly free
+    // out-of-plane mode (Jacobi-scaled lambda_min ~2e-13 at gamma = 0) whose force is below ftol.
+    let (prev, last) = (&rev.rows[rev.rows.len() - 2], rev.rows.last().unwrap());
+    assert!(!crit.is_wrinkled(last, eps), "wrinkled at {}", last.gamma);
+    assert!(
+        last.max_z < 0.1 * prev.max_z,
+        "below the exact threshold max|z| {} at {} vs {} at {}",
+        last.max_z,
+        last.gamma,
+        prev.max_z,
+        prev.gamma
+    );
 }
 
 /// The field `w = (0.01 s, -0.02 s, 0.05 s) sin(pi y/L_y)`, `s = sin(2 pi (x - y)/L_x)`.

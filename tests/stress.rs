@@ -3,6 +3,7 @@
 //! end states); gradients stay accurate near straight filaments (theta from 0 to 1e-2) and on
 //! segments far shorter than `1e-6 L`; folded angles (theta -> pi) stay finite; a solver that
 //! cannot make progress stops and says so; sums of 10^5 terms are accurate to 1e-13.
+
 use proptest::prelude::*;
 use wrinkling::model::kernels::{bend, bend_hessian, V3};
 use wrinkling::model::{Dims, Material, Model};

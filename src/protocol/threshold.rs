@@ -14,7 +14,8 @@
 //!   components `3f + 2`) is positive definite below threshold. Along the quasi-static planar
 //!   path the strain is raised until `H_zz` has a negative pivot (Bunch-Kaufman `LBL^T`
 //!   inertia), then the lowest eigenvalue `lambda_min(gamma)` (shift-invert Lanczos on the
-//!   factorisation of `H_zz - sigma I`) is brought to zero by Illinois regula falsi inside the
+//!   factorisation of `H_zz - sigma I`) is brought to zero, both on the Jacobi-scaled block
+//!   ([`jacobi_scaled`], same inertia, unit diagonal), by Illinois regula falsi inside the
 //!   bracket. Everything runs sequentially with fixed start vectors, so the bits are
 //!   reproducible.
 
@@ -220,11 +221,12 @@ impl HessianSearch {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HzzPoint {
     pub gamma: f64,
-    /// Lowest eigenvalue of `H_zz` (shift-invert Lanczos).
+    /// Lowest eigenvalue of the Jacobi-scaled `H_zz` ([`jacobi_scaled`]; shift-invert
+    /// Lanczos): of the sign of `lambda_min(H_zz)`, zero at the same strain.
     pub lambda_min: f64,
     /// Its residual bound `|beta_m s_m| / theta^2`-type estimate (see [`lowest_eigenvalue`]).
     pub lambda_error: f64,
-    /// Negative pivots of `H_zz` (its negative inertia).
+    /// Negative pivots of `H_zz` (its negative inertia; `usize::MAX`: numerically singular).
     pub negative: usize,
     /// Planar energy and the planar solve's convergence.
     pub energy: f64,
@@ -243,6 +245,32 @@ pub struct HessianThreshold {
     /// Every evaluation, in order.
     pub points: Vec<HzzPoint>,
     pub seconds: f64,
+}
+
+/// `D^{-1/2} A D^{-1/2}` with `D = |diag A|` (1 where a diagonal entry is zero): congruent to
+/// `A`, so of the same inertia (Sylvester) and singular at the same strain, but with a unit
+/// diagonal. Without it, the relative pivot floor and the Lanczos shift are set by the largest
+/// diagonal entry: on random networks, cross-links 1e-6 L apart give bending stiffnesses
+/// `~ kappa / l^3` that make the diagonal span 12 decades (measured: eta 24 in a 1 x 1 cell,
+/// 8.6e-3 to 1.3e10), and a positive definite `H_zz` at `gamma = 0` was reported singular.
+pub fn jacobi_scaled(a: &SymCsc) -> SymCsc {
+    let d: Vec<f64> = (0..a.n)
+        .map(|c| {
+            let v = a.get(c, c).abs();
+            if v > 0.0 && v.is_finite() {
+                1.0 / v.sqrt()
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let mut s = a.clone();
+    for c in 0..a.n {
+        for k in a.col_ptr[c]..a.col_ptr[c + 1] {
+            s.values[k] *= d[a.row_idx[k]] * d[c];
+        }
+    }
+    s
 }
 
 /// The out-of-plane block of a spatial Hessian: rows and columns `3f + 2`.
@@ -452,7 +480,7 @@ impl PlanarPath<'_> {
             .minimize(&mut self.planar, x, &self.search.settings);
         self.spatial.gamma = gamma;
         let xs = Model::convert(x, Dims::Planar, Dims::Spatial);
-        let hzz = zz_block(self.spatial.hessian(&xs));
+        let hzz = jacobi_scaled(&zz_block(self.spatial.hessian(&xs)));
         if self.eigen.is_none() {
             self.eigen = Some(LowestEigen::new(&hzz, self.search.lanczos_steps)?);
         }
