@@ -658,4 +658,39 @@ mod tests {
         assert_eq!(z.values, vec![4.0, 4.0, 4.0]);
         assert_eq!(z.row_idx, vec![0, 1, 2]);
     }
+
+    #[test]
+    fn jacobi_scaling_keeps_the_inertia_of_a_badly_scaled_matrix() {
+        // D A D with A = tridiag(-1, d, -1) and D spanning 6 decades (diagonal 12 decades):
+        // congruent to A, so the same inertia, which the scaled matrix gets right.
+        let n = 50;
+        for d in [2.5, 1.9] {
+            let a = tridiag(n, d);
+            let scale: Vec<f64> = (0..n)
+                .map(|i| 10f64.powf(6.0 * i as f64 / (n - 1) as f64))
+                .collect();
+            let mut bad = a.clone();
+            for c in 0..n {
+                for k in a.col_ptr[c]..a.col_ptr[c + 1] {
+                    bad.values[k] *= scale[a.row_idx[k]] * scale[c];
+                }
+            }
+            let s = jacobi_scaled(&bad);
+            assert!((0..n).all(|c| (s.get(c, c).abs() - 1.0).abs() < 1e-15));
+            let want = LowestEigen::new(&a, 60)
+                .unwrap()
+                .negative_inertia(&a)
+                .unwrap();
+            let got = LowestEigen::new(&s, 60)
+                .unwrap()
+                .negative_inertia(&s)
+                .unwrap();
+            let raw = LowestEigen::new(&bad, 60)
+                .unwrap()
+                .negative_inertia(&bad)
+                .unwrap();
+            println!("d = {d}: inertia {want}, scaled {got}, unscaled {raw}");
+            assert_eq!(got, want, "d = {d}");
+        }
+    }
 }
