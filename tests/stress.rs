@@ -495,3 +495,84 @@ fn a_solver_that_cannot_make_progress_says_so() {
         check_stagnation(solver, 20.0);
     }
 }
+
+/// A model whose energy is resolved only to `quantum` (gradient and Hessian exact), like an
+/// energy near its round-off: near the minimum no step shows a decrease.
+struct Coarse {
+    model: Model,
+    quantum: f64,
+}
+
+impl wrinkling::solve::Problem for Coarse {
+    fn dim(&self) -> usize {
+        self.model.dim()
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        (self.model.energy(x) / self.quantum).round() * self.quantum
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        self.model.gradient(x, g);
+        self.energy(x)
+    }
+    fn hessian(&mut self, x: &[f64]) -> Option<&wrinkling::sparse::SymCsc> {
+        Some(self.model.hessian(x))
+    }
+    fn gradient_floor(&mut self, x: &[f64]) -> f64 {
+        wrinkling::protocol::relax::gradient_floor(&mut self.model, x, false)
+    }
+}
+
+#[test]
+#[ignore = "fails (measured): Newton keeps accepting steps in its noisy-energy regime and runs \
+            to the time limit (59 346 iterations in 60 s, 7 465 in 10 s, max force ~9.5e-5), \
+            where CG, L-BFGS and FIRE converge on the exact gradient in 254-495 iterations; \
+            the stall detection is in src/solve/newton.rs"]
+fn solvers_on_an_unresolvable_energy_converge_or_say_so() {
+    use wrinkling::solve::{Settings, SolverKind, StopReason};
+    let net = wrinkling::network::triangular::generate(6, 1.0, 1.0).unwrap();
+    let settings = Settings {
+        ftol: 1e-13,
+        max_seconds: 10.0,
+        ..Settings::default()
+    };
+    for solver in [
+        SolverKind::Cg,
+        SolverKind::Lbfgs,
+        SolverKind::Fire,
+        SolverKind::Newton,
+    ] {
+        let mut model = Model::new(&net, Material::from_lb(1e-2), Dims::Planar);
+        model.gamma = 0.05;
+        // The affine state of a lattice is an equilibrium: start away from it.
+        let mut x: Vec<f64> = (0..model.dim())
+            .map(|k| 1e-2 * ((k as f64) * 1.3).sin())
+            .collect();
+        let quantum = 1e-6 * model.energy(&x);
+        let mut p = Coarse { model, quantum };
+        let r = solver.minimize(&mut p, &mut x, &settings);
+        println!(
+            "{}: {:?} after {} iterations, {:.2} s, max force {:.2e}",
+            solver.name(),
+            r.stop_reason,
+            r.iterations,
+            r.seconds,
+            r.max_force
+        );
+        if r.converged {
+            let mut g = vec![0.0; x.len()];
+            p.model.gradient(&x, &mut g);
+            assert!(wrinkling::numerics::max_abs(&g) <= r.effective_tol);
+        } else {
+            assert!(
+                matches!(
+                    r.stop_reason,
+                    StopReason::Stagnated | StopReason::LineSearchFailed
+                ),
+                "{}: {:?} after {} iterations",
+                solver.name(),
+                r.stop_reason,
+                r.iterations
+            );
+        }
+    }
+}
