@@ -4,9 +4,11 @@
 //! Contents:
 //! - `triangular_thresholds_agree`: sine sweep wrinkles with n = 1; extrapolated vs Hessian
 //!   threshold; Hessian vs converged plate threshold; eq. (1) for reference.
-//! - `wrinkled_energy_never_exceeds_planar` (proptest over seeds and l_b).
+//! - `wrinkled_energy_never_exceeds_planar` (triangular) and `..._random_network` (proptests
+//!   over seeds and l_b).
 //! - `diagonal_of_the_wrinkles_follows_the_sign_of_shear`.
-//! - `reverse_sweep_stays_wrinkled_below_random_onset` (random network).
+//! - `reverse_sweep_stays_wrinkled_below_random_onset` (random network; what "wrinkled" means
+//!   there is in its doc).
 //! - `preconditioning_reproduces_the_source_field`.
 //! - `sweep_from_saved_state_continues_the_path`, `sweep_rejects_bad_input`.
 
@@ -196,19 +198,37 @@ proptest! {
     }
 }
 
-#[test]
-#[ignore = "takes minutes on the 2-core machine: too slow for the suite until the solver is faster (issue 3)"]
-fn wrinkled_energy_never_exceeds_planar_random_network() {
-    let net = random::generate(24.0, 1.0, 1.0, 1).unwrap();
-    let (wrinkled, ratio) = check_energies(&net, 3e-3, 7, linspace(0.01, 0.06, 6));
-    println!("random eta 24 in 1x1, l_b 3e-3: {wrinkled}/6 wrinkled, min E_wr/E_pl {ratio:.4}");
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2, failure_persistence: None, ..ProptestConfig::default() })]
+    /// Two random networks in 1 x 1 cells whose sweeps take seconds (measured, 4 strains planar
+    /// + wrinkled: eta 24 seed 1 12 s, eta 30 seed 3 5 s); over perturbation seeds and l_b. Drawing
+    /// the network as well (eta 24..32, any seed) ran for over 15 minutes on some draw before it
+    /// was stopped: Newton on those random networks is not yet reliably fast (issue 3).
+    #[test]
+    fn wrinkled_energy_never_exceeds_planar_random_network(
+        which in 0usize..2, seed in 0u64..1000, lb in 3e-3f64..6e-3,
+    ) {
+        let (eta, net_seed) = [(24.0, 1), (30.0, 3)][which];
+        let net = random::generate(eta, 1.0, 1.0, net_seed).unwrap();
+        let (wrinkled, ratio) = check_energies(&net, lb, seed, linspace(0.01, 0.04, 4));
+        println!("random eta {eta} seed {net_seed} in 1x1, l_b {lb:.3e}, perturbation seed {seed}: {wrinkled}/4 wrinkled, min E_wr/E_pl {ratio:.4}");
+        prop_assert!(wrinkled > 0, "some strain above threshold wrinkles");
+    }
 }
 
+/// Above threshold the wrinkles run along `x - y` for `gamma > 0` and along `x + y` for
+/// `gamma < 0`: the winning diagonal's mode explains >= 90% of `sum z^2`, the other < 10%, at
+/// every strain from 2 `gamma_c` (plate) on. Closer to onset the single trial mode explains
+/// less (measured on eta' = 12: R2 0.81 at `gamma_c`, 0.89 at 1.5 `gamma_c`, 0.97 at 3): the
+/// buckling mode carries higher `sin(m pi y / L_y)` harmonics.
+/// The lattice is mirror-symmetric, so the `x + y` wrinkle at `-gamma` has the amplitude and
+/// mode of the `x - y` wrinkle at `gamma`.
 #[test]
 fn diagonal_of_the_wrinkles_follows_the_sign_of_shear() {
     let lb = 2e-3;
     let net = triangular::generate(12, 1.0, 1.0).unwrap();
     let (_, _, _, gc) = cet_triangular(&net, lb);
+    let mut ends = Vec::new();
     for sign in [1.0, -1.0] {
         let path: Vec<f64> = linspace(0.5 * gc, 3.0 * gc, 6)
             .into_iter()
@@ -227,28 +247,63 @@ fn diagonal_of_the_wrinkles_follows_the_sign_of_shear() {
             &mut |_| {},
         )
         .unwrap();
-        let last = res.rows.last().unwrap();
-        println!(
-            "sign {sign}: gamma {:.3e} A {:.3e} n {} R2(x-y) {:.4} R2(x+y) {:.4}",
-            last.gamma, last.amplitude, last.mode_n, last.r2, last.r2_plus
-        );
-        let (win, lose) = if sign > 0.0 {
-            (last.r2, last.r2_plus)
-        } else {
-            (last.r2_plus, last.r2)
-        };
-        assert!(
-            last.max_z > 1e-3,
-            "wrinkled at 3 gamma_c: max|z| {}",
-            last.max_z
-        );
-        assert!(win >= 0.9, "winning diagonal explains {win}");
-        assert!(lose < 0.1, "other diagonal explains {lose}");
+        let mut checked = 0;
+        for r in &res.rows {
+            println!(
+                "sign {sign}: gamma/gc {:.2} A(x-y) {:.3e} n {} R2(x-y) {:.4} R2(x+y) {:.4} max|z| {:.3e}",
+                r.gamma / gc, r.amplitude, r.mode_n, r.r2, r.r2_plus, r.max_z
+            );
+            if r.gamma.abs() < 2.0 * (1.0 - 1e-12) * gc {
+                continue;
+            }
+            let (win, lose) = if sign > 0.0 {
+                (r.r2, r.r2_plus)
+            } else {
+                (r.r2_plus, r.r2)
+            };
+            assert!(
+                r.max_z > 1e-3,
+                "wrinkled at {}: max|z| {}",
+                r.gamma,
+                r.max_z
+            );
+            assert!(
+                win >= 0.9,
+                "gamma {}: winning diagonal explains {win}",
+                r.gamma
+            );
+            assert!(
+                lose < 0.1,
+                "gamma {}: other diagonal explains {lose}",
+                r.gamma
+            );
+            checked += 1;
+        }
+        assert!(checked >= 3, "{checked} strains from 2 gamma_c");
+        let mut model = Model::new(&net, Material::from_lb(lb), Dims::Spatial);
+        model.gamma = res.end.gamma;
+        let (minus, plus) = sweep::wrinkle_fits(&net, &model, &res.end.x, 4).unwrap();
+        ends.push(if sign > 0.0 { minus } else { plus });
     }
+    let (a, b) = (ends[0].best(), ends[1].best());
+    println!(
+        "end: x-y at +gamma A {:.6e} n {} R2 {:.5}; x+y at -gamma A {:.6e} n {} R2 {:.5}",
+        a.amplitude, a.n, a.r2, b.amplitude, b.n, b.r2
+    );
+    assert_eq!(a.n, b.n);
+    assert!((a.amplitude / b.amplitude - 1.0).abs() < 1e-3);
 }
 
+/// Measured (eta 24, seed 1, l_b 3e-3): gamma_c (Hessian) 1.205e-3, gamma_c,r 5.0e-3. Coming
+/// down from 1.5 gamma_c,r the state stays a coherent x - y wrinkle (n = 1, R2 0.72-0.77) down
+/// to 0.75 gamma_c,r; below that it stays out of plane (max|z| 1.6e-3 .. 9e-3) but no longer as
+/// one global mode (R2 0.26 at 0.63 gamma_c,r, 0.03 near gamma_c): the buckles localise. It
+/// flattens only below the exact threshold (two orders down in max|z| at 0.5 gamma_c). So gamma_c,r overestimates the threshold (the
+/// random perturbation needs time to grow past 10 eps), and the reverse sweep follows the
+/// out-of-plane branch down to the Hessian threshold, not a coherent wrinkle.
+/// (The earlier failure was the Hessian search refusing gamma = 0: H_zz's diagonal spans 12
+/// decades here and the unscaled inertia test called it singular; see `jacobi_scaled`.)
 #[test]
-#[ignore = "fails as written (first run, session 1): the hysteresis protocol is open work in issue 4"]
 fn reverse_sweep_stays_wrinkled_below_random_onset() {
     // Random network eta = 24 in a 1 x 1 cell (about 1/2 the nodes of the 1.5 cell at eta 32).
     let lb = 3e-3;
@@ -294,7 +349,8 @@ fn reverse_sweep_stays_wrinkled_below_random_onset() {
         &mut |_| {},
     )
     .unwrap();
-    let down: Vec<f64> = linspace(1.5 * gcr, 0.25 * gcr, 11);
+    let mut down: Vec<f64> = linspace(1.5 * gcr, 0.25 * gcr, 11);
+    down.push(0.5 * hess.gamma_c);
     let rev = sweep::run(
         &net,
         mat,
@@ -310,22 +366,49 @@ fn reverse_sweep_stays_wrinkled_below_random_onset() {
         );
     }
     let crit = WrinkleCriterion::default();
-    let below: Vec<_> = rev
+    let coherent: Vec<_> = rev
         .rows
         .iter()
-        .filter(|r| r.gamma < gcr && r.gamma > 1.2 * hess.gamma_c)
+        .filter(|r| r.gamma < gcr && r.gamma >= 0.7 * gcr)
         .collect();
-    assert!(
-        !below.is_empty(),
-        "strains between 1.2 gamma_c and gamma_c,r on the path"
-    );
-    for r in below {
+    assert!(!coherent.is_empty());
+    for r in coherent {
         assert!(
             crit.is_wrinkled(r, eps),
-            "unwrinkled at {} < gamma_c,r {gcr}",
-            r.gamma
+            "not a coherent wrinkle at {} < gamma_c,r {gcr}: A {} R2 {}",
+            r.gamma,
+            r.amplitude,
+            r.r2
         );
     }
+    let above: Vec<_> = rev
+        .rows
+        .iter()
+        .filter(|r| r.gamma < gcr && r.gamma > 1.02 * hess.gamma_c)
+        .collect();
+    assert!(above.len() >= 5);
+    for r in above {
+        assert!(
+            r.max_z > 100.0 * eps,
+            "flat at {} above gamma_c {}: max|z| {}",
+            r.gamma,
+            hess.gamma_c,
+            r.max_z
+        );
+    }
+    // Below the exact threshold the planar state is stable: the wrinkle is gone and max|z|
+    // drops by two orders (measured 1.6e-3 -> 1.6e-5); the rest sits in a nearly free
+    // out-of-plane mode (Jacobi-scaled lambda_min ~2e-13 at gamma = 0) whose force is below ftol.
+    let (prev, last) = (&rev.rows[rev.rows.len() - 2], rev.rows.last().unwrap());
+    assert!(!crit.is_wrinkled(last, eps), "wrinkled at {}", last.gamma);
+    assert!(
+        last.max_z < 0.1 * prev.max_z,
+        "below the exact threshold max|z| {} at {} vs {} at {}",
+        last.max_z,
+        last.gamma,
+        prev.max_z,
+        prev.gamma
+    );
 }
 
 /// The field `w = (0.01 s, -0.02 s, 0.05 s) sin(pi y/L_y)`, `s = sin(2 pi (x - y)/L_x)`.
