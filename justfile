@@ -4,18 +4,34 @@
 default:
     @just --list
 
-# Install what the pipeline uses beyond cargo (LAMMPS for the energy cross-check), build.
+# Install what the pipeline uses beyond cargo (LAMMPS for the energy cross-check, DejaVu
+# Sans for plot labels), build.
 setup:
     command -v lmp >/dev/null || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends lammps)
+    test -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends fonts-dejavu-core)
     cargo build --release --all-targets
 
-# The main job as far as it exists today: reference networks and relaxed states in out/.
-all: build
-    mkdir -p out
-    cargo run --release -- network --kind random --eta 47 --seed 1 --out out/random47
-    cargo run --release -- network --kind triangular --eta 30 --out out/triangular30
-    cargo run --release -- relax --network out/triangular30 --gamma 0.05 --mode planar --lb 2.5e-3 --out out/triangular30-planar
-    cargo run --release -- relax --network out/triangular30 --gamma 0.05 --mode wrinkled --perturb sine:1e-3 --lb 2.5e-3 --out out/triangular30-wrinkled
+# The main job: every figure with the quick preset, then the reproduction report.
+all: figures-quick (verify "quick")
+
+figs := "fig1_snapshots fig2a_critical_shear fig2b_hysteresis fig2c_energy_ratio fig3a_collapse_regular fig3b_collapse_random figS_crossover"
+
+# Every figure with the paper preset (figures/paper/, long), then paper/REPORT.md.
+figures: build
+    for f in {{figs}}; do ./target/release/$f --preset paper || exit 1; done
+    just verify paper
+
+# Every figure with the quick preset (figures/quick/).
+figures-quick: build
+    for f in {{figs}}; do ./target/release/$f --preset quick || exit 1; done
+
+# One figure: just fig fig2a_critical_shear [quick|paper]
+fig name preset="quick": build
+    ./target/release/{{name}} --preset {{preset}}
+
+# The reproduction report of a preset (paper: paper/REPORT.md; quick: figures/quick/REPORT.md).
+verify preset="paper": build
+    ./target/release/wrinkling verify --preset {{preset}}
 
 # Build everything optimised.
 build:

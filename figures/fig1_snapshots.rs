@@ -29,9 +29,17 @@ struct Fig;
 fn paths(cfg: &Config) -> Result<(Vec<f64>, Vec<f64>), Error> {
     let all = cfg.sweep.gammas.values()?;
     let [a, b] = cfg.snapshots;
-    let first: Vec<f64> = all.iter().copied().filter(|&g| g <= a).collect();
-    let second: Vec<f64> = all.iter().copied().filter(|&g| g > a && g <= b).collect();
-    if first.last() != Some(&a) || second.last() != Some(&b) {
+    // Strains of the range are `from + k step`, rounded: match the snapshots to within a
+    // millionth of a step.
+    let tol = 1e-6 * cfg.sweep.gammas.step;
+    let first: Vec<f64> = all.iter().copied().filter(|&g| g <= a + tol).collect();
+    let second: Vec<f64> = all
+        .iter()
+        .copied()
+        .filter(|&g| g > a + tol && g <= b + tol)
+        .collect();
+    let near = |v: &[f64], t: f64| v.last().is_some_and(|&g| (g - t).abs() <= tol);
+    if !near(&first, a) || !near(&second, b) {
         return Err(Error::invalid(
             "snapshots",
             format!("{a}, {b}"),
@@ -86,6 +94,7 @@ impl Drawing for Snapshot {
             .disable_mesh()
             .disable_x_axis()
             .y_label_formatter(&|v| format!("{v:.2}"))
+            .label_style(("sans-serif", 14))
             .draw()
             .map_err(plot_err)?;
         let steps = 64;
@@ -159,7 +168,7 @@ impl Figure for Fig {
             }
             panels.push(Snapshot {
                 title: format!(
-                    "γ = {} (n = {}, drawn in the unsheared frame)",
+                    "γ = {:.3} (n = {}, drawn in the unsheared frame)",
                     row.gamma, row.mode_n
                 ),
                 segments,

@@ -23,7 +23,9 @@ pub struct Config {
     lbs: Vec<f64>,
     lx: f64,
     ly: f64,
-    gammas: Range,
+    /// Strains as `sqrt(gamma / xi_1)` (`xi_1` with `lambda_1 = L_x/sqrt 2`), so every curve
+    /// covers the same range of the collapse variable.
+    sqrt_gamma_t: Range,
     perturb: String,
     /// A state counts as wrinkled when `A > wrinkled_factor * eps`.
     wrinkled_factor: f64,
@@ -36,7 +38,7 @@ struct Fig;
 fn sweep_cfg(cfg: &Config, lb: f64) -> SweepConfig {
     SweepConfig {
         lb,
-        gammas: cfg.gammas,
+        gammas: cfg.sqrt_gamma_t,
         perturb: cfg.perturb.clone(),
         n_max: cfg.n_max,
         solver: cfg.solver.clone(),
@@ -60,12 +62,15 @@ impl Figure for Fig {
         for &e in &cfg.eta_primes {
             for &lb in &cfg.lbs {
                 let net = NetworkSpec::triangular(e, cfg.lx, cfg.ly);
-                let t = sweep_cfg(cfg, lb).task(
-                    &net,
-                    Dims::Spatial,
-                    cfg.gammas.values()?,
-                    Start::Reference,
-                )?;
+                let c = Continuum::of(&net, lb)?;
+                let xi1 = theory::xi(lb, c.l_c, theory::allowed_wavelength(c.lx, 1)?, c.ly)?;
+                let path = cfg
+                    .sqrt_gamma_t
+                    .values()?
+                    .iter()
+                    .map(|s| xi1 * s * s)
+                    .collect();
+                let t = sweep_cfg(cfg, lb).task(&net, Dims::Spatial, path, Start::Reference)?;
                 v.push(Task::Sweep(t));
             }
         }

@@ -165,6 +165,25 @@ pub fn measure(c: &Claim, h: &Value) -> Result<(String, bool), String> {
             .iter()
             .map(|x| (format!("gamma {}", x["gamma"]), num(&x["mode_n"])))
             .collect()),
+        "amplitude_grows" => {
+            let s = h["snapshots"]
+                .as_array()
+                .ok_or_else(|| missing("snapshots"))?;
+            let a: Vec<String> = s
+                .iter()
+                .map(|x| {
+                    format!(
+                        "A {:.4} at gamma {:.3}",
+                        num(&x["amplitude"]).unwrap_or(f64::NAN),
+                        num(&x["gamma"]).unwrap_or(f64::NAN)
+                    )
+                })
+                .collect();
+            let grows = h["amplitude_grows"]
+                .as_bool()
+                .ok_or_else(|| missing("amplitude_grows"))?;
+            Ok((a.join(", "), grows))
+        }
         "random_later" => {
             let r = h["onset_over_plate"]
                 .as_array()

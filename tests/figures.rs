@@ -55,7 +55,10 @@ fn bad_configurations_exit_2_and_write_nothing() {
         ("bad_lb", "lb must be finite and > 0"),
         ("no_such_preset", "no preset `no_such_preset`"),
     ] {
-        let (data, out) = (tmp(&format!("bad-{preset}-d")), tmp(&format!("bad-{preset}-o")));
+        let (data, out) = (
+            tmp(&format!("bad-{preset}-d")),
+            tmp(&format!("bad-{preset}-o")),
+        );
         let o = Command::new(FIG2A)
             .args(["--config", TINY, "--preset", preset, "--data"])
             .arg(&data)
@@ -112,9 +115,16 @@ fn killed_run_resumes_to_identical_results_and_damage_is_recomputed() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(headline(&out, "fig2a_critical_shear"), reference, "1 thread, resumed = 2 threads");
+    assert_eq!(
+        headline(&out, "fig2a_critical_shear"),
+        reference,
+        "1 thread, resumed = 2 threads"
+    );
     let c = cost(&out, "fig2a_critical_shear");
-    assert!(c["cache_hits"].as_u64().unwrap() >= partial as u64 - 1, "{c}");
+    assert!(
+        c["cache_hits"].as_u64().unwrap() >= partial as u64 - 1,
+        "{c}"
+    );
     // No temporary directory survives the rerun.
     let leftovers = std::fs::read_dir(&data)
         .unwrap()
@@ -153,14 +163,132 @@ fn tasks_can_be_listed_and_run_one_by_one() {
     assert!(o.status.success());
     let list = String::from_utf8_lossy(&o.stdout).into_owned();
     let keys: Vec<&str> = list.lines().map(|l| l.split(' ').next().unwrap()).collect();
-    assert_eq!(keys.len(), 12, "2 families x 3 l_b x (sweep + Hessian):\n{list}");
+    assert_eq!(
+        keys.len(),
+        12,
+        "2 families x 3 l_b x (sweep + Hessian):\n{list}"
+    );
     assert!(keys.iter().all(|k| k.len() == 64));
     assert!(!data.exists(), "listing computes nothing");
-    let o = tiny(&data, &out, &["--task", &keys[0][..16]]).output().unwrap();
+    let o = tiny(&data, &out, &["--task", &keys[0][..16]])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(entries(&data), 1);
     assert!(data.join(keys[0]).join("MANIFEST.json").exists());
-    let o = tiny(&data, &out, &["--task", "ffffffffffffffff"]).output().unwrap();
+    let o = tiny(&data, &out, &["--task", "ffffffffffffffff"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(data);
+}
+
+/// Rounds every float of a JSON value to `digits` significant digits (the physics, not the
+/// round-off), so snapshots compare what matters.
+fn round(v: &Value, digits: i32) -> Value {
+    match v {
+        Value::Number(n) if n.is_f64() => {
+            let x = n.as_f64().unwrap();
+            if x == 0.0 || !x.is_finite() {
+                return v.clone();
+            }
+            let scale = 10f64.powi(digits - 1 - x.abs().log10().floor() as i32);
+            serde_json::json!((x * scale).round() / scale)
+        }
+        Value::Array(a) => Value::Array(a.iter().map(|x| round(x, digits)).collect()),
+        Value::Object(m) => Value::Object(
+            m.iter()
+                .map(|(k, x)| (k.clone(), round(x, digits)))
+                .collect(),
+        ),
+        _ => v.clone(),
+    }
+}
+
+const FIGURES: [&str; 7] = [
+    "fig2a_critical_shear",
+    "fig2c_energy_ratio",
+    "figS_crossover",
+    "fig2b_hysteresis",
+    "fig3a_collapse_regular",
+    "fig3b_collapse_random",
+    "fig1_snapshots",
+];
+
+fn bin(name: &str) -> &'static str {
+    match name {
+        "fig1_snapshots" => env!("CARGO_BIN_EXE_fig1_snapshots"),
+        "fig2a_critical_shear" => env!("CARGO_BIN_EXE_fig2a_critical_shear"),
+        "fig2b_hysteresis" => env!("CARGO_BIN_EXE_fig2b_hysteresis"),
+        "fig2c_energy_ratio" => env!("CARGO_BIN_EXE_fig2c_energy_ratio"),
+        "fig3a_collapse_regular" => env!("CARGO_BIN_EXE_fig3a_collapse_regular"),
+        "fig3b_collapse_random" => env!("CARGO_BIN_EXE_fig3b_collapse_random"),
+        "figS_crossover" => env!("CARGO_BIN_EXE_figS_crossover"),
+        _ => unreachable!(),
+    }
+}
+
+/// The quick preset of every figure: headline numbers snapshotted (3 significant digits) and
+/// the qualitative physics asserted; then `wrinkling verify` on them.
+#[test]
+fn quick_preset_headlines_and_invariants() {
+    let (data, out) = (tmp("quick-d"), tmp("quick-o"));
+    for name in FIGURES {
+        let o = Command::new(bin(name))
+            .args(["--preset", "quick", "--quiet", "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            out.join(format!("{name}.svg")).exists() && out.join(format!("{name}.png")).exists()
+        );
+        insta::assert_json_snapshot!(name, round(&headline(&out, name), 3));
+    }
+    // Fig. 2(c): wrinkling never costs energy; the gain is largest at small strain and decays.
+    let h = headline(&out, "fig2c_energy_ratio");
+    for d in h["densities"].as_array().unwrap() {
+        let curve = d["curve"].as_array().unwrap();
+        assert!(!curve.is_empty(), "{d}");
+        for p in curve {
+            assert!(p[1].as_f64().unwrap() <= 1.0 + 1e-9, "E_wr <= E_pl: {p}");
+        }
+        let last = curve.last().unwrap()[1].as_f64().unwrap();
+        let min = d["max_gain"].as_f64().unwrap();
+        assert!(
+            last > 1.0 - min,
+            "ratio recovers towards 1 at large strain: {d}"
+        );
+    }
+    assert_eq!(h["denser_gain_more"], Value::Bool(true), "{h}");
+    // Fig. 2(a): regular exponents near the continuum value 2.
+    let h = headline(&out, "fig2a_critical_shear");
+    for f in h["families"].as_array().unwrap() {
+        if f["kind"] == "triangular" {
+            let a = f["alpha"].as_f64().unwrap();
+            assert!((1.8..=2.1).contains(&a), "regular alpha {a}");
+        }
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_wrinkling"))
+        .args(["verify", "--preset", "quick", "--figures"])
+        .arg(&out)
+        .arg("--out")
+        .arg(out.join("REPORT.md"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    assert!(report.contains("| **alpha_regular** (must hold)"));
+    assert!(
+        report.contains("not computed"),
+        "claims needing the paper preset say so"
+    );
+    let _ = std::fs::remove_dir_all(data);
+    let _ = std::fs::remove_dir_all(out);
 }
