@@ -75,7 +75,8 @@ impl Figure for Fig {
     type Config = Config;
 
     fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
-        if cfg.path_points < cfg.onset_points + 2 || !(cfg.path_to > cfg.path_from) {
+        let ordered = cfg.path_to.partial_cmp(&cfg.path_from) == Some(std::cmp::Ordering::Greater);
+        if cfg.path_points < cfg.onset_points + 2 || !ordered {
             return Err(Error::invalid(
                 "path_points",
                 cfg.path_points,
