@@ -892,3 +892,96 @@ fn measure_floor_culprit() {
         println!();
     }
 }
+
+/// Options for the measurement tests from the environment (`NEWTON_RULE=flip|bk`,
+/// `NEWTON_FLOOR`, `NEWTON_NEG`, `NEWTON_CHORD`), so variants can be compared side by side.
+fn env_options() -> wrinkling::solve::newton::NewtonOptions {
+    use wrinkling::solve::ldlt::PivotRule;
+    let env = |k: &str| std::env::var(k).ok();
+    let mut opt = wrinkling::solve::newton::NewtonOptions::default();
+    if let Some(r) = env("NEWTON_RULE") {
+        opt.pivot_rule = if r == "flip" {
+            PivotRule::Flip
+        } else {
+            PivotRule::BunchKaufman
+        };
+    }
+    if let Some(f) = env("NEWTON_FLOOR") {
+        opt.rel_pivot_floor = f.parse().unwrap();
+    }
+    if let Some(f) = env("NEWTON_NEG") {
+        opt.neg_pivot_floor = f.parse().unwrap();
+    }
+    if let Some(f) = env("NEWTON_CHORD") {
+        opt.chord_steps = f.parse().unwrap();
+    }
+    if let Some(f) = env("NEWTON_TR") {
+        opt.trust_region = f != "0";
+    }
+    opt
+}
+
+/// Issue 3 problem (a): one increment `0.045 -> 0.05` of random `eta = 47` seed 1, planar,
+/// `l_b = 2.5e-3`, from the converged state at 0.045 (cached in the temp dir: preparing it
+/// takes a minute). Prints every iterate: alpha, negative pivots, line-search evaluations,
+/// energy, max force, the largest step component and the shortest half-bond at its node.
+#[test]
+#[ignore]
+fn measure_increment() {
+    let net = wrinkling::network::random::generate(47.0, 1.5, 1.5, 1).unwrap();
+    let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Planar);
+    let cache = std::env::temp_dir().join("wrinkling_eta47_planar_0045.bin");
+    let mut x = vec![0.0; model.dim()];
+    let gamma1: f64 = std::env::var("GAMMA1").map_or(0.05, |v| v.parse().unwrap());
+    match std::fs::read(&cache) {
+        _ if gamma1 < 0.045 => {}
+        Ok(b) if b.len() == 8 * x.len() => {
+            for (xi, c) in x.iter_mut().zip(b.chunks_exact(8)) {
+                *xi = f64::from_le_bytes(c.try_into().unwrap());
+            }
+        }
+        _ => {
+            model.gamma = 0.045;
+            let settings = Settings {
+                ftol: 1e-10,
+                ..Settings::default()
+            };
+            let r = NewtonSolver::default().minimize(&mut model, &mut x, &settings);
+            println!("prepared: {r:?}");
+            assert!(r.converged);
+            let b: Vec<u8> = x.iter().flat_map(|v| v.to_le_bytes()).collect();
+            std::fs::write(&cache, b).unwrap();
+        }
+    }
+    let mut shortest = vec![f64::INFINITY; net.nodes.len()];
+    for b in &net.bonds {
+        shortest[b.i] = shortest[b.i].min(b.l0);
+        shortest[b.j] = shortest[b.j].min(b.l0);
+    }
+    model.gamma = gamma1;
+    let opt = env_options();
+    let mut solver = NewtonSolver::new(opt.clone());
+    let settings = Settings {
+        ftol: 1e-10,
+        max_seconds: 120.0,
+        ..Settings::default()
+    };
+    let per = Dims::Planar.per_node();
+    let node_of: Vec<usize> = (0..model.free_nodes()).map(|f| model.node_of(f)).collect();
+    let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| {
+        let node = node_of[it.step_dof / per];
+        println!(
+            "{:4} a {:.2e} neg {:3} ev {:2} E {:.12e} f {:.2e} step {:.2e} (dof {}, l0 {:.1e})",
+            it.iteration,
+            it.alpha,
+            it.negative_pivots,
+            it.evaluations,
+            it.energy,
+            it.max_force,
+            it.step_max,
+            it.step_dof,
+            shortest[node],
+        )
+    });
+    println!("{opt:?}\n -> {r:?}\n {:?}", solver.stats);
+}

@@ -24,13 +24,18 @@ use crate::Error;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::lblt::factor::LbltParams;
 use faer::linalg::cholesky::ldlt::factor::{LdltParams, LdltRegularization};
+use faer::linalg::matmul::matmul;
+use faer::linalg::triangular_solve::{
+    solve_unit_lower_triangular_in_place, solve_unit_upper_triangular_in_place,
+};
+use faer::sparse::linalg::cholesky::supernodal::SupernodalIntranodeLbltRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, IntranodeLbltRef, LdltRef,
     SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, MatMut, Par, Side, Spec};
+use faer::{Accum, Conj, MatMut, MatRef, Par, Side, Spec};
 
 /// How the indefinite factorisation is made and modified.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -93,6 +98,12 @@ pub struct ModifiedLdlt {
     /// `|g| / (neg_rel_floor * max |diag H|)` instead of a huge one the line search must cut.
     pub neg_rel_floor: f64,
     factored: bool,
+    /// `L B L^T` only: the pivots and subdiagonal of `B` before modification (for
+    /// [`ModifiedLdlt::box_step`]), and the floors applied.
+    orig_diag: Vec<f64>,
+    orig_sub: Vec<f64>,
+    floors: (f64, f64),
+    work: Vec<f64>,
 }
 
 impl ModifiedLdlt {
@@ -176,6 +187,10 @@ impl ModifiedLdlt {
             rel_floor: 1e-12,
             neg_rel_floor: 0.0,
             factored: false,
+            orig_diag: vec![0.0; n],
+            orig_sub: vec![0.0; n],
+            floors: (0.0, 0.0),
+            work: vec![0.0; n],
         })
     }
 
@@ -280,6 +295,11 @@ impl ModifiedLdlt {
                     MemStack::new(&mut self.mem),
                     Spec::<LbltParams, f64>::default(),
                 );
+                self.floors = (floor, neg_floor);
+                for j in 0..self.n {
+                    self.orig_diag[j] = self.values[self.pivot_at[j]];
+                }
+                self.orig_sub.copy_from_slice(&self.subdiag);
                 let mut j = 0;
                 while j < self.n {
                     let (ka, b) = (self.pivot_at[j], self.subdiag[j]);
@@ -339,6 +359,146 @@ impl ModifiedLdlt {
                     .solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack)
             }
         }
+    }
+}
+
+/// The split solve behind [`ModifiedLdlt::box_step`] (`L B L^T` only): with
+/// `H = P^T L B L^T P`, a step `s = P^T L^{-T} z` has `g.s = w.z` and `s^T H s = z^T B z`
+/// where `w = L^{-1} P g`, so in the coordinates `z` the quadratic model is block diagonal and
+/// its minimiser over a box `|z_j| <= delta` is found block by block.
+impl ModifiedLdlt {
+    /// Whether [`ModifiedLdlt::forward`] and [`ModifiedLdlt::backward`] are available.
+    pub fn can_split(&self) -> bool {
+        self.factored
+            && self.rule == PivotRule::BunchKaufman
+            && matches!(self.symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_))
+    }
+
+    /// `w = L^{-1} P g` in factor order.
+    pub fn forward(&mut self, g: &[f64], w: &mut [f64]) {
+        assert!(self.can_split());
+        let n = self.n;
+        let fwd = self.symbolic.perm().map(|p| p.arrays().0);
+        for (i, wi) in w.iter_mut().enumerate() {
+            let k = self.piv_fwd[i];
+            *wi = g[fwd.map_or(k, |f| f[k])];
+        }
+        let SymbolicCholeskyRaw::Supernodal(sym) = self.symbolic.raw() else {
+            unreachable!("checked by can_split")
+        };
+        // SAFETY: the arrays are the permutation and its inverse faer wrote.
+        let perm = unsafe { faer::perm::PermRef::new_unchecked(&self.piv_fwd, &self.piv_inv, n) };
+        let lref = SupernodalIntranodeLbltRef::new(sym, &self.values, &self.subdiag, perm);
+        for k in 0..sym.n_supernodes() {
+            let sn = lref.supernode(k);
+            let ls = sn.val();
+            let size = ls.ncols();
+            let (top, bot) = ls.split_at_row(size);
+            let start = sn.start();
+            let xs = &mut w[start..start + size];
+            solve_unit_lower_triangular_in_place(
+                top,
+                MatMut::from_column_major_slice_mut(xs, size, 1),
+                Par::Seq,
+            );
+            let pat = sn.pattern();
+            let tmp = &mut self.work[..pat.len()];
+            matmul(
+                MatMut::from_column_major_slice_mut(tmp, pat.len(), 1),
+                Accum::Replace,
+                bot,
+                MatRef::from_column_major_slice(&w[start..start + size], size, 1),
+                1.0,
+                Par::Seq,
+            );
+            for (t, &i) in tmp.iter().zip(pat) {
+                w[self.piv_inv[i]] -= t;
+            }
+        }
+    }
+
+    /// `s = P^T L^{-T} z` (`z` is overwritten).
+    pub fn backward(&mut self, z: &mut [f64], s: &mut [f64]) {
+        assert!(self.can_split());
+        let n = self.n;
+        let SymbolicCholeskyRaw::Supernodal(sym) = self.symbolic.raw() else {
+            unreachable!("checked by can_split")
+        };
+        // SAFETY: as in `forward`.
+        let perm = unsafe { faer::perm::PermRef::new_unchecked(&self.piv_fwd, &self.piv_inv, n) };
+        let lref = SupernodalIntranodeLbltRef::new(sym, &self.values, &self.subdiag, perm);
+        for k in (0..sym.n_supernodes()).rev() {
+            let sn = lref.supernode(k);
+            let ls = sn.val();
+            let size = ls.ncols();
+            let (top, bot) = ls.split_at_row(size);
+            let start = sn.start();
+            let pat = sn.pattern();
+            let tmp = &mut self.work[..pat.len()];
+            for (t, &i) in tmp.iter_mut().zip(pat) {
+                *t = z[self.piv_inv[i]];
+            }
+            let xs = &mut z[start..start + size];
+            matmul(
+                MatMut::from_column_major_slice_mut(xs, size, 1),
+                Accum::Add,
+                bot.transpose(),
+                MatRef::from_column_major_slice(tmp, pat.len(), 1),
+                -1.0,
+                Par::Seq,
+            );
+            solve_unit_upper_triangular_in_place(
+                top.transpose(),
+                MatMut::from_column_major_slice_mut(xs, size, 1),
+                Par::Seq,
+            );
+        }
+        let inv = self.symbolic.perm().map(|p| p.arrays().1);
+        for (i, si) in s.iter_mut().enumerate() {
+            *si = z[self.piv_inv[inv.map_or(i, |v| v[i])]];
+        }
+    }
+
+    /// The step in factor coordinates: per eigen-direction of each pivot block of `B`, the
+    /// modified Newton component `-w / max(|b|, floor)` clipped to `[-delta, delta]`
+    /// (`delta = inf`: `z = L^T P M^{-1}(-g)`, the plain modified step). Returns `w.z`,
+    /// `z^T B z` with the unmodified pivots (so `w.z + z^T B z / 2` is the quadratic model of
+    /// `H` itself), and the largest unclipped `|z_j|`.
+    pub fn box_step(&self, w: &[f64], delta: f64, z: &mut [f64]) -> (f64, f64, f64) {
+        let (floor, neg_floor) = self.floors;
+        let mag = |l: f64| l.abs().max(if l < 0.0 { neg_floor } else { floor });
+        let (mut wz, mut zbz, mut umax) = (0.0, 0.0, 0.0f64);
+        let mut clip = |wi: f64, l: f64| {
+            let u = -wi / mag(l);
+            umax = umax.max(u.abs());
+            let u = u.clamp(-delta, delta);
+            wz += wi * u;
+            zbz += l * u * u;
+            u
+        };
+        let n = self.n;
+        let mut j = 0;
+        while j < n {
+            let b = self.orig_sub[j];
+            if b == 0.0 || j + 1 == n {
+                z[j] = clip(w[j], self.orig_diag[j]);
+                j += 1;
+                continue;
+            }
+            let (a, c) = (self.orig_diag[j], self.orig_diag[j + 1]);
+            let mid = 0.5 * (a + c);
+            let rad = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+            let t = 0.5 * (2.0 * b).atan2(a - c);
+            let (sn, cs) = t.sin_cos();
+            let o1 = cs * w[j] + sn * w[j + 1];
+            let o2 = -sn * w[j] + cs * w[j + 1];
+            let u1 = clip(o1, mid + rad);
+            let u2 = clip(o2, mid - rad);
+            z[j] = cs * u1 - sn * u2;
+            z[j + 1] = sn * u1 + cs * u2;
+            j += 2;
+        }
+        (wz, zbz, umax)
     }
 }
 

@@ -64,6 +64,9 @@ pub struct NewtonOptions {
     /// `s = -M^{-1} g(x_new)` with the same factor (a solve instead of a factorisation);
     /// a chord step whose line search fails is dropped and the Hessian refactorised.
     pub chord_steps: usize,
+    /// Trust region in factor coordinates instead of the line search (Bunch-Kaufman only),
+    /// see [`trust_search`].
+    pub trust_region: bool,
 }
 
 impl Default for NewtonOptions {
@@ -72,7 +75,7 @@ impl Default for NewtonOptions {
             c1: 1e-4,
             max_backtracks: 60,
             max_extrapolations: 10,
-            rel_pivot_floor: 1e-12,
+            rel_pivot_floor: 1e-18,
             stall_iterations: 20,
             pivot_rule: PivotRule::default(),
             ordering: Ordering::default(),
@@ -81,6 +84,7 @@ impl Default for NewtonOptions {
             // 2 measured faster on problem (c) (73 s converged vs > 120 s); not yet the
             // default: the test suite has not been run with it.
             chord_steps: 0,
+            trust_region: true,
         }
     }
 }
@@ -122,6 +126,11 @@ pub struct Iterate {
     pub alpha: f64,
     /// Negative pivots of the factorisation that produced the step.
     pub negative_pivots: usize,
+    /// Largest component of the accepted step `alpha s`, and its index.
+    pub step_max: f64,
+    pub step_dof: usize,
+    /// Energy evaluations of this iteration's line search.
+    pub evaluations: usize,
 }
 
 /// A Newton minimiser that keeps the symbolic factorisation of the last Hessian pattern.
@@ -234,6 +243,9 @@ impl NewtonSolver {
             max_force: fmax,
             alpha: 0.0,
             negative_pivots: 0,
+            step_max: 0.0,
+            step_dof: 0,
+            evaluations: 1,
         });
         let mut s = vec![0.0; n];
         let mut xt = vec![0.0; n];
@@ -242,6 +254,11 @@ impl NewtonSolver {
         let mut pcg_work = PcgWork::default();
         let mut stalled = 0usize;
         let mut chords_left = 0usize;
+        let mut tr = Trust {
+            delta: f64::INFINITY,
+            w: vec![0.0; n],
+            z: vec![0.0; n],
+        };
         loop {
             if !e.is_finite() || !fmax.is_finite() {
                 out.reason = StopReason::NonFinite;
@@ -279,12 +296,16 @@ impl NewtonSolver {
                         out.iterations += 1;
                         e = et;
                         fmax = max_abs(g);
+                        let (step_max, step_dof) = largest(&s, alpha);
                         observe(&Iterate {
                             iteration: out.iterations,
                             energy: e,
                             max_force: fmax,
                             alpha,
                             negative_pivots: 0,
+                            step_max,
+                            step_dof,
+                            evaluations: ls.1,
                         });
                         if e < best.0 || fmax < best.1 {
                             best = (best.0.min(e), best.1.min(fmax));
@@ -392,7 +413,15 @@ impl NewtonSolver {
                 break;
             }
             let noisy = -0.5 * slope <= resolution(e);
-            let ls = line_search(p, x, &s, e, fmax, slope, &opt, &mut xt, &mut gt);
+            let trust = opt.trust_region && !reused && ldlt.can_split();
+            let ls = if trust {
+                let t = Instant::now();
+                ldlt.forward(g, &mut tr.w);
+                self.stats.solve_seconds += t.elapsed().as_secs_f64();
+                trust_search(p, ldlt, x, e, fmax, &opt, &mut tr, &mut s, &mut xt, &mut gt)
+            } else {
+                line_search(p, x, &s, e, fmax, slope, &opt, &mut xt, &mut gt)
+            };
             out.evaluations += ls.1;
             let Some((mut alpha, mut et)) = ls.0 else {
                 out.reason = StopReason::LineSearchFailed;
@@ -403,7 +432,7 @@ impl NewtonSolver {
             x.copy_from_slice(&xt);
             g.copy_from_slice(&gt);
             // Extrapolation out of a saddle region.
-            if alpha == 1.0 && inertia.negative > 0 && !noisy {
+            if !trust && alpha == 1.0 && inertia.negative > 0 && !noisy {
                 for _ in 0..opt.max_extrapolations {
                     if start.elapsed().as_secs_f64() >= settings.max_seconds {
                         break;
@@ -427,12 +456,16 @@ impl NewtonSolver {
             out.iterations += 1;
             e = et;
             fmax = max_abs(g);
+            let (step_max, step_dof) = largest(&s, alpha);
             observe(&Iterate {
                 iteration: out.iterations,
                 energy: e,
                 max_force: fmax,
                 alpha,
                 negative_pivots: inertia.negative,
+                step_max,
+                step_dof,
+                evaluations: ls.1,
             });
             if e < best.0 || fmax < best.1 {
                 best = (best.0.min(e), best.1.min(fmax));
@@ -567,6 +600,83 @@ fn line_search(
         }
     }
     (None, evals)
+}
+
+/// State of the trust region in factor coordinates (see [`trust_search`]).
+struct Trust {
+    /// Radius: the bound on every `|z_j|` (infinite until a step fails).
+    delta: f64,
+    /// `L^{-1} P g` of the current iterate.
+    w: Vec<f64>,
+    z: Vec<f64>,
+}
+
+/// Trust-region step on the factorisation `H = P^T L B L^T P`: in the coordinates
+/// `z = L^T P s` the quadratic model of `H` is block diagonal, so each eigen-direction of each
+/// pivot block takes its modified Newton component clipped to the radius (see
+/// [`ModifiedLdlt::box_step`]). Unlike backtracking along one direction, a failed step shrinks
+/// only the components that exceed the new radius: a soft mode whose flipped or tiny pivot
+/// asks for a huge move is clipped while the well-modelled rest keeps its full Newton step.
+/// Acceptance as in [`line_search`] (Armijo on the slope `g.s = w.z`, or the resolution test);
+/// the radius is shrunk to a quarter of the step on rejection, halved when the model
+/// predicted poorly (`rho < 1/4`), doubled when a clipped step was predicted well
+/// (`rho > 3/4`). Returns the accepted `(1, E)` with `s`, `xt`, `gt` the step, point and
+/// gradient, and the number of evaluations.
+#[allow(clippy::too_many_arguments)]
+fn trust_search(
+    p: &mut dyn Problem,
+    ldlt: &mut ModifiedLdlt,
+    x: &[f64],
+    e: f64,
+    fmax: f64,
+    opt: &NewtonOptions,
+    tr: &mut Trust,
+    s: &mut [f64],
+    xt: &mut [f64],
+    gt: &mut [f64],
+) -> (Option<(f64, f64)>, usize) {
+    let res = resolution(e);
+    let mut evals = 0;
+    for _ in 0..=opt.max_backtracks {
+        let (wz, zbz, umax) = ldlt.box_step(&tr.w, tr.delta, &mut tr.z);
+        let zmax = umax.min(tr.delta);
+        if !(wz < 0.0) || zmax == 0.0 {
+            return (None, evals);
+        }
+        let pred = -(wz + 0.5 * zbz);
+        ldlt.backward(&mut tr.z, s);
+        axpy(xt, x, 1.0, s);
+        let et = p.gradient(xt, gt);
+        evals += 1;
+        if et.is_finite() {
+            let noisy = -0.5 * wz <= res;
+            let armijo = et <= e + opt.c1 * wz;
+            let tiny = noisy && et <= e + res && max_abs(gt) < fmax;
+            if armijo || tiny {
+                let rho = (e - et) / pred;
+                if rho < 0.25 {
+                    tr.delta = 0.5 * zmax;
+                } else if rho > 0.75 && umax > tr.delta {
+                    tr.delta *= 2.0;
+                }
+                return (Some((1.0, et)), evals);
+            }
+        }
+        tr.delta = 0.25 * zmax;
+    }
+    (None, evals)
+}
+
+/// The largest `|alpha s_i|` and its index.
+fn largest(s: &[f64], alpha: f64) -> (f64, usize) {
+    s.iter().enumerate().fold((0.0, 0), |(m, k), (i, v)| {
+        let a = (alpha * v).abs();
+        if a > m {
+            (a, i)
+        } else {
+            (m, k)
+        }
+    })
 }
 
 /// `out = x + a s`.
