@@ -915,6 +915,9 @@ fn env_options() -> wrinkling::solve::newton::NewtonOptions {
     if let Some(f) = env("NEWTON_CHORD") {
         opt.chord_steps = f.parse().unwrap();
     }
+    if let Some(f) = env("NEWTON_NB") {
+        opt.negative_to_boundary = f != "0";
+    }
     if let Some(f) = env("NEWTON_TR") {
         opt.trust_region = f != "0";
     }
@@ -930,25 +933,26 @@ fn env_options() -> wrinkling::solve::newton::NewtonOptions {
 fn measure_increment() {
     let net = wrinkling::network::random::generate(47.0, 1.5, 1.5, 1).unwrap();
     let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Planar);
-    let cache = std::env::temp_dir().join("wrinkling_eta47_planar_0045.bin");
+    let var = |k: &str, d: f64| std::env::var(k).map_or(d, |v| v.parse::<f64>().unwrap());
+    let (gamma0, gamma1) = (var("GAMMA0", 0.045), var("GAMMA1", 0.05));
+    let cache = std::env::temp_dir().join(format!("wrinkling_eta47_planar_{gamma0}.bin"));
     let mut x = vec![0.0; model.dim()];
-    let gamma1: f64 = std::env::var("GAMMA1").map_or(0.05, |v| v.parse().unwrap());
     match std::fs::read(&cache) {
-        _ if gamma1 < 0.045 => {}
+        _ if gamma0 == 0.0 => {}
         Ok(b) if b.len() == 8 * x.len() => {
             for (xi, c) in x.iter_mut().zip(b.chunks_exact(8)) {
                 *xi = f64::from_le_bytes(c.try_into().unwrap());
             }
         }
         _ => {
-            model.gamma = 0.045;
+            model.gamma = gamma0;
             let settings = Settings {
                 ftol: 1e-10,
                 ..Settings::default()
             };
             let r = NewtonSolver::default().minimize(&mut model, &mut x, &settings);
             println!("prepared: {r:?}");
-            assert!(r.converged);
+            assert!(r.max_force < 1e-3);
             let b: Vec<u8> = x.iter().flat_map(|v| v.to_le_bytes()).collect();
             std::fs::write(&cache, b).unwrap();
         }

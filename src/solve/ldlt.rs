@@ -97,6 +97,9 @@ pub struct ModifiedLdlt {
     /// the two applies): a nearly singular negative direction gets a step of at most
     /// `|g| / (neg_rel_floor * max |diag H|)` instead of a huge one the line search must cut.
     pub neg_rel_floor: f64,
+    /// [`ModifiedLdlt::box_step`] takes negative-curvature directions to the boundary of a
+    /// finite box (the exact minimiser of the model there) instead of clipping the flip.
+    pub neg_to_boundary: bool,
     factored: bool,
     /// `L B L^T` only: the pivots and subdiagonal of `B` before modification (for
     /// [`ModifiedLdlt::box_step`]), and the floors applied.
@@ -186,6 +189,7 @@ impl ModifiedLdlt {
             mem,
             rel_floor: 1e-12,
             neg_rel_floor: 0.0,
+            neg_to_boundary: false,
             factored: false,
             orig_diag: vec![0.0; n],
             orig_sub: vec![0.0; n],
@@ -471,7 +475,16 @@ impl ModifiedLdlt {
         let mut clip = |wi: f64, l: f64| {
             let u = -wi / mag(l);
             umax = umax.max(u.abs());
-            let u = u.clamp(-delta, delta);
+            // Negative curvature: the model falls all the way to the boundary.
+            let u = if l < 0.0 && delta.is_finite() && self.neg_to_boundary {
+                if wi > 0.0 {
+                    -delta
+                } else {
+                    delta
+                }
+            } else {
+                u.clamp(-delta, delta)
+            };
             wz += wi * u;
             zbz += l * u * u;
             u

@@ -67,6 +67,8 @@ pub struct NewtonOptions {
     /// Trust region in factor coordinates instead of the line search (Bunch-Kaufman only),
     /// see [`trust_search`].
     pub trust_region: bool,
+    /// In the trust region, negative-curvature directions step to the boundary.
+    pub negative_to_boundary: bool,
 }
 
 impl Default for NewtonOptions {
@@ -85,6 +87,7 @@ impl Default for NewtonOptions {
             // default: the test suite has not been run with it.
             chord_steps: 0,
             trust_region: true,
+            negative_to_boundary: false,
         }
     }
 }
@@ -195,7 +198,24 @@ impl NewtonSolver {
         let floor = p.gradient_floor(x);
         let tol = settings.effective_tol(floor);
         let mut g = vec![0.0; x.len()];
-        let (out, energy) = self.run(p, x, &mut g, settings, tol, start, observe);
+        let (mut out, energy) = self.run(p, x, &mut g, settings, tol, start, observe);
+        // The floor is a property of the state: one estimated at the start (an affine state,
+        // say) can be far below the floor at the minimum, where folded short segments amplify
+        // the rounding (issue 3). A run that stalls is judged against the floor where it ended.
+        let (mut floor, mut tol) = (floor, tol);
+        if matches!(
+            out.reason,
+            StopReason::Stagnated | StopReason::LineSearchFailed
+        ) {
+            let end_floor = p.gradient_floor(x);
+            if end_floor > floor {
+                floor = end_floor;
+                tol = settings.effective_tol(floor);
+                if max_abs(&g) <= tol {
+                    out.reason = StopReason::Converged;
+                }
+            }
+        }
         Report {
             solver: "newton".into(),
             converged: out.reason == StopReason::Converged,
@@ -348,6 +368,7 @@ impl NewtonSolver {
             let ldlt = self.ldlt.as_mut().expect("analysed above");
             ldlt.rel_floor = opt.rel_pivot_floor;
             ldlt.neg_rel_floor = opt.neg_pivot_floor;
+            ldlt.neg_to_boundary = opt.negative_to_boundary;
             // Inexact Newton with the last positive definite factorisation as preconditioner.
             let t2 = Instant::now();
             let mut reused = false;
@@ -640,7 +661,7 @@ fn trust_search(
     for _ in 0..=opt.max_backtracks {
         let (wz, zbz, umax) = ldlt.box_step(&tr.w, tr.delta, &mut tr.z);
         let zmax = umax.min(tr.delta);
-        if !(wz < 0.0) || zmax == 0.0 {
+        if wz.is_nan() || wz >= 0.0 || zmax == 0.0 {
             return (None, evals);
         }
         let pred = -(wz + 0.5 * zbz);
