@@ -918,6 +918,15 @@ fn env_options() -> wrinkling::solve::newton::NewtonOptions {
     if let Some(f) = env("NEWTON_NB") {
         opt.negative_to_boundary = f != "0";
     }
+    if let Some(f) = env("TR_SHRINK") {
+        opt.trust_shrink = f.parse().unwrap();
+    }
+    if let Some(f) = env("TR_GROW") {
+        opt.trust_grow = f.parse().unwrap();
+    }
+    if let Some(f) = env("TR_GOOD") {
+        opt.trust_good = f.parse().unwrap();
+    }
     if let Some(f) = env("NEWTON_TR") {
         opt.trust_region = f != "0";
     }

@@ -187,7 +187,7 @@ impl ModifiedLdlt {
             rule,
             ordering,
             mem,
-            rel_floor: 1e-12,
+            rel_floor: 1e-18,
             neg_rel_floor: 0.0,
             neg_to_boundary: false,
             factored: false,

@@ -47,8 +47,12 @@ pub struct NewtonOptions {
     pub max_backtracks: usize,
     /// Doublings of an accepted full step on an indefinite Hessian (0: off).
     pub max_extrapolations: usize,
-    /// Pivot floor relative to the largest diagonal entry of `H` (1e-12 to 1e-4 measured
-    /// alike on triangular networks; 1e-3 and above slow the escape from saddles badly).
+    /// Pivot floor relative to the largest diagonal entry of `H`. Must sit far below the
+    /// softest physical curvature: on random `eta = 47` (`max |diag H| ~ 5e12` from the
+    /// shortest segments) 1e-12 raised 1150 soft positive pivots (down to 0.06) to 5.5 and
+    /// made Newton converge linearly (339 iterations for the increment `0 -> 0.005`, 4 with
+    /// 1e-18; the 0.005..0.05 sweep 130 s -> 9 s). On triangular networks 1e-12 to 1e-4
+    /// measured alike.
     pub rel_pivot_floor: f64,
     /// Iterations without any decrease of energy or max force before `Stagnated`.
     pub stall_iterations: usize,
@@ -65,10 +69,17 @@ pub struct NewtonOptions {
     /// a chord step whose line search fails is dropped and the Hessian refactorised.
     pub chord_steps: usize,
     /// Trust region in factor coordinates instead of the line search (Bunch-Kaufman only),
-    /// see [`trust_search`].
+    /// see [`trust_search`]. Off: measured slower than the line search with extrapolation on
+    /// random `eta = 47` (problem (c): 336 vs 147 iterations; (a): 12 vs 10).
     pub trust_region: bool,
     /// In the trust region, negative-curvature directions step to the boundary.
     pub negative_to_boundary: bool,
+    /// Radius factor after a rejected trial step.
+    pub trust_shrink: f64,
+    /// Radius factor after a clipped step whose decrease matched the model to a ratio above
+    /// `trust_good`.
+    pub trust_grow: f64,
+    pub trust_good: f64,
 }
 
 impl Default for NewtonOptions {
@@ -86,8 +97,11 @@ impl Default for NewtonOptions {
             // 2 measured faster on problem (c) (73 s converged vs > 120 s); not yet the
             // default: the test suite has not been run with it.
             chord_steps: 0,
-            trust_region: true,
+            trust_region: false,
             negative_to_boundary: false,
+            trust_shrink: 0.25,
+            trust_grow: 2.0,
+            trust_good: 0.75,
         }
     }
 }
@@ -677,13 +691,13 @@ fn trust_search(
                 let rho = (e - et) / pred;
                 if rho < 0.25 {
                     tr.delta = 0.5 * zmax;
-                } else if rho > 0.75 && umax > tr.delta {
-                    tr.delta *= 2.0;
+                } else if rho > opt.trust_good && umax > tr.delta {
+                    tr.delta *= opt.trust_grow;
                 }
                 return (Some((1.0, et)), evals);
             }
         }
-        tr.delta = 0.25 * zmax;
+        tr.delta = opt.trust_shrink * zmax;
     }
     (None, evals)
 }
