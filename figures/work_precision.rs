@@ -231,8 +231,31 @@ fn list<T>(s: &str, f: impl Fn(&str) -> anyhow::Result<T>) -> anyhow::Result<Vec
     s.split(',').map(|t| f(t.trim())).collect()
 }
 
+/// plotters' `ab_glyph` text backend has no built-in fonts: register DejaVu Sans (Debian's
+/// `fonts-dejavu-core`) as "sans-serif".
+fn register_font() -> anyhow::Result<()> {
+    let paths = [
+        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+        "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    ];
+    let bytes = paths
+        .iter()
+        .find_map(|p| std::fs::read(p).ok())
+        .ok_or_else(|| {
+            anyhow::anyhow!("no DejaVuSans.ttf in {paths:?} (install fonts-dejavu-core)")
+        })?;
+    plotters::style::register_font(
+        "sans-serif",
+        FontStyle::Normal,
+        Box::leak(bytes.into_boxed_slice()),
+    )
+    .map_err(|_| anyhow::anyhow!("DejaVuSans.ttf is not a usable font"))?;
+    Ok(())
+}
+
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
+    register_font()?;
     let problems: Vec<char> = list(
         args.problems
             .as_deref()
