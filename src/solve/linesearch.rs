@@ -254,18 +254,22 @@ impl LineSearch {
             if w <= f64::EPSILON * h {
                 break;
             }
-            let inside = |t: f64| t > l + 0.1 * w && t < h - 0.1 * w;
+            // Interpolated trials are clamped (not rejected) to the middle 80% of the bracket:
+            // rejecting them fell back to bisection, and a first bracket 1e14 times too long
+            // (stiff random networks: 1/max force against curvatures up to 5e12) then took
+            // more halvings than the evaluation budget; clamped, it shrinks 10x per trial.
+            let inside = |t: f64| t.clamp(l + 0.1 * w, h - 0.1 * w);
             let mut a = 0.5 * (l + h);
             if hi.finite() && (hi.f - lo.f).abs() <= eps_f {
                 // Values unresolved: secant on the slopes.
-                if let Some(c) = secant_root(&lo, &hi).filter(|&c| inside(c)) {
-                    a = c;
+                if let Some(c) = secant_root(&lo, &hi).filter(|c| c.is_finite()) {
+                    a = inside(c);
                 }
             } else if hi.finite() {
-                if let Some(c) = cubic_min(&lo, &hi).filter(|&c| inside(c)) {
-                    a = c;
-                } else if let Some(q) = quad_min(&lo, &hi).filter(|&q| inside(q)) {
-                    a = q;
+                if let Some(c) = cubic_min(&lo, &hi).filter(|c| c.is_finite()) {
+                    a = inside(c);
+                } else if let Some(q) = quad_min(&lo, &hi).filter(|q| q.is_finite()) {
+                    a = inside(q);
                 }
             }
             let t = self.eval(p, x, dir, a);
