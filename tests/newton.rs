@@ -940,11 +940,15 @@ fn env_options() -> wrinkling::solve::newton::NewtonOptions {
 #[test]
 #[ignore]
 fn measure_increment() {
-    let net = wrinkling::network::random::generate(47.0, 1.5, 1.5, 1).unwrap();
-    let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Planar);
     let var = |k: &str, d: f64| std::env::var(k).map_or(d, |v| v.parse::<f64>().unwrap());
+    let net = wrinkling::network::random::generate(var("ETA", 47.0), 1.5, 1.5, 1).unwrap();
+    let mut model = Model::new(&net, Material::from_lb(var("LB", 2.5e-3)), Dims::Planar);
     let (gamma0, gamma1) = (var("GAMMA0", 0.045), var("GAMMA1", 0.05));
-    let cache = std::env::temp_dir().join(format!("wrinkling_eta47_planar_{gamma0}.bin"));
+    let cache = std::env::temp_dir().join(format!(
+        "wrinkling_eta{}_lb{}_planar_{gamma0}.bin",
+        var("ETA", 47.0),
+        var("LB", 2.5e-3)
+    ));
     let mut x = vec![0.0; model.dim()];
     match std::fs::read(&cache) {
         _ if gamma0 == 0.0 => {}
@@ -976,7 +980,7 @@ fn measure_increment() {
     let mut solver = NewtonSolver::new(opt.clone());
     let settings = Settings {
         ftol: 1e-10,
-        max_seconds: 120.0,
+        max_seconds: var("SECONDS", 120.0),
         ..Settings::default()
     };
     let per = Dims::Planar.per_node();

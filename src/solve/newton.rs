@@ -10,8 +10,8 @@
 //!   backtracking;
 //! - when the Hessian was indefinite and the full step was accepted, the step is **extrapolated**
 //!   (`alpha = 2, 4, ...` while the energy keeps falling): near a saddle the flipped step only
-//!   mirrors the distance to the saddle, and doubling it escapes faster (on the networks
-//!   measured so far the full step was never accepted while indefinite, so this never fired);
+//!   mirrors the distance to the saddle, and doubling it escapes faster (counted in
+//!   [`NewtonStats::extrapolated`]);
 //! - when the predicted decrease `-g.s/2` is below what the energy can resolve,
 //!   `16 eps |E|` (the last iterations of a converging run), a step that lowers the max force
 //!   and changes the energy by no more than that resolution is accepted instead of the Armijo
