@@ -169,7 +169,9 @@ impl Chart {
                     .y_desc(&self.y_label)
                     .label_style(("sans-serif", 15))
                     .axis_desc_style(("sans-serif", 18))
-                    .light_line_style(RGBColor(235, 235, 235))
+                    .light_line_style(WHITE)
+                    .x_label_formatter(&|v| tick(*v))
+                    .y_label_formatter(&|v| tick(*v))
                     .draw()
                     .map_err(plot_err)?;
                 for s in &self.series {
@@ -249,6 +251,20 @@ impl Chart {
             (true, true) => body!((x0..x1).log_scale(), (y0..y1).log_scale()),
         }
         Ok(())
+    }
+}
+
+/// Tick labels: plain for moderate magnitudes, scientific otherwise, never a long float
+/// representation.
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 {
+        "0".into()
+    } else if !(1e-2..1e4).contains(&a) {
+        format!("{v:.1e}")
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
     }
 }
 
