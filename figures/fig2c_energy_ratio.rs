@@ -1,47 +1,27 @@
 //! Fig. 2(c): `E_wr/E_pl` against `gamma` for random networks of several densities, mean and
 //! spread over realisations (wrinkled and planar up-sweeps of the same networks).
 
-use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
 use wrinkling::scene::continuum::Continuum;
 use wrinkling::scene::figure::{self, Figure};
 use wrinkling::scene::plot::{self, Chart, Series, Style};
 use wrinkling::scene::stats::{check_converged, energy_ratio, mean_curve, mean_std};
-use wrinkling::scene::task::{NetworkSpec, Output, SweepConfig, Task};
+use wrinkling::scene::task::{Ensemble, NetworkSpec, Output, Task};
 use wrinkling::Error;
-
-#[derive(Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Config {
-    densities: Vec<f64>,
-    seeds: Vec<u64>,
-    lx: f64,
-    ly: f64,
-    sweep: SweepConfig,
-}
 
 struct Fig;
 
 impl Figure for Fig {
     const NAME: &'static str = "fig2c_energy_ratio";
-    type Config = Config;
+    type Config = Ensemble;
 
-    fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
-        let mut v = Vec::new();
-        for &eta in &cfg.densities {
-            for &seed in &cfg.seeds {
-                v.extend(
-                    cfg.sweep
-                        .pair(&NetworkSpec::random(eta, cfg.lx, cfg.ly, seed))?,
-                );
-            }
-        }
-        Ok(v)
+    fn tasks(cfg: &Ensemble) -> Result<Vec<Task>, Error> {
+        cfg.tasks()
     }
 
     fn render(
-        cfg: &Config,
+        cfg: &Ensemble,
         _tasks: &[Task],
         outputs: &[Arc<Output>],
         stem: &Path,

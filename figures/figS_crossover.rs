@@ -1,25 +1,14 @@
 //! Supplement figure: the bending-to-stretching ratio `E_b/E_s` against `gamma`, planar and
 //! wrinkled, for random networks of several densities (the same sweeps as Fig. 2(c)).
 
-use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
 use wrinkling::protocol::sweep::SweepRow;
 use wrinkling::scene::figure::{self, Figure};
 use wrinkling::scene::plot::{self, Chart, Series, Style};
 use wrinkling::scene::stats::{check_converged, mean_curve};
-use wrinkling::scene::task::{NetworkSpec, Output, SweepConfig, Task};
+use wrinkling::scene::task::{Ensemble, Output, Task};
 use wrinkling::Error;
-
-#[derive(Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Config {
-    densities: Vec<f64>,
-    seeds: Vec<u64>,
-    lx: f64,
-    ly: f64,
-    sweep: SweepConfig,
-}
 
 struct Fig;
 
@@ -31,23 +20,14 @@ fn bend_over_stretch(rows: &[SweepRow]) -> Vec<(f64, f64)> {
 
 impl Figure for Fig {
     const NAME: &'static str = "figS_crossover";
-    type Config = Config;
+    type Config = Ensemble;
 
-    fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
-        let mut v = Vec::new();
-        for &eta in &cfg.densities {
-            for &seed in &cfg.seeds {
-                v.extend(
-                    cfg.sweep
-                        .pair(&NetworkSpec::random(eta, cfg.lx, cfg.ly, seed))?,
-                );
-            }
-        }
-        Ok(v)
+    fn tasks(cfg: &Ensemble) -> Result<Vec<Task>, Error> {
+        cfg.tasks()
     }
 
     fn render(
-        cfg: &Config,
+        cfg: &Ensemble,
         _tasks: &[Task],
         outputs: &[Arc<Output>],
         stem: &Path,

@@ -396,3 +396,31 @@ impl SweepConfig {
         ])
     }
 }
+
+/// Random networks of several densities and realisations, each swept up wrinkled and planar
+/// over the same strains: the configuration of Figs. 2(c) and S, which share these tasks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ensemble {
+    pub densities: Vec<f64>,
+    pub seeds: Vec<u64>,
+    pub lx: f64,
+    pub ly: f64,
+    pub sweep: SweepConfig,
+}
+
+impl Ensemble {
+    /// Per density, per seed: the wrinkled then the planar sweep.
+    pub fn tasks(&self) -> Result<Vec<Task>, Error> {
+        let mut v = Vec::new();
+        for &eta in &self.densities {
+            for &seed in &self.seeds {
+                v.extend(
+                    self.sweep
+                        .pair(&NetworkSpec::random(eta, self.lx, self.ly, seed))?,
+                );
+            }
+        }
+        Ok(v)
+    }
+}
