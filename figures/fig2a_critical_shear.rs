@@ -121,7 +121,7 @@ impl Figure for Fig {
 
     fn render(
         cfg: &Config,
-        tasks: &[Task],
+        _tasks: &[Task],
         outputs: &[Arc<Output>],
         stem: &Path,
     ) -> Result<serde_json::Value, Error> {
@@ -185,7 +185,7 @@ impl Figure for Fig {
                             }
                         }
                     }
-                    if cet.len() < cfg.lb.iter().position(|&l| l == lb).unwrap() + 1 {
+                    if cet.last().map(|p: &(f64, f64)| p.0) != Some(lb) {
                         cet.push((lb, c.gamma_c_eq1));
                     }
                 }
@@ -261,7 +261,6 @@ impl Figure for Fig {
                 "failed_extrapolations": failures,
             }));
         }
-        let _ = tasks;
         plot::save(&chart, stem, plot::SIZE)?;
         Ok(serde_json::json!({ "families": families }))
     }

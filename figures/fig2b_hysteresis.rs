@@ -12,21 +12,8 @@ use wrinkling::scene::continuum::Continuum;
 use wrinkling::scene::figure::{self, Figure};
 use wrinkling::scene::plot::{self, Chart, Series, Style};
 use wrinkling::scene::stats::{check_converged, energy_ratio, mean_curve};
-use wrinkling::scene::task::{NetworkSpec, Output, Start, SweepConfig, Task};
+use wrinkling::scene::task::{NetworkSpec, Output, Precondition, Start, SweepConfig, Task};
 use wrinkling::Error;
-
-#[derive(Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Precondition {
-    /// Regular source network `eta'` and cell.
-    eta_prime: u32,
-    lx: f64,
-    ly: f64,
-    /// Strains at which the source's wrinkled state is transferred.
-    gamma0: Vec<f64>,
-    /// Perturbation of the source's own up-sweep.
-    perturb: String,
-}
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -52,12 +39,6 @@ impl Figure for Fig {
 
     fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
         let path = cfg.sweep.gammas.values()?;
-        let pc = &cfg.precondition;
-        let source = NetworkSpec::triangular(pc.eta_prime, pc.lx, pc.ly);
-        let mut quiet = cfg.sweep.clone();
-        quiet.perturb = "none".into();
-        let mut src_cfg = cfg.sweep.clone();
-        src_cfg.perturb = pc.perturb.clone();
         let mut v = Vec::new();
         for &seed in &cfg.seeds {
             let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed);
@@ -75,26 +56,8 @@ impl Figure for Fig {
                 down_path,
                 Start::Continue(Box::new(up_t.clone())),
             )?;
-            v.extend([up.clone(), planar, Task::Sweep(down)]);
-            for &g0 in &pc.gamma0 {
-                let src_path: Vec<f64> = path.iter().copied().filter(|&g| g <= g0).collect();
-                let rest: Vec<f64> = path.iter().copied().filter(|&g| g >= g0).collect();
-                if src_path.last() != Some(&g0) {
-                    return Err(Error::invalid(
-                        "gamma0",
-                        g0,
-                        "must be one of the sweep's strains",
-                    ));
-                }
-                let src = src_cfg.task(&source, Dims::Spatial, src_path, Start::Reference)?;
-                let pre = quiet.task(
-                    &net,
-                    Dims::Spatial,
-                    rest,
-                    Start::Precondition(Box::new(src)),
-                )?;
-                v.push(Task::Sweep(pre));
-            }
+            v.extend([up, planar, Task::Sweep(down)]);
+            v.extend(cfg.precondition.tasks(&net, &cfg.sweep)?);
         }
         Ok(v)
     }
@@ -110,10 +73,7 @@ impl Figure for Fig {
         let mut pre: Vec<Vec<Vec<(f64, f64)>>> = vec![Vec::new(); cfg.precondition.gamma0.len()];
         let mut failed = Vec::new();
         let mut onset = Vec::new();
-        let eps = match Perturbation::parse(&cfg.sweep.perturb)? {
-            Perturbation::Random { eps } | Perturbation::Sine { eps, .. } => eps,
-            Perturbation::None => 0.0,
-        };
+        let eps = Perturbation::parse(&cfg.sweep.perturb)?.eps();
         let criterion = WrinkleCriterion::default();
         for (s, &seed) in cfg.seeds.iter().enumerate() {
             let o = &outputs[s * n..(s + 1) * n];

@@ -45,14 +45,6 @@ fn sweep_cfg(cfg: &Config, lb: f64) -> SweepConfig {
     }
 }
 
-fn eps_of(perturb: &str) -> Result<f64, Error> {
-    use wrinkling::protocol::perturb::Perturbation;
-    Ok(match Perturbation::parse(perturb)? {
-        Perturbation::Sine { eps, .. } | Perturbation::Random { eps } => eps,
-        Perturbation::None => 0.0,
-    })
-}
-
 impl Figure for Fig {
     const NAME: &'static str = "fig3a_collapse_regular";
     type Config = Config;
@@ -83,7 +75,7 @@ impl Figure for Fig {
         outputs: &[Arc<Output>],
         stem: &Path,
     ) -> Result<serde_json::Value, Error> {
-        let eps = eps_of(&cfg.perturb)?;
+        let eps = wrinkling::protocol::perturb::Perturbation::parse(&cfg.perturb)?.eps();
         let mut chart = Chart {
             title: "amplitude collapse, regular networks".into(),
             x_label: "(γ/ξ)^1/2".into(),

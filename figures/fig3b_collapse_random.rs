@@ -5,22 +5,11 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
 use wrinkling::analysis::collapse::collapse;
-use wrinkling::model::Dims;
 use wrinkling::scene::continuum::Continuum;
 use wrinkling::scene::figure::{self, Figure};
 use wrinkling::scene::plot::{self, Chart, Series, Style};
-use wrinkling::scene::task::{NetworkSpec, Output, Start, SweepConfig, Task};
+use wrinkling::scene::task::{NetworkSpec, Output, Precondition, SweepConfig, Task};
 use wrinkling::Error;
-
-#[derive(Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Precondition {
-    eta_prime: u32,
-    lx: f64,
-    ly: f64,
-    gamma0: Vec<f64>,
-    perturb: String,
-}
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -40,34 +29,8 @@ impl Figure for Fig {
     type Config = Config;
 
     fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
-        let path = cfg.sweep.gammas.values()?;
-        let pc = &cfg.precondition;
-        let source = NetworkSpec::triangular(pc.eta_prime, pc.lx, pc.ly);
         let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, cfg.seed);
-        let mut quiet = cfg.sweep.clone();
-        quiet.perturb = "none".into();
-        let mut src_cfg = cfg.sweep.clone();
-        src_cfg.perturb = pc.perturb.clone();
-        let mut v = Vec::new();
-        for &g0 in &pc.gamma0 {
-            let src_path: Vec<f64> = path.iter().copied().filter(|&g| g <= g0).collect();
-            if src_path.last() != Some(&g0) {
-                return Err(Error::invalid(
-                    "gamma0",
-                    g0,
-                    "must be one of the sweep's strains",
-                ));
-            }
-            let rest: Vec<f64> = path.iter().copied().filter(|&g| g >= g0).collect();
-            let src = src_cfg.task(&source, Dims::Spatial, src_path, Start::Reference)?;
-            v.push(Task::Sweep(quiet.task(
-                &net,
-                Dims::Spatial,
-                rest,
-                Start::Precondition(Box::new(src)),
-            )?));
-        }
-        Ok(v)
+        cfg.precondition.tasks(&net, &cfg.sweep)
     }
 
     fn render(

@@ -97,6 +97,14 @@ impl Perturbation {
         Ok(())
     }
 
+    /// The amplitude `eps` (0 for none).
+    pub fn eps(&self) -> f64 {
+        match *self {
+            Perturbation::None => 0.0,
+            Perturbation::Random { eps } | Perturbation::Sine { eps, .. } => eps,
+        }
+    }
+
     pub fn label(&self) -> String {
         match self {
             Perturbation::None => "none".into(),

@@ -241,6 +241,16 @@ impl Totals {
     }
 }
 
+/// Largest gap between consecutive strains of `path`, counting the first strain's distance
+/// from zero: the step with which a fixed stepping visits exactly the path's strains.
+pub fn largest_gap(path: &[f64]) -> f64 {
+    let mut m = path.first().map_or(0.0, |g| g.abs());
+    for w in path.windows(2) {
+        m = m.max((w[1] - w[0]).abs());
+    }
+    m
+}
+
 /// The wrinkle fits of state `x` along `x - y` and `x + y`, on the current (sheared) in-plane
 /// positions of the free nodes.
 pub fn wrinkle_fits(

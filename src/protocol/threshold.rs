@@ -70,13 +70,9 @@ pub fn extrapolated(
     })
 }
 
-/// Largest gap between consecutive strains of a path (at least its first strain's size), so
-/// that a fixed stepping visits exactly the path's strains.
+/// [`sweep::largest_gap`], or 1 for a path without any (a single zero strain).
 fn max_gap(path: &[f64]) -> f64 {
-    let mut m = path.first().map_or(0.0, |g| g.abs());
-    for w in path.windows(2) {
-        m = m.max((w[1] - w[0]).abs());
-    }
+    let m = sweep::largest_gap(path);
     if m > 0.0 {
         m
     } else {

@@ -121,11 +121,10 @@ pub fn sweep_spec(
         crate::model::Dims::Planar => Perturbation::None,
         crate::model::Dims::Spatial => Perturbation::parse(perturb)?,
     };
-    let mut gap = path.first().map_or(0.0, |g: &f64| g.abs());
-    for w in path.windows(2) {
-        gap = f64::max(gap, (w[1] - w[0]).abs());
-    }
-    let gap = check_positive("largest strain step", gap)?;
+    let gap = check_positive(
+        "largest strain step",
+        crate::protocol::sweep::largest_gap(&path),
+    )?;
     Ok(SweepSpec {
         dims,
         path,

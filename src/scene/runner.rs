@@ -9,7 +9,7 @@
 
 use super::task::{decode, encode, Output, Task};
 use crate::error::Error;
-use crate::io::cache::{Cache, Key, Outcome, Stats};
+use crate::io::cache::{Cache, Key, Outcome};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -47,10 +47,6 @@ impl Runner {
             cache: Cache::open(dir)?,
             progress,
         })
-    }
-
-    pub fn cache(&self) -> &Cache {
-        &self.cache
     }
 
     /// The outputs of `tasks`, in order, and what they cost.
@@ -135,8 +131,6 @@ impl Runner {
         bar: &ProgressBar,
         work: &Mutex<Cost>,
     ) -> Result<Output, Error> {
-        let params = serde_json::to_value(task)
-            .map_err(|e| Error::Other(format!("task description: {e}")))?;
         let mut computed: Option<Output> = None;
         let (entry, outcome) = self.cache.get_or_compute(key, || {
             let label = task.label();
@@ -144,6 +138,9 @@ impl Runner {
             let out = task
                 .compute(parent, &mut progress)
                 .map_err(|e| Error::Other(format!("task {} ({label}): {e}", &key.hex()[..12])))?;
+            // The description goes into the Parquet metadata: a table says how it was made.
+            let params = serde_json::to_value(task)
+                .map_err(|e| Error::Other(format!("task description: {e}")))?;
             let files = encode(&out, &params)?;
             computed = Some(out);
             Ok(files)
@@ -185,10 +182,5 @@ impl Runner {
         );
         bar.enable_steady_tick(std::time::Duration::from_millis(500));
         bar
-    }
-
-    /// Cache counters since this runner was made.
-    pub fn stats(&self) -> Stats {
-        self.cache.stats()
     }
 }

@@ -424,3 +424,157 @@ impl Ensemble {
         Ok(v)
     }
 }
+
+/// Preconditioning (MODEL.md): a regular source network is swept up to each `gamma0` with its
+/// own perturbation; its wrinkled field is transferred onto a random network, which is swept on
+/// from there without perturbation (Figs. 2(b) and 3(b) share these tasks).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Precondition {
+    /// Regular source network `eta'` and cell.
+    pub eta_prime: u32,
+    pub lx: f64,
+    pub ly: f64,
+    /// Strains at which the source's wrinkled state is transferred (strains of the sweep).
+    pub gamma0: Vec<f64>,
+    /// Perturbation of the source's own up-sweep.
+    pub perturb: String,
+}
+
+impl Precondition {
+    /// Per `gamma0`: the sweep of `net` over the strains of `sweep` from `gamma0` on, started
+    /// from the source's state there.
+    pub fn tasks(&self, net: &NetworkSpec, sweep: &SweepConfig) -> Result<Vec<Task>, Error> {
+        let path = sweep.gammas.values()?;
+        let source = NetworkSpec::triangular(self.eta_prime, self.lx, self.ly);
+        let mut quiet = sweep.clone();
+        quiet.perturb = "none".into();
+        let mut src_cfg = sweep.clone();
+        src_cfg.perturb = self.perturb.clone();
+        self.gamma0
+            .iter()
+            .map(|&g0| {
+                let src_path: Vec<f64> = path.iter().copied().filter(|&g| g <= g0).collect();
+                if src_path.last() != Some(&g0) {
+                    return Err(Error::invalid(
+                        "gamma0",
+                        g0,
+                        "must be one of the sweep's strains",
+                    ));
+                }
+                let rest = path.iter().copied().filter(|&g| g >= g0).collect();
+                let src = src_cfg.task(&source, Dims::Spatial, src_path, Start::Reference)?;
+                let start = Start::Precondition(Box::new(src));
+                Ok(Task::Sweep(quiet.task(net, Dims::Spatial, rest, start)?))
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::cache::Entry;
+    use crate::protocol::threshold::HzzPoint;
+
+    /// A cached threshold must decode to the bits that were computed (JSON parsing is exact
+    /// only with serde_json's `float_roundtrip`; without it this value came back 1 ulp off).
+    #[test]
+    fn cached_outputs_decode_to_the_computed_bits() {
+        // Thresholds the quick fig2a computed (gamma_c, lambda_below, bracket start), and
+        // extremes.
+        let awkward = [
+            0.00028536183876885654,
+            1.1148119910530292e-17,
+            0.00028536181995066664,
+            0.0010215423510091942,
+            1.8506304553187382e-16,
+            0.0010215420499224289,
+            8.09426128715991e-05,
+            1.6323487909531617e-16,
+            8.094258269002257e-05,
+            0.000341782466813885,
+            4.964329359689834e-16,
+            0.00034178240277138564,
+            3.114554607958957e-05,
+            5.9973814960153766e-12,
+            3.114553725349193e-05,
+            0.00012459212833654674,
+            5.3503055651734295e-12,
+            0.00012459209683731662,
+            9.956630183087614e-05,
+            1.7000840139680057e-16,
+            9.95662774741246e-05,
+            3.132016361515666e-05,
+            2.0285178628923085e-16,
+            3.1320163615097604e-05,
+            0.0004985277575847293,
+            3.130360004307253e-12,
+            0.0004985276838295091,
+            0.0001252907603764507,
+            1.0599194256558951e-10,
+            0.00012529063693655261,
+            0.0005013248796127959,
+            2.446812378399636e-16,
+            0.0005013248796116556,
+            0.0012532551086812795,
+            1.448895069970763e-16,
+            0.0012532545108807128,
+            1.0 / 3.0,
+            -7.1e-300,
+        ];
+        let t = HessianThreshold {
+            gamma_c: awkward[0],
+            bracket: (awkward[1], awkward[2]),
+            lambda_below: awkward[3],
+            lambda_above: f64::MIN_POSITIVE,
+            points: awkward
+                .iter()
+                .map(|&v| HzzPoint {
+                    gamma: v,
+                    lambda_min: -v,
+                    lambda_error: v * 1e-3,
+                    negative: 3,
+                    energy: v,
+                    converged: true,
+                })
+                .collect(),
+            seconds: 0.1,
+        };
+        let files = encode(&Output::Hessian(t.clone()), &serde_json::json!({})).unwrap();
+        let Output::Hessian(back) = decode(&Entry { files }).unwrap() else {
+            panic!("not a threshold")
+        };
+        let bits = |h: &HessianThreshold| {
+            let mut b = vec![
+                h.gamma_c,
+                h.bracket.0,
+                h.bracket.1,
+                h.lambda_below,
+                h.lambda_above,
+            ];
+            for p in &h.points {
+                b.extend([p.gamma, p.lambda_min, p.lambda_error, p.energy]);
+            }
+            b.into_iter().map(f64::to_bits).collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&back), bits(&t));
+
+        let end = State {
+            dims: Dims::Spatial,
+            gamma: awkward[0],
+            material: Material::from_lb(2.5e-3),
+            x: awkward.to_vec(),
+        };
+        let back = decode_state(&encode_state(&end)).unwrap();
+        assert_eq!(
+            back.x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            end.x.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+        assert_eq!(back.gamma.to_bits(), end.gamma.to_bits());
+        assert!(
+            decode_state(&encode_state(&end)[..40]).is_err(),
+            "truncated state refused"
+        );
+    }
+}
