@@ -52,8 +52,11 @@ fn spec(dims: Dims, path: Vec<f64>, perturb: Perturbation, when: PerturbWhen) ->
         perturb_when: when,
         seed: 1,
         solver: SolverKind::Newton,
+        // An iteration budget (no time budget: that would make results machine-dependent), so
+        // that a hard draw fails instead of running for the default 600 s per relaxation.
         settings: Settings {
             ftol: 1e-10,
+            max_iter: 2000,
             ..Settings::default()
         },
         n_max: 4,
@@ -142,7 +145,7 @@ fn triangular_thresholds_agree() {
 }
 
 /// Planar and wrinkled sweeps over the same path; `E_wr <= E_pl (1 + 1e-9)` at every strain.
-fn check_energies(net: &Network, lb: f64, seed: u64, path: Vec<f64>) -> (usize, f64) {
+fn check_energies(net: &Network, lb: f64, eps: f64, seed: u64, path: Vec<f64>) -> (usize, f64) {
     let mat = Material::from_lb(lb);
     let pl = sweep::run(
         net,
@@ -160,7 +163,7 @@ fn check_energies(net: &Network, lb: f64, seed: u64, path: Vec<f64>) -> (usize, 
     let mut s = spec(
         Dims::Spatial,
         path,
-        Perturbation::Random { eps: 1e-6 },
+        Perturbation::Random { eps },
         PerturbWhen::EveryStep,
     );
     s.seed = seed;
@@ -169,6 +172,13 @@ fn check_energies(net: &Network, lb: f64, seed: u64, path: Vec<f64>) -> (usize, 
     let mut min_ratio = f64::INFINITY;
     for (p, w) in pl.rows.iter().zip(&wr.rows) {
         assert_eq!(p.gamma, w.gamma);
+        for r in [p, w] {
+            assert!(
+                r.converged,
+                "l_b {lb} seed {seed} gamma {}: Newton stopped unconverged ({}, max force {:.2e})",
+                r.gamma, r.stop_reason, r.max_force
+            );
+        }
         assert!(
             w.e_total <= p.e_total * (1.0 + 1e-9),
             "l_b {lb} seed {seed} gamma {}: E_wr {} > E_pl {}",
@@ -192,25 +202,25 @@ proptest! {
     fn wrinkled_energy_never_exceeds_planar(seed in 0u64..1000, lb in 1e-3f64..4e-3) {
         let net = triangular::generate(10, 1.0, 1.0).unwrap();
         let (_, _, _, gc) = cet_triangular(&net, lb);
-        let (wrinkled, ratio) = check_energies(&net, lb, seed, linspace(0.5 * gc, 4.0 * gc, 6));
+        let (wrinkled, ratio) = check_energies(&net, lb, 1e-6, seed, linspace(0.5 * gc, 4.0 * gc, 6));
         println!("triangular 10, l_b {lb:.3e}, seed {seed}: {wrinkled}/6 wrinkled, min E_wr/E_pl {ratio:.4}");
         prop_assert!(wrinkled > 0, "some strain above threshold wrinkles");
     }
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2, failure_persistence: None, ..ProptestConfig::default() })]
-    /// Two random networks in 1 x 1 cells whose sweeps take seconds (measured, 4 strains planar
-    /// + wrinkled: eta 24 seed 1 12 s, eta 30 seed 3 5 s); over perturbation seeds and l_b. Drawing
-    /// the network as well (eta 24..32, any seed) ran for over 15 minutes on some draw before it
-    /// was stopped: Newton on those random networks is not yet reliably fast (issue 3).
+    #![proptest_config(ProptestConfig { cases: 4, failure_persistence: None, ..ProptestConfig::default() })]
+    /// Two random networks in 1 x 1 cells, over perturbation seeds and l_b, with the kick of
+    /// the figure presets (1e-7, below the shortest half-bonds): measured 1.2-1.8 s per case
+    /// over 8 draws. With 1e-6 the kick folds short segments and one draw ran for 20 minutes;
+    /// drawing the network as well (eta 24..32, any seed) ran for over 15 minutes on some draw.
     #[test]
     fn wrinkled_energy_never_exceeds_planar_random_network(
         which in 0usize..2, seed in 0u64..1000, lb in 3e-3f64..6e-3,
     ) {
         let (eta, net_seed) = [(24.0, 1), (30.0, 3)][which];
         let net = random::generate(eta, 1.0, 1.0, net_seed).unwrap();
-        let (wrinkled, ratio) = check_energies(&net, lb, seed, linspace(0.01, 0.04, 4));
+        let (wrinkled, ratio) = check_energies(&net, lb, 1e-7, seed, linspace(0.01, 0.04, 4));
         println!("random eta {eta} seed {net_seed} in 1x1, l_b {lb:.3e}, perturbation seed {seed}: {wrinkled}/4 wrinkled, min E_wr/E_pl {ratio:.4}");
         prop_assert!(wrinkled > 0, "some strain above threshold wrinkles");
     }
