@@ -1002,3 +1002,101 @@ fn measure_increment() {
     });
     println!("{opt:?}\n -> {r:?}\n {:?}", solver.stats);
 }
+
+/// A 3D sweep increment as the figure presets take it: random `eta` (47) seed 1 in 1.5 x 1.5,
+/// `l_b = 2.5e-3`, from the converged wrinkled state at `GAMMA0` (0.04; reached by a sweep in
+/// steps of `GAMMA1 - GAMMA0`, cached in the temp dir) to `GAMMA1` (0.05), random kick `EPS`
+/// (1e-7), `ftol = 1e-8`. Prints every iterate, then the report and the work counters.
+#[test]
+#[ignore]
+fn measure_spatial_increment() {
+    use wrinkling::protocol::perturb::Perturbation;
+    use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
+    let var = |k: &str, d: f64| std::env::var(k).map_or(d, |v| v.parse::<f64>().unwrap());
+    let (eta, lb, eps) = (var("ETA", 47.0), var("LB", 2.5e-3), var("EPS", 1e-7));
+    let (gamma0, gamma1) = (var("GAMMA0", 0.04), var("GAMMA1", 0.05));
+    let net = wrinkling::network::random::generate(eta, 1.5, 1.5, 1).unwrap();
+    let mat = Material::from_lb(lb);
+    let settings = Settings {
+        ftol: 1e-8,
+        max_iter: 5000,
+        max_seconds: var("SECONDS", 600.0),
+        ..Settings::default()
+    };
+    let step = gamma1 - gamma0;
+    let perturb = Perturbation::Random { eps };
+    let cache = std::env::temp_dir().join(format!(
+        "wrinkling_eta{eta}_lb{lb}_eps{eps}_spatial_{gamma0}_step{step}.bin"
+    ));
+    let mut model = Model::new(&net, mat, Dims::Spatial);
+    let mut x = vec![0.0; model.dim()];
+    match std::fs::read(&cache) {
+        _ if gamma0 == 0.0 => {}
+        Ok(b) if b.len() == 8 * x.len() => {
+            for (xi, c) in x.iter_mut().zip(b.chunks_exact(8)) {
+                *xi = f64::from_le_bytes(c.try_into().unwrap());
+            }
+        }
+        _ => {
+            let spec = SweepSpec {
+                dims: Dims::Spatial,
+                path: vec![gamma0],
+                stepping: Stepping::fixed(step),
+                perturb,
+                perturb_when: PerturbWhen::EveryStep,
+                seed: 1,
+                solver: wrinkling::solve::SolverKind::Newton,
+                settings: settings.clone(),
+                n_max: 8,
+            };
+            let t = std::time::Instant::now();
+            let res = sweep::run(&net, mat, &spec, None, &mut |g| {
+                println!(
+                    "  prepared gamma {g:.4} at {:.1} s",
+                    t.elapsed().as_secs_f64()
+                )
+            })
+            .unwrap();
+            println!("prepared: {:?}", res.rows.last().unwrap());
+            x = res.end.x;
+            let b: Vec<u8> = x.iter().flat_map(|v| v.to_le_bytes()).collect();
+            std::fs::write(&cache, b).unwrap();
+        }
+    }
+    model.gamma = gamma1;
+    perturb.apply(&net, &model, &mut x, 99).unwrap();
+    let opt = env_options();
+    let mut solver = NewtonSolver::new(opt.clone());
+    let t = std::time::Instant::now();
+    let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| {
+        println!(
+            "{:4} {:6.2} s a {:.2e} neg {:3} ev {:2} E {:.12e} f {:.2e} step {:.2e}",
+            it.iteration,
+            t.elapsed().as_secs_f64(),
+            it.alpha,
+            it.negative_pivots,
+            it.evaluations,
+            it.energy,
+            it.max_force,
+            it.step_max,
+        )
+    });
+    println!("{opt:?}\n -> {r:?}\n {:?}", solver.stats);
+    // The most compressed bonds: a collapsing short segment shows as |b|/l0 -> 0.
+    let bv = model.bond_vectors(&x);
+    let mut ratio: Vec<(f64, usize)> = bv
+        .iter()
+        .zip(&net.bonds)
+        .map(|(v, b)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() / b.l0)
+        .enumerate()
+        .map(|(k, r)| (r, k))
+        .collect();
+    ratio.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for &(r, k) in ratio.iter().take(5) {
+        let b = &net.bonds[k];
+        println!(
+            "bond {k} ({}-{}): l0 {:.2e}, |b|/l0 {r:.3e}, b {:?}",
+            b.i, b.j, b.l0, bv[k]
+        );
+    }
+}

@@ -161,7 +161,7 @@ impl<P: Problem> Problem for Counted<P> {
 /// Checks that the report describes the state left in `x`, and that its bookkeeping is whole.
 fn check_report(p: &mut dyn Problem, x: &[f64], r: &Report, name: &str, settings: &Settings) {
     assert_eq!(r.solver, name);
-    assert_eq!(r.converged, r.stop_reason == StopReason::Converged, "{r:?}");
+    assert_eq!(r.converged, r.stop_reason.converged(), "{r:?}");
     let mut g = vec![0.0; x.len()];
     let e = p.gradient(x, &mut g);
     if r.energy.is_finite() {

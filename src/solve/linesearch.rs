@@ -441,7 +441,7 @@ impl Run {
     pub fn report(&self, reason: StopReason, f: f64, fmax: f64) -> Report {
         Report {
             solver: self.solver.to_string(),
-            converged: reason == StopReason::Converged,
+            converged: reason.converged(),
             stop_reason: reason,
             iterations: self.iterations,
             evaluations: self.evaluations,

@@ -56,6 +56,11 @@ pub struct NewtonOptions {
     pub rel_pivot_floor: f64,
     /// Iterations without any decrease of energy or max force before `Stagnated`.
     pub stall_iterations: usize,
+    /// Consecutive full steps on a positive definite Hessian whose predicted decrease is below
+    /// the energy's resolution before `Resolved` (0: off). On random networks the max force
+    /// then hovers at 5e-6..2e-5 (the ill-conditioned solve's rounding; the position-rounding
+    /// floor estimate is 5e-9): measured on a 3D `eta = 47` increment, 40 of 142 iterations.
+    pub resolved_iterations: usize,
     pub pivot_rule: PivotRule,
     pub ordering: Ordering,
     /// Preconditioned CG iterations allowed with the last positive definite factorisation
@@ -90,6 +95,7 @@ impl Default for NewtonOptions {
             max_extrapolations: 10,
             rel_pivot_floor: 1e-18,
             stall_iterations: 20,
+            resolved_iterations: 3,
             pivot_rule: PivotRule::default(),
             ordering: Ordering::default(),
             reuse_iterations: 0,
@@ -232,7 +238,7 @@ impl NewtonSolver {
         }
         Report {
             solver: "newton".into(),
-            converged: out.reason == StopReason::Converged,
+            converged: out.reason.converged(),
             stop_reason: out.reason,
             iterations: out.iterations,
             evaluations: out.evaluations,
@@ -287,6 +293,7 @@ impl NewtonSolver {
         let mut best = (e, fmax);
         let mut pcg_work = PcgWork::default();
         let mut stalled = 0usize;
+        let mut resolved = 0usize;
         let mut chords_left = 0usize;
         let mut tr = Trust {
             delta: f64::INFINITY,
@@ -491,6 +498,12 @@ impl NewtonSolver {
             out.iterations += 1;
             e = et;
             fmax = max_abs(g);
+            let pd = inertia.negative == 0 && inertia.floored == 0;
+            resolved = if pd && noisy && alpha == 1.0 {
+                resolved + 1
+            } else {
+                0
+            };
             let (step_max, step_dof) = largest(&s, alpha);
             observe(&Iterate {
                 iteration: out.iterations,
@@ -511,6 +524,10 @@ impl NewtonSolver {
                     out.reason = StopReason::Stagnated;
                     break;
                 }
+            }
+            if opt.resolved_iterations > 0 && resolved >= opt.resolved_iterations && fmax > tol {
+                out.reason = StopReason::Resolved;
+                break;
             }
         }
         (out, e)

@@ -37,6 +37,12 @@ impl Settings {
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
     Converged,
+    /// Newton only: on a positive definite Hessian the predicted decrease `-g.s/2` of full
+    /// steps stayed below the energy's resolution (`16 eps |E|`) for
+    /// [`crate::solve::newton::NewtonOptions::resolved_iterations`] iterations: a minimum to
+    /// machine precision whose max force is what the arithmetic reaches (above `ftol` when
+    /// the linear solve's rounding, not the positions', limits it). Counts as converged.
+    Resolved,
     MaxIterations,
     TimeLimit,
     /// No step along the search direction lowered the energy.
@@ -50,9 +56,15 @@ pub enum StopReason {
 }
 
 impl StopReason {
+    /// Whether the state is a minimum to the stated precision.
+    pub fn converged(self) -> bool {
+        matches!(self, StopReason::Converged | StopReason::Resolved)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             StopReason::Converged => "converged",
+            StopReason::Resolved => "resolved",
             StopReason::MaxIterations => "max_iterations",
             StopReason::TimeLimit => "time_limit",
             StopReason::LineSearchFailed => "line_search_failed",
