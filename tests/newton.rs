@@ -746,31 +746,13 @@ fn a_zero_pivot_is_floored() {
 }
 
 /// Issue 3 problem (c): random `eta = 47` seed 1, planar, affine jump to `gamma = 0.05`,
-/// `l_b = 2.5e-3`. Knobs from the environment (`NEWTON_RULE=flip|bk`, `NEWTON_FLOOR`,
-/// `NEWTON_NEG`, `NEWTON_CHORD`) so variants can be compared side by side; prints one line.
+/// `l_b = 2.5e-3`. Knobs from the environment ([`env_options`]; `NEWTON_3D` for 3D) so
+/// variants can be compared side by side; prints one line.
 #[test]
 #[ignore]
 fn measure_random_affine() {
-    use wrinkling::solve::ldlt::PivotRule;
-    use wrinkling::solve::newton::NewtonOptions;
+    let opt = env_options();
     let env = |k: &str| std::env::var(k).ok();
-    let mut opt = NewtonOptions::default();
-    if let Some(r) = env("NEWTON_RULE") {
-        opt.pivot_rule = if r == "flip" {
-            PivotRule::Flip
-        } else {
-            PivotRule::BunchKaufman
-        };
-    }
-    if let Some(f) = env("NEWTON_FLOOR") {
-        opt.rel_pivot_floor = f.parse().unwrap();
-    }
-    if let Some(f) = env("NEWTON_NEG") {
-        opt.neg_pivot_floor = f.parse().unwrap();
-    }
-    if let Some(f) = env("NEWTON_CHORD") {
-        opt.chord_steps = f.parse().unwrap();
-    }
     let dims = if env("NEWTON_3D").is_some() {
         Dims::Spatial
     } else {

@@ -11,7 +11,7 @@
 //! A run with no energy decrease and no new lowest max force for
 //! [`super::linesearch::STALL_STEPS`] steps stops as [`StopReason::Stagnated`].
 
-use super::linesearch::{dot, LineSearch, Outcome, Run, WolfeParams};
+use super::linesearch::{dot, LineSearch, Run, WolfeParams};
 use super::{Problem, Report, Settings, StopReason};
 use crate::numerics::max_abs;
 
@@ -59,10 +59,8 @@ pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Repo
             r = ls.search(p, x, f, &d, dphi0, guess(dphi0), &WolfeParams::CG);
             run.evaluations += r.evaluations;
         }
-        match r.outcome {
-            Outcome::Wolfe | Outcome::Armijo => {}
-            Outcome::NonFinite => break StopReason::NonFinite,
-            _ => break StopReason::LineSearchFailed,
+        if let Some(reason) = r.outcome.stop_reason() {
+            break reason;
         }
         run.iterations += 1;
         let decreased = r.energy < f;

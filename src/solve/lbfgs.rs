@@ -9,7 +9,7 @@
 //! the energy's round-off, [`super::linesearch::ENERGY_NOISE`]) and stall detection are as in
 //! [`super::cg`].
 
-use super::linesearch::{dot, LineSearch, Outcome, Run, WolfeParams};
+use super::linesearch::{dot, LineSearch, Run, WolfeParams};
 use super::{Problem, Report, Settings, StopReason};
 use crate::error::Error;
 use crate::numerics::max_abs;
@@ -65,10 +65,8 @@ fn solve(p: &mut dyn Problem, x: &mut [f64], settings: &Settings, m: usize) -> R
             r = ls.search(p, x, f, &d, dphi0, hist.alpha0(fmax), &WolfeParams::LBFGS);
             run.evaluations += r.evaluations;
         }
-        match r.outcome {
-            Outcome::Wolfe | Outcome::Armijo => {}
-            Outcome::NonFinite => break StopReason::NonFinite,
-            _ => break StopReason::LineSearchFailed,
+        if let Some(reason) = r.outcome.stop_reason() {
+            break reason;
         }
         run.iterations += 1;
         let decreased = r.energy < f;

@@ -65,6 +65,15 @@ impl Outcome {
     pub fn accepted(self) -> bool {
         matches!(self, Outcome::Wolfe | Outcome::Armijo)
     }
+
+    /// Why a minimiser must stop after this search, if it must.
+    pub fn stop_reason(self) -> Option<StopReason> {
+        match self {
+            Outcome::Wolfe | Outcome::Armijo => None,
+            Outcome::NonFinite => Some(StopReason::NonFinite),
+            _ => Some(StopReason::LineSearchFailed),
+        }
+    }
 }
 
 /// The result of one search. When [`Outcome::accepted`], `alpha`, `energy` and `dphi`
