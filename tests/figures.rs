@@ -184,12 +184,17 @@ fn tasks_can_be_listed_and_run_one_by_one() {
 }
 
 /// Rounds every float of a JSON value to `digits` significant digits (the physics, not the
-/// round-off), so snapshots compare what matters.
+/// round-off), so snapshots compare what matters. Magnitudes below 1e-12 are round-off in every
+/// headline (the smallest physical one is `xi ~ 2e-5`; a hysteresis gap of two equal ratios
+/// came out 0 or 1.1e-16 depending on the path) and become 0.
 fn round(v: &Value, digits: i32) -> Value {
     match v {
         Value::Number(n) if n.is_f64() => {
             let x = n.as_f64().unwrap();
-            if x == 0.0 || !x.is_finite() {
+            if x.abs() < 1e-12 {
+                return serde_json::json!(0.0);
+            }
+            if !x.is_finite() {
                 return v.clone();
             }
             let scale = 10f64.powi(digits - 1 - x.abs().log10().floor() as i32);

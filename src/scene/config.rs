@@ -45,7 +45,7 @@ fn one_line(s: &str) -> String {
 }
 
 /// Strains `from, from + step, ..., to` (inclusive within a relative `1e-9` of `step`), built
-/// by multiplication so every value is `from + k * step` rounded once.
+/// by multiplication, `from + k * step`, then snapped to 12 decimals below the step's.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Range {
@@ -74,7 +74,12 @@ impl Range {
                 "gives more than 1e5 strains",
             ));
         }
-        Ok((0..=n).map(|k| self.from + k as f64 * self.step).collect())
+        // Snapped to 12 decimals below the step's, so that 0.01 + 5 x 0.01 is 0.06 (not
+        // 0.060000000000000005) and configured strains such as a `gamma0` can name it.
+        let scale = 10f64.powi(12 - self.step.log10().floor() as i32);
+        Ok((0..=n)
+            .map(|k| ((self.from + k as f64 * self.step) * scale).round() / scale)
+            .collect())
     }
 }
 
@@ -136,4 +141,36 @@ pub fn sweep_spec(
         settings: solver.settings()?,
         n_max,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Range;
+
+    #[test]
+    fn range_values_are_the_decimals_they_name() {
+        let v = Range {
+            from: 0.01,
+            to: 0.2,
+            step: 0.01,
+        }
+        .values()
+        .unwrap();
+        assert_eq!(v.len(), 20);
+        assert_eq!(v[5], 0.06);
+        assert_eq!(v[6], 0.07);
+        assert_eq!(*v.last().unwrap(), 0.2);
+        let w = Range {
+            from: 1.0,
+            to: 14.0,
+            step: 0.5,
+        }
+        .values()
+        .unwrap();
+        assert_eq!(w.len(), 27);
+        assert!(w
+            .iter()
+            .enumerate()
+            .all(|(k, &x)| x == 1.0 + 0.5 * k as f64));
+    }
 }
