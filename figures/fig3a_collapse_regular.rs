@@ -87,6 +87,7 @@ impl Figure for Fig {
         let (mut xi_min, mut xi_max) = (f64::INFINITY, 0.0f64);
         let (mut modes_ok, mut modes_total) = (0usize, 0usize);
         let mut x_end = 0.0f64;
+        let mut labelled = vec![false; cfg.eta_primes.len()];
         for (i, (task, out)) in tasks.iter().zip(outputs).enumerate() {
             let Task::Sweep(t) = task else { continue };
             let rows = match out.rows() {
@@ -127,13 +128,25 @@ impl Figure for Fig {
                     maxima.push(m.x);
                 }
             }
+            // Tasks run eta'-major over l_b: one colour and one legend entry per eta'.
+            let nl = cfg.lbs.len();
+            let label = if !std::mem::replace(&mut labelled[i / nl], true) {
+                format!(
+                    "η'={}, l_b = {:.1e} .. {:.1e}",
+                    t.network.eta,
+                    cfg.lbs[0],
+                    cfg.lbs[nl - 1]
+                )
+            } else {
+                String::new()
+            };
             chart.series.push(Series::new(
-                format!("η'={} l_b={:.1e}", t.network.eta, t.lb),
+                label,
                 pts.iter()
                     .map(|p| (p.sqrt_gamma_t, p.amp_t_over_lambda))
                     .collect(),
                 Style::LinePoints,
-                i,
+                i / nl,
             ));
             curves.push(serde_json::json!({
                 "eta_prime": t.network.eta,

@@ -435,26 +435,27 @@ pub fn verify(
     let _ = writeln!(md, "\n## Figures and what they cost\n");
     let _ = writeln!(
         md,
-        "| figure | wall time (s) | tasks | cached | computed | minimiser time (s) | evaluations |"
+        "| figure | wall time (s) | tasks | cached | computed | minimiser time (s) | evaluations | minimiser time of all its data (s) |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for (name, v) in &figs {
         match v {
             Some(v) => {
                 let c = &v["cost"];
                 let _ = writeln!(
                     md,
-                    "| {name} | {:.1} | {} | {} | {} | {:.1} | {} |",
+                    "| {name} | {:.1} | {} | {} | {} | {:.1} | {} | {:.1} |",
                     num(&c["wall_seconds"]).unwrap_or(f64::NAN),
                     c["tasks"],
                     c["cache_hits"],
                     c["computed"],
                     num(&c["solver_seconds"]).unwrap_or(f64::NAN),
-                    c["evaluations"]
+                    c["evaluations"],
+                    num(&c["data_solver_seconds"]).unwrap_or(f64::NAN)
                 );
             }
             None => {
-                let _ = writeln!(md, "| {name} | not run | | | | | |");
+                let _ = writeln!(md, "| {name} | not run | | | | | | |");
             }
         }
     }

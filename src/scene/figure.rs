@@ -148,13 +148,14 @@ pub fn main<F: Figure>() -> ExitCode {
                 serde_json::to_string(&r.headline).unwrap_or_default()
             );
             println!(
-                "cost: {:.1} s wall, {} tasks ({} cached, {} computed), {:.1} s in minimisers, {} evaluations",
+                "cost: {:.1} s wall, {} tasks ({} cached, {} computed), {:.1} s in minimisers, {} evaluations; the data cost {:.1} s in minimisers",
                 r.cost.wall_seconds,
                 r.cost.tasks,
                 r.cost.cache_hits,
                 r.cost.computed,
                 r.cost.solver_seconds,
-                r.cost.evaluations
+                r.cost.evaluations,
+                r.cost.data_solver_seconds
             );
             ExitCode::SUCCESS
         }

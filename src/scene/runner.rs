@@ -30,6 +30,9 @@ pub struct Cost {
     /// Summed minimiser time, iterations, energy evaluations and factorisations of the tasks
     /// computed in this run (cached ones cost nothing now).
     pub solver_seconds: f64,
+    /// Minimiser time recorded in every task result used, cached or computed: what the
+    /// figure's data cost to make, also when a rerun finds all of it in the cache.
+    pub data_solver_seconds: f64,
     pub iterations: u64,
     pub evaluations: u64,
     pub factorizations: u64,
@@ -146,14 +149,17 @@ impl Runner {
             Ok(files)
         })?;
         if let Outcome::Hit = outcome {
-            return decode(&entry).map_err(|e| {
+            let out = decode(&entry).map_err(|e| {
                 Error::Other(format!(
                     "cache entry {} passed its checksums but does not decode: {e}",
                     key.hex()
                 ))
-            });
+            })?;
+            work.lock().unwrap().data_solver_seconds += recorded_seconds(&out);
+            return Ok(out);
         }
         let out = computed.expect("computed on a miss");
+        work.lock().unwrap().data_solver_seconds += recorded_seconds(&out);
         if let Output::Sweep { rows, .. } = &out {
             let mut w = work.lock().unwrap();
             for r in rows {
@@ -182,5 +188,14 @@ impl Runner {
         );
         bar.enable_steady_tick(std::time::Duration::from_millis(500));
         bar
+    }
+}
+
+/// The minimiser time an output records having cost.
+fn recorded_seconds(out: &Output) -> f64 {
+    match out {
+        Output::Sweep { rows, .. } => rows.iter().map(|r| r.seconds).sum(),
+        Output::Hessian(t) => t.seconds,
+        Output::Failed(_) => 0.0,
     }
 }
