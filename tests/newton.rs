@@ -915,6 +915,23 @@ fn env_options() -> wrinkling::solve::newton::NewtonOptions {
     opt
 }
 
+/// The state of `n` coordinates stored at `path` (little-endian f64, a temp-dir cache of the
+/// measurement tests), or `prepare`'s, which is then stored there.
+fn cached_state(path: &std::path::Path, n: usize, prepare: impl FnOnce() -> Vec<f64>) -> Vec<f64> {
+    if let Ok(b) = std::fs::read(path) {
+        if b.len() == 8 * n {
+            return b
+                .chunks_exact(8)
+                .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+                .collect();
+        }
+    }
+    let x = prepare();
+    let b: Vec<u8> = x.iter().flat_map(|v| v.to_le_bytes()).collect();
+    std::fs::write(path, b).unwrap();
+    x
+}
+
 /// Issue 3 problem (a): one increment `0.045 -> 0.05` of random `eta = 47` seed 1, planar,
 /// `l_b = 2.5e-3`, from the converged state at 0.045 (cached in the temp dir: preparing it
 /// takes a minute). Prints every iterate: alpha, negative pivots, line-search evaluations,
@@ -931,27 +948,23 @@ fn measure_increment() {
         var("ETA", 47.0),
         var("LB", 2.5e-3)
     ));
-    let mut x = vec![0.0; model.dim()];
-    match std::fs::read(&cache) {
-        _ if gamma0 == 0.0 => {}
-        Ok(b) if b.len() == 8 * x.len() => {
-            for (xi, c) in x.iter_mut().zip(b.chunks_exact(8)) {
-                *xi = f64::from_le_bytes(c.try_into().unwrap());
-            }
-        }
-        _ => {
+    let n = model.dim();
+    let mut x = if gamma0 == 0.0 {
+        vec![0.0; n]
+    } else {
+        cached_state(&cache, n, || {
             model.gamma = gamma0;
             let settings = Settings {
                 ftol: 1e-10,
                 ..Settings::default()
             };
+            let mut x = vec![0.0; n];
             let r = NewtonSolver::default().minimize(&mut model, &mut x, &settings);
             println!("prepared: {r:?}");
             assert!(r.max_force < 1e-3);
-            let b: Vec<u8> = x.iter().flat_map(|v| v.to_le_bytes()).collect();
-            std::fs::write(&cache, b).unwrap();
-        }
-    }
+            x
+        })
+    };
     let mut shortest = vec![f64::INFINITY; net.nodes.len()];
     for b in &net.bonds {
         shortest[b.i] = shortest[b.i].min(b.l0);
@@ -1011,15 +1024,10 @@ fn measure_spatial_increment() {
         "wrinkling_eta{eta}_lb{lb}_eps{eps}_spatial_{gamma0}_step{step}.bin"
     ));
     let mut model = Model::new(&net, mat, Dims::Spatial);
-    let mut x = vec![0.0; model.dim()];
-    match std::fs::read(&cache) {
-        _ if gamma0 == 0.0 => {}
-        Ok(b) if b.len() == 8 * x.len() => {
-            for (xi, c) in x.iter_mut().zip(b.chunks_exact(8)) {
-                *xi = f64::from_le_bytes(c.try_into().unwrap());
-            }
-        }
-        _ => {
+    let mut x = if gamma0 == 0.0 {
+        vec![0.0; model.dim()]
+    } else {
+        cached_state(&cache, model.dim(), || {
             let spec = SweepSpec {
                 dims: Dims::Spatial,
                 path: vec![gamma0],
@@ -1040,11 +1048,9 @@ fn measure_spatial_increment() {
             })
             .unwrap();
             println!("prepared: {:?}", res.rows.last().unwrap());
-            x = res.end.x;
-            let b: Vec<u8> = x.iter().flat_map(|v| v.to_le_bytes()).collect();
-            std::fs::write(&cache, b).unwrap();
-        }
-    }
+            res.end.x
+        })
+    };
     model.gamma = gamma1;
     perturb.apply(&net, &model, &mut x, 99).unwrap();
     let opt = env_options();

@@ -159,18 +159,18 @@ impl Runner {
             return Ok(out);
         }
         let out = computed.expect("computed on a miss");
-        work.lock().unwrap().data_solver_seconds += recorded_seconds(&out);
+        let seconds = recorded_seconds(&out);
+        let mut w = work.lock().unwrap();
+        w.solver_seconds += seconds;
+        w.data_solver_seconds += seconds;
         if let Output::Sweep { rows, .. } = &out {
-            let mut w = work.lock().unwrap();
             for r in rows {
-                w.solver_seconds += r.seconds;
                 w.iterations += r.iterations as u64;
                 w.evaluations += r.evaluations as u64;
                 w.factorizations += r.factorizations as u64;
             }
-        } else if let Output::Hessian(t) = &out {
-            work.lock().unwrap().solver_seconds += t.seconds;
         }
+        drop(w);
         Ok(out)
     }
 
