@@ -1038,6 +1038,7 @@ fn measure_spatial_increment() {
                 solver: wrinkling::solve::SolverKind::Newton,
                 settings: settings.clone(),
                 n_max: 8,
+                tangent_predictor: false,
             };
             let t = std::time::Instant::now();
             let res = sweep::run(&net, mat, &spec, None, &mut |g| {
@@ -1087,4 +1088,79 @@ fn measure_spatial_increment() {
             b.i, b.j, b.l0, bv[k]
         );
     }
+}
+
+/// Experiment: the first direction of an increment from the previous minimum's Hessian
+/// (linear response to the strain step) instead of the affinely stepped state's, then Newton.
+#[test]
+#[ignore]
+fn measure_predictor() {
+    use wrinkling::protocol::perturb::Perturbation;
+    use wrinkling::solve::ldlt::{ModifiedLdlt, PivotRule};
+    let var = |k: &str, d: f64| std::env::var(k).map_or(d, |v| v.parse::<f64>().unwrap());
+    let (gamma0, gamma1) = (var("GAMMA0", 0.02), var("GAMMA1", 0.03));
+    let net = wrinkling::network::random::generate(47.0, 1.5, 1.5, 1).unwrap();
+    let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
+    let path = std::env::var("STATE").unwrap();
+    let mut x = cached_state(std::path::Path::new(&path), model.dim(), || {
+        panic!("no state")
+    });
+    let settings = Settings {
+        ftol: 1e-8,
+        max_iter: 5000,
+        max_seconds: 600.0,
+        ..Settings::default()
+    };
+    let t = std::time::Instant::now();
+    let predict = std::env::var("PREDICT").is_ok();
+    let mut ldlt = None;
+    if predict {
+        model.gamma = gamma0;
+        let h = model.hessian(&x).clone();
+        let mut l = ModifiedLdlt::analyse(&h, PivotRule::default()).unwrap();
+        l.rel_floor = 1e-18;
+        let inertia = l.factorize(&h).unwrap();
+        println!(
+            "previous minimum: {inertia:?} at {:.2} s",
+            t.elapsed().as_secs_f64()
+        );
+        ldlt = Some(l);
+    }
+    model.gamma = gamma1;
+    Perturbation::Random { eps: 1e-10 }
+        .apply(&net, &model, &mut x, 99)
+        .unwrap();
+    if let Some(mut l) = ldlt {
+        let mut g = vec![0.0; x.len()];
+        let e0 = model.gradient(&x, &mut g);
+        let mut s: Vec<f64> = g.iter().map(|v| -v).collect();
+        l.solve_in_place(&mut s);
+        let mut alpha = 1.0;
+        loop {
+            let xt: Vec<f64> = x.iter().zip(&s).map(|(a, b)| a + alpha * b).collect();
+            let e = model.energy(&xt);
+            println!("predictor alpha {alpha}: E {e:.12e} (from {e0:.12e})");
+            if e < e0 {
+                x = xt;
+                break;
+            }
+            alpha *= 0.5;
+        }
+    }
+    let mut solver = NewtonSolver::default();
+    let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| {
+        if it.iteration % 10 == 0 || it.negative_pivots > 0 && it.iteration < 5 {
+            println!(
+                "{:4} a {:.2e} neg {:3} E {:.12e} f {:.2e}",
+                it.iteration, it.alpha, it.negative_pivots, it.energy, it.max_force
+            )
+        }
+    });
+    println!(
+        "predict {predict}: {} iterations, E {:.12e}, {:?}, total {:.2} s",
+        r.iterations,
+        r.energy,
+        r.stop_reason,
+        t.elapsed().as_secs_f64()
+    );
 }

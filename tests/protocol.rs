@@ -60,6 +60,7 @@ fn spec(dims: Dims, path: Vec<f64>, perturb: Perturbation, when: PerturbWhen) ->
             ..Settings::default()
         },
         n_max: 4,
+        tangent_predictor: true,
     }
 }
 

@@ -30,8 +30,9 @@ use std::sync::Mutex;
 /// Version of the model and of everything else that shapes a cached result. Bump it when a
 /// change to the code changes results: every key changes, so nothing stale is reused.
 /// History: `wrinkling-2` — Newton's pivot floor 1e-12 -> 1e-18 (a different minimiser path);
-/// `wrinkling-3` — Newton stops as `Resolved` (Newton decrement below the energy resolution).
-pub const MODEL_VERSION: &str = "wrinkling-3";
+/// `wrinkling-3` — Newton stops as `Resolved` (Newton decrement below the energy resolution);
+/// `wrinkling-4` — sweeps start every increment with the tangent predictor.
+pub const MODEL_VERSION: &str = "wrinkling-4";
 
 /// Name of the manifest inside an entry.
 pub const MANIFEST: &str = "MANIFEST.json";

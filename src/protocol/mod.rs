@@ -3,6 +3,7 @@
 
 pub mod perturb;
 pub mod precondition;
+pub mod predictor;
 pub mod relax;
 pub mod sweep;
 pub mod threshold;

@@ -2,7 +2,8 @@
 //!
 //! Each increment: affine step (at fixed nonaffine displacement `w`, raising `gamma` moves every
 //! node by `delta_gamma * y` and re-clamps the boundary nodes, see [`crate::model`]), perturb
-//! `z` (spatial runs: every step or only the first), minimise from the previous state. Rows are
+//! `z` (spatial runs: every step or only the first), minimise from the previous state, first
+//! along the tangent of the equilibrium branch if asked ([`Predictor`]). Rows are
 //! recorded at the strains of the path; between them the sweep takes increments of at most
 //! `max_step`, refined where the state changes fast (see [`Stepping`]). A sweep may start from
 //! the end state of another (reverse sweeps, hysteresis, preconditioning).
@@ -12,6 +13,7 @@ use crate::error::{check_finite, check_positive, Error};
 use crate::model::{Dims, Material, Model};
 use crate::network::Network;
 use crate::protocol::perturb::Perturbation;
+use crate::protocol::predictor::{Prediction, Predictor};
 use crate::protocol::relax::State;
 use crate::solve::{Report, Settings, SolverKind};
 use serde::{Deserialize, Serialize};
@@ -80,6 +82,8 @@ pub struct SweepSpec {
     pub settings: Settings,
     /// Wrinkle modes `n = 1..n_max` tried by the fit.
     pub n_max: u32,
+    /// Start each minimisation with the [`Predictor`] step (the minimiser's counts include it).
+    pub tangent_predictor: bool,
 }
 
 /// One recorded strain of a sweep.
@@ -158,6 +162,7 @@ pub fn run(
     let mut step_index: u64 = 0;
     let mut step = spec.stepping.max_step;
     let mut dz_prev = crate::numerics::max_abs(&model.z(&x));
+    let mut predictor = Predictor::default();
     for &target in &spec.path {
         let mut acc = Totals::default();
         let mut last: Option<Report> = None;
@@ -181,6 +186,9 @@ pub fn run(
             if perturb_now && spec.dims == Dims::Spatial {
                 spec.perturb
                     .apply(net, &model, &mut x, spec.seed.wrapping_add(step_index))?;
+            }
+            if spec.tangent_predictor && model.gamma != gamma0 {
+                acc.add_prediction(&predictor.apply(&mut model, &mut x, gamma0));
             }
             let report = spec.solver.minimize(&mut model, &mut x, &spec.settings);
             acc.add(&report);
@@ -238,6 +246,12 @@ impl Totals {
         self.evaluations += r.evaluations;
         self.factorizations += r.factorizations;
         self.seconds += r.seconds;
+    }
+
+    fn add_prediction(&mut self, p: &Prediction) {
+        self.evaluations += p.evaluations;
+        self.factorizations += p.factorizations;
+        self.seconds += p.seconds;
     }
 }
 

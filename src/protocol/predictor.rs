@@ -1,0 +1,95 @@
+//! Tangent predictor: the first step of a strain increment along the equilibrium branch.
+//!
+//! After the affine step `gamma_0 -> gamma_1` the state `w` (nonaffine displacement of the
+//! minimum at `gamma_0`) is far off the branch: the affine step overcompresses long segments, so
+//! the Hessian at `(w, gamma_1)` is indefinite (~50-70 negative pivots on random `eta = 47` in
+//! 3D) and Newton crawls past saddles with short steps. The Hessian of the previous minimum
+//! `H(w, gamma_0)` is positive definite, and `g(w, gamma_1) ~ (dg/dgamma) delta_gamma` since
+//! `g(w, gamma_0) = 0`, so `s = -H(w, gamma_0)^{-1} g(w, gamma_1)` is the linear response of the
+//! minimum to the strain step (the tangent of the branch, as in continuation methods). The
+//! minimisation still starts at the affine state: `s` is its first search direction, accepted
+//! only where it lowers the energy. Measured on the 3D increment `0.02 -> 0.03` of random
+//! `eta = 47` seed 1 in 1.5 x 1.5 (`l_b = 2.5e-3`, eps 1e-10, one core): Newton needs 16
+//! iterations after the predictor instead of 57, and both reach `E = 5.301775361306e-3`.
+
+use crate::model::Model;
+use crate::solve::ldlt::ModifiedLdlt;
+use crate::solve::newton::NewtonOptions;
+use std::time::Instant;
+
+/// Halvings of the predicted step before it is given up (the state stays affine).
+const MAX_HALVINGS: usize = 30;
+
+/// What one prediction cost and did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Prediction {
+    pub evaluations: usize,
+    pub factorizations: usize,
+    pub seconds: f64,
+    /// Fraction of the step taken (0: rejected).
+    pub alpha: f64,
+}
+
+/// A tangent predictor that keeps its symbolic analysis across the increments of a sweep.
+#[derive(Default)]
+pub struct Predictor {
+    ldlt: Option<ModifiedLdlt>,
+}
+
+impl Predictor {
+    /// Moves `x` (the previous minimum, at `model.gamma` after the affine step to it) along
+    /// `-H(x, gamma_prev)^{-1} g(x, gamma)`, halving the step until the energy falls. The pivots
+    /// are modified as in Newton's method ([`NewtonOptions`] defaults), so the direction descends
+    /// even if the previous state was not a minimum.
+    pub fn apply(&mut self, model: &mut Model, x: &mut [f64], gamma_prev: f64) -> Prediction {
+        let t = Instant::now();
+        let opt = NewtonOptions::default();
+        let gamma = model.gamma;
+        model.gamma = gamma_prev;
+        let h = model.hessian(x);
+        if !self
+            .ldlt
+            .as_ref()
+            .is_some_and(|l| l.matches(h, opt.pivot_rule, opt.ordering))
+        {
+            self.ldlt = ModifiedLdlt::analyse_with(h, opt.pivot_rule, opt.ordering).ok();
+        }
+        let mut out = Prediction::default();
+        let Some(ldlt) = self.ldlt.as_mut() else {
+            model.gamma = gamma;
+            return out;
+        };
+        ldlt.rel_floor = opt.rel_pivot_floor;
+        ldlt.neg_rel_floor = opt.neg_pivot_floor;
+        let factored = ldlt.factorize(h).is_ok();
+        model.gamma = gamma;
+        if !factored {
+            return out;
+        }
+        out.factorizations = 1;
+        let mut s = vec![0.0; x.len()];
+        let e0 = model.gradient(x, &mut s);
+        out.evaluations = 1;
+        for v in s.iter_mut() {
+            *v = -*v;
+        }
+        ldlt.solve_in_place(&mut s);
+        let mut xt = vec![0.0; x.len()];
+        let mut alpha = 1.0;
+        for _ in 0..MAX_HALVINGS {
+            for ((t, &xi), &si) in xt.iter_mut().zip(x.iter()).zip(&s) {
+                *t = xi + alpha * si;
+            }
+            let e = model.energy(&xt);
+            out.evaluations += 1;
+            if e < e0 {
+                x.copy_from_slice(&xt);
+                out.alpha = alpha;
+                break;
+            }
+            alpha *= 0.5;
+        }
+        out.seconds = t.elapsed().as_secs_f64();
+        out
+    }
+}
