@@ -6,6 +6,9 @@
 //! relative error of the fitted wrinkle amplitude. Writes `<out>/work_precision.{md,json}` and
 //! one SVG per measure. A solver that does not converge at a tolerance within its time budget
 //! is not run at tighter ones (it would only burn the budget again); the table says so.
+//! A solver named `<solver>+tangent` first takes the sweep's tangent-predictor step
+//! ([`wrinkling::protocol::predictor`], its cost included) on the increments (a) and (b), whose
+//! previous minimum it needs.
 
 use clap::Parser;
 use plotters::prelude::*;
@@ -15,6 +18,7 @@ use std::time::Instant;
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network::{self, Network};
 use wrinkling::protocol::perturb::Perturbation;
+use wrinkling::protocol::predictor::Predictor;
 use wrinkling::solve::{Settings, SolverKind};
 
 #[derive(Parser)]
@@ -26,7 +30,8 @@ struct Args {
     /// Problems to run (comma-separated subset of a,b,c,d,e,f).
     #[arg(long)]
     problems: Option<String>,
-    /// Solvers to run (comma-separated subset of cg,fire,lbfgs,newton).
+    /// Solvers to run (comma-separated subset of cg,fire,lbfgs,newton, each optionally with
+    /// `+tangent`).
     #[arg(long)]
     solvers: Option<String>,
     /// Force tolerances (comma-separated), loosest first.
@@ -47,7 +52,34 @@ struct Case {
     net: Network,
     model: Model,
     x0: Vec<f64>,
+    /// Strain of the minimum `x0` is (increments only): the tangent predictor's start.
+    gamma_prev: Option<f64>,
     seconds_to_prepare: f64,
+}
+
+/// A solver, optionally preceded by the tangent predictor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Method {
+    kind: SolverKind,
+    tangent: bool,
+}
+
+impl Method {
+    fn parse(s: &str) -> anyhow::Result<Self> {
+        let (name, tangent) = match s.strip_suffix("+tangent") {
+            Some(n) => (n, true),
+            None => (s, false),
+        };
+        Ok(Method {
+            kind: SolverKind::parse(name)?,
+            tangent,
+        })
+    }
+
+    fn name(&self) -> String {
+        let plus = if self.tangent { "+tangent" } else { "" };
+        format!("{}{plus}", self.kind.name())
+    }
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -82,8 +114,14 @@ struct ProblemSummary {
     reference: Option<String>,
     /// Default solver: least time of a run with `|E - E*|/|E*| <= 1e-10`.
     default_seconds_1e10: Option<f64>,
+    /// The same with the tangent predictor first (how a sweep runs an increment).
+    default_tangent_seconds_1e10: Option<f64>,
     cg_seconds_1e10: Option<f64>,
     cg_note: String,
+    /// Per solver, its converged run at the tightest tolerance it converged at: time and
+    /// `|E - E*|/|E*|`. On random networks 1e-10 can lie below what the gradient's round-off
+    /// floor resolves, so this is the comparison that always exists.
+    converged: Vec<(String, f64, Option<f64>)>,
 }
 
 const LB: f64 = 2.5e-3;
@@ -132,6 +170,7 @@ fn lift_sine(net: &Network, gamma: f64, xp: &[f64]) -> anyhow::Result<(Model, Ve
 
 fn build(id: char) -> anyhow::Result<Case> {
     let t = Instant::now();
+    let gamma_prev = matches!(id, 'a' | 'b').then_some(0.045);
     let (title, net, model, x0) = match id {
         'a' => {
             let net = random_net(47.0)?;
@@ -213,6 +252,7 @@ fn build(id: char) -> anyhow::Result<Case> {
         net,
         model,
         x0,
+        gamma_prev,
         seconds_to_prepare: t.elapsed().as_secs_f64(),
     })
 }
@@ -266,9 +306,11 @@ fn main() -> anyhow::Result<()> {
                 .ok_or_else(|| anyhow::anyhow!("empty problem"))
         },
     )?;
-    let solvers: Vec<SolverKind> = list(
-        args.solvers.as_deref().unwrap_or("newton,lbfgs,fire,cg"),
-        |t| Ok(SolverKind::parse(t)?),
+    let solvers: Vec<Method> = list(
+        args.solvers
+            .as_deref()
+            .unwrap_or("newton,newton+tangent,lbfgs,fire,cg"),
+        Method::parse,
     )?;
     let tols: Vec<f64> = list(
         args.tolerances.as_deref().unwrap_or(if args.quick {
@@ -291,6 +333,9 @@ fn main() -> anyhow::Result<()> {
         eprintln!("  ({}) {} ({} DOF)", case.id, case.title, case.model.dim());
         let first = runs.len();
         for &solver in &solvers {
+            if solver.tangent && case.gamma_prev.is_none() {
+                continue;
+            }
             for &ftol in &tols {
                 let mut x = case.x0.clone();
                 let settings = Settings {
@@ -298,7 +343,16 @@ fn main() -> anyhow::Result<()> {
                     max_seconds: budget,
                     ..Settings::default()
                 };
-                let r = solver.minimize(&mut case.model, &mut x, &settings);
+                let predicted = match case.gamma_prev {
+                    Some(g) if solver.tangent => {
+                        Predictor::default().apply(&mut case.model, &mut x, g)
+                    }
+                    _ => Default::default(),
+                };
+                let mut r = solver.kind.minimize(&mut case.model, &mut x, &settings);
+                r.evaluations += predicted.evaluations;
+                r.factorizations += predicted.factorizations;
+                r.seconds += predicted.seconds;
                 let amp = amplitude(&case.net, &case.model, &x);
                 eprintln!(
                     "  {:6} ftol {:.0e}: {} after {} it, {:.2} s, E {:.12e}, max force {:.1e}",
@@ -312,7 +366,7 @@ fn main() -> anyhow::Result<()> {
                 );
                 runs.push(Run {
                     problem: id,
-                    solver: solver.name().into(),
+                    solver: solver.name(),
                     ftol,
                     converged: r.converged,
                     stop_reason: r.stop_reason.name().into(),
@@ -373,6 +427,16 @@ fn main() -> anyhow::Result<()> {
         } else {
             "CG converged but not to 1e-10 (loosen the ladder?)".into()
         };
+        let converged = solvers
+            .iter()
+            .filter_map(|m| {
+                runs[first..]
+                    .iter()
+                    .filter(|r| r.solver == m.name() && r.converged)
+                    .min_by(|a, b| a.ftol.total_cmp(&b.ftol))
+                    .map(|r| (r.solver.clone(), r.seconds, r.rel_energy_error))
+            })
+            .collect();
         summaries.push(ProblemSummary {
             problem: id,
             title: case.title.clone(),
@@ -382,8 +446,13 @@ fn main() -> anyhow::Result<()> {
             amplitude_star: a_star,
             reference: reference.map(|r| format!("{} ftol {:.0e}", r.solver, r.ftol)),
             default_seconds_1e10: time_to(SolverKind::DEFAULT.name()),
+            default_tangent_seconds_1e10: time_to(&format!(
+                "{}+tangent",
+                SolverKind::DEFAULT.name()
+            )),
             cg_seconds_1e10: cg_1e10,
             cg_note,
+            converged,
         });
         write_outputs(&args, budget, &runs, &summaries, &solvers)?;
     }
@@ -395,7 +464,7 @@ fn write_outputs(
     budget: f64,
     runs: &[Run],
     summaries: &[ProblemSummary],
-    solvers: &[SolverKind],
+    solvers: &[Method],
 ) -> anyhow::Result<()> {
     let json = serde_json::json!({ "budget_seconds": budget, "problems": summaries, "runs": runs });
     std::fs::write(
@@ -412,7 +481,7 @@ fn write_outputs(
     ));
     md.push_str("## Default solver to |E - E*|/|E*| <= 1e-10\n\n");
     md.push_str(
-        "| problem | DOF | E* | default (newton) | CG | speed-up |\n|---|---|---|---|---|---|\n",
+        "| problem | DOF | E* | default (newton) | newton + tangent predictor | CG | speed-up |\n|---|---|---|---|---|---|---|\n",
     );
     for s in summaries {
         let fmt = |t: Option<f64>| t.map_or("-".to_string(), |t| format!("{t:.2} s"));
@@ -421,15 +490,30 @@ fn write_outputs(
             _ => s.cg_note.clone(),
         };
         md.push_str(&format!(
-            "| ({}) {} | {} | {} | {} | {} | {} |\n",
+            "| ({}) {} | {} | {} | {} | {} | {} | {} |\n",
             s.problem,
             s.title,
             s.dof,
             s.e_star.map_or("-".into(), |e| format!("{e:.10}")),
             fmt(s.default_seconds_1e10),
+            fmt(s.default_tangent_seconds_1e10),
             fmt(s.cg_seconds_1e10),
             speed
         ));
+    }
+    md.push_str(
+        "\n## Converged runs (tightest tolerance each solver met; max force at the round-off \
+         floor where the floor is above ftol)\n\n| problem | solver | seconds | rel. E error |\n\
+         |---|---|---|---|\n",
+    );
+    for s in summaries {
+        for (name, secs, err) in &s.converged {
+            md.push_str(&format!(
+                "| ({}) | {name} | {secs:.2} | {} |\n",
+                s.problem,
+                err.map_or("-".to_string(), |e| format!("{e:.1e}"))
+            ));
+        }
     }
     md.push_str("\n## All runs\n\n| problem | solver | ftol | result | iterations | seconds | E | max force | floor | rel. E error | rel. amplitude error |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     let sci = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1e}"));
@@ -482,7 +566,7 @@ fn plot(
     path: &std::path::Path,
     runs: &[Run],
     summaries: &[ProblemSummary],
-    solvers: &[SolverKind],
+    solvers: &[Method],
     label: &str,
     err: impl Fn(&Run) -> Option<f64>,
 ) -> anyhow::Result<()> {

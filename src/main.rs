@@ -582,6 +582,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
             };
             let search = HessianSearch {
                 gamma_start: 0.0,
+                start_halvings: 10,
                 gamma_step: gc_cet / 8.0,
                 gamma_max: range * gc_cet * 4.0,
                 rtol: 1e-6,

@@ -145,6 +145,35 @@ fn triangular_thresholds_agree() {
     assert!(hess.gamma_c < gc_eq1, "below the eq. (1) upper bound");
 }
 
+/// A search that starts above the threshold halves its start until `H_zz` is positive definite
+/// and finds the same threshold as one marching from below; without halvings it refuses.
+#[test]
+fn hessian_search_started_above_threshold_halves_its_start() {
+    let lb = 1e-3;
+    let net = triangular::generate(20, 1.5, 1.5).unwrap();
+    let mat = Material::from_lb(lb);
+    let (_, _, _, gc_plate) = cet_triangular(&net, lb);
+    let below = threshold::hessian_threshold(&net, mat, &HessianSearch::around(gc_plate)).unwrap();
+    let mut search = HessianSearch::around(gc_plate);
+    search.gamma_start = 3.0 * gc_plate;
+    let above = threshold::hessian_threshold(&net, mat, &search).unwrap();
+    assert!(
+        above.bracket.0 < 1.5 * gc_plate && above.bracket.1 <= 3.0 * gc_plate,
+        "bracket {:?}",
+        above.bracket
+    );
+    let rel = (above.gamma_c - below.gamma_c).abs() / below.gamma_c;
+    assert!(
+        rel < 1e-4,
+        "from above {} vs from below {}",
+        above.gamma_c,
+        below.gamma_c
+    );
+    search.start_halvings = 0;
+    let err = threshold::hessian_threshold(&net, mat, &search).unwrap_err();
+    assert!(err.to_string().contains("gamma_start"), "{err}");
+}
+
 /// Planar and wrinkled sweeps over the same path; `E_wr <= E_pl (1 + 1e-9)` at every strain.
 fn check_energies(net: &Network, lb: f64, eps: f64, seed: u64, path: Vec<f64>) -> (usize, f64) {
     let mat = Material::from_lb(lb);

@@ -183,8 +183,13 @@ pub fn random_onset(
 /// Parameters of the Hessian threshold search.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HessianSearch {
-    /// First strain of the planar path (`H_zz` must be positive definite there).
+    /// First strain of the planar path.
     pub gamma_start: f64,
+    /// Halvings of `gamma_start` allowed while `H_zz` is indefinite there. A random network
+    /// can hold a long segment that buckles out of plane on its own far below the network's
+    /// threshold (measured: random `eta = 47` seed 2 in 1.5 x 1.5, at `gamma = 15.8 l_b^2`);
+    /// the search then brackets that first instability between the last two starts.
+    pub start_halvings: u32,
     /// Step of the bracketing march along the planar path (sign: direction of shear).
     pub gamma_step: f64,
     /// Give up beyond this `|gamma|`.
@@ -202,6 +207,7 @@ impl HessianSearch {
     pub fn around(guess: f64) -> Self {
         HessianSearch {
             gamma_start: 0.0,
+            start_halvings: 10,
             gamma_step: guess / 8.0,
             gamma_max: 8.0 * guess.abs(),
             rtol: 1e-6,
@@ -521,15 +527,29 @@ pub fn hessian_threshold(
     };
     let mut x_lo = vec![0.0; path.planar.dim()];
     let mut lo = path.eval(search.gamma_start, &mut x_lo)?;
+    // Already unstable at the start: halve it (each from the affine start) until H_zz is
+    // positive definite; the last indefinite start closes the bracket.
+    let mut above = None;
+    for _ in 0..search.start_halvings {
+        if lo.negative == 0 || lo.gamma == 0.0 {
+            break;
+        }
+        above = Some(lo);
+        x_lo.fill(0.0);
+        lo = path.eval(0.5 * lo.gamma, &mut x_lo)?;
+    }
     if lo.negative != 0 {
         return Err(Error::invalid(
             "gamma_start",
-            search.gamma_start,
-            "must lie below threshold (H_zz not positive definite there)",
+            lo.gamma,
+            "must lie below threshold (H_zz not positive definite there, after halving the start)",
         ));
     }
     // March along the planar path until H_zz loses definiteness.
     let hi = loop {
+        if let Some(p) = above {
+            break p;
+        }
         let g = lo.gamma + search.gamma_step;
         if g.abs() > search.gamma_max {
             return Err(Error::Other(format!(
