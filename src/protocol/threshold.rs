@@ -185,10 +185,11 @@ pub fn random_onset(
 pub struct HessianSearch {
     /// First strain of the planar path.
     pub gamma_start: f64,
-    /// Halvings of `gamma_start` allowed while `H_zz` is indefinite there. A random network
-    /// can hold a long segment that buckles out of plane on its own far below the network's
-    /// threshold (measured: random `eta = 47` seed 2 in 1.5 x 1.5, at `gamma = 15.8 l_b^2`);
-    /// the search then brackets that first instability between the last two starts.
+    /// Halvings of `gamma_start` allowed while `H_zz` is indefinite there: a random network can
+    /// lose out-of-plane stability far below the continuum threshold (measured: random
+    /// `eta = 47` seed 2 in 1.5 x 1.5, `H_zz` already indefinite at `gamma = 15.8 l_b^2`, an
+    /// eighth of the plate threshold, at `l_b` 2.5e-4 and 2.5e-3). The search then brackets
+    /// the first instability between the last two starts.
     pub start_halvings: u32,
     /// Step of the bracketing march along the planar path (sign: direction of shear).
     pub gamma_step: f64,
