@@ -237,7 +237,7 @@ impl Figure for Fig {
             if !cet_drawn.contains(&key) {
                 cet_drawn.push(key);
                 chart.series.push(Series::new(
-                    format!("CET eq. (1), L_y = {}", f.ly),
+                    format!("continuum eq. (1), L_y = {}", f.ly),
                     cet,
                     Style::Dashed,
                     6,

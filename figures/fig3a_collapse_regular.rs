@@ -159,7 +159,7 @@ impl Figure for Fig {
         // Eq. (3) in rescaled form: A~/lambda = sqrt(2 (1 - nu)) / (2 pi) * sqrt(gamma~).
         let slope = (2.0f64 * (1.0 - 1.0 / 3.0)).sqrt() / (2.0 * std::f64::consts::PI);
         chart.series.push(Series::new(
-            "CET eq. (3)",
+            "continuum eq. (3)",
             vec![(0.0, 0.0), (x_end, slope * x_end)],
             Style::Dashed,
             6,
