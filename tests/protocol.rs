@@ -706,3 +706,49 @@ fn sweep_rejects_bad_input() {
     );
     assert!(sweep::run(&net, mat, &s, Some(&wrong), &mut |_| {}).is_err());
 }
+
+/// The tangent predictor changes the path to a minimum, not the minimum: on a planar random
+/// network at small strain (one minimum per strain, smooth branch) sweeps with and without it
+/// agree in energy and nonaffine state, and the predictor's sweep needs fewer Newton iterations
+/// (iteration counts are deterministic).
+#[test]
+fn tangent_predictor_keeps_the_minima_and_saves_iterations() {
+    let net = random::generate(24.0, 1.0, 1.0, 1).unwrap();
+    let mat = Material::from_lb(2.5e-3);
+    let path = linspace(0.002, 0.02, 10);
+    let with = spec(
+        Dims::Planar,
+        path.clone(),
+        Perturbation::None,
+        PerturbWhen::Once,
+    );
+    let without = SweepSpec {
+        tangent_predictor: false,
+        ..with.clone()
+    };
+    let a = sweep::run(&net, mat, &with, None, &mut |_| {}).unwrap();
+    let b = sweep::run(&net, mat, &without, None, &mut |_| {}).unwrap();
+    for (ra, rb) in a.rows.iter().zip(&b.rows) {
+        assert!(ra.converged && rb.converged, "gamma {}", ra.gamma);
+        let rel = (ra.e_total - rb.e_total).abs() / rb.e_total;
+        assert!(
+            rel < 1e-9,
+            "gamma {}: E {} vs {}",
+            ra.gamma,
+            ra.e_total,
+            rb.e_total
+        );
+    }
+    let dx = a
+        .end
+        .x
+        .iter()
+        .zip(&b.end.x)
+        .map(|(p, q)| (p - q).abs())
+        .fold(0.0, f64::max);
+    assert!(dx < 1e-6, "end states differ by {dx}");
+    let iterations = |r: &sweep::SweepResult| r.rows.iter().map(|r| r.iterations).sum::<usize>();
+    let (ia, ib) = (iterations(&a), iterations(&b));
+    println!("Newton iterations: {ia} with the predictor, {ib} without; end states {dx:.1e} apart");
+    assert!(ia < ib, "{ia} with the predictor vs {ib} without");
+}
