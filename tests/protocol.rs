@@ -174,6 +174,40 @@ fn hessian_search_started_above_threshold_halves_its_start() {
     assert!(err.to_string().contains("gamma_start"), "{err}");
 }
 
+/// Random `eta = 47` seed 2 (the paper's 1.5 x 1.5 cell, `l_b = 2.5e-3`) loses out-of-plane
+/// stability far below the plate threshold, where the planar path jumps: Fig. 2(a)'s search
+/// (start one march step in, at an eighth of the plate threshold) must halve its start, and the
+/// threshold must lie in the final bracket although `lambda_min` is discontinuous there.
+#[test]
+fn random_hessian_threshold_below_the_first_march_step() {
+    let lb = 2.5e-3;
+    let net = random::generate(47.0, 1.5, 1.5, 2).unwrap();
+    let eta = net.stats().eta;
+    let g = theory::shear_modulus_random(1.0, 1.0, eta).unwrap();
+    let b = theory::bending_stiffness(g, lb * lb, 1.0).unwrap();
+    let plate = theory::gamma_c_plate(b, g, net.lx, net.ly).unwrap();
+    let mut search = HessianSearch::around(plate);
+    search.gamma_start = search.gamma_step;
+    let t = std::time::Instant::now();
+    let h = threshold::hessian_threshold(&net, Material::from_lb(lb), &search).unwrap();
+    println!(
+        "eta {eta:.2} seed 2: gamma_c {:.6e} (bracket {:?}, lambda {:.3e} / {:.3e}), plate {plate:.4e}, {} points, {:.1} s",
+        h.gamma_c,
+        h.bracket,
+        h.lambda_below,
+        h.lambda_above,
+        h.points.len(),
+        t.elapsed().as_secs_f64()
+    );
+    assert!(h.gamma_c < plate / 8.0, "{} vs plate {plate}", h.gamma_c);
+    assert!(
+        h.bracket.0 <= h.gamma_c && h.gamma_c <= h.bracket.1,
+        "gamma_c {} outside its bracket {:?}",
+        h.gamma_c,
+        h.bracket
+    );
+}
+
 /// Planar and wrinkled sweeps over the same path; `E_wr <= E_pl (1 + 1e-9)` at every strain.
 fn check_energies(net: &Network, lb: f64, eps: f64, seed: u64, path: Vec<f64>) -> (usize, f64) {
     let mat = Material::from_lb(lb);

@@ -602,10 +602,15 @@ pub fn hessian_threshold(
             break;
         }
     }
-    // Linear interpolation of the true lambda_min in the final bracket.
+    // Linear interpolation of the true lambda_min in the final bracket. Where the planar path
+    // jumps inside the bracket (a planar rearrangement: lambda_min is discontinuous there, seen
+    // on random networks) the line through the ends can leave the bracket; the jump is the
+    // threshold then, at the bracket's midpoint.
     let (la, lb) = (a.lambda_min, b.lambda_min);
-    let gamma_c = if lb != la {
-        a.gamma - la * (b.gamma - a.gamma) / (lb - la)
+    let interpolated = a.gamma - la * (b.gamma - a.gamma) / (lb - la);
+    let inside = (interpolated - a.gamma) * (interpolated - b.gamma) <= 0.0;
+    let gamma_c = if lb != la && inside {
+        interpolated
     } else {
         0.5 * (a.gamma + b.gamma)
     };
