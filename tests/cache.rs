@@ -97,15 +97,15 @@ fn round_trip_and_hit_statistics() {
 #[test]
 fn key_is_pinned() {
     let key = Key::of(&params()).unwrap();
-    assert_eq!(MODEL_VERSION, "wrinkling-4");
+    assert_eq!(MODEL_VERSION, "wrinkling-5");
     assert_eq!(
         key.canonical,
-        r#"{"model_version":"wrinkling-4","task":{"eta":20.0,"kind":"triangular","lb":0.001,"path":[0.0,0.05,0.1],"seed":7,"solver":"newton","tolerance":1e-10}}"#
+        r#"{"model_version":"wrinkling-5","task":{"eta":20.0,"kind":"triangular","lb":0.001,"path":[0.0,0.05,0.1],"seed":7,"solver":"newton","tolerance":1e-10}}"#
     );
     assert_eq!(key.hex(), PINNED_HEX);
 }
 
-const PINNED_HEX: &str = "5fa815128dde3987365b9bf9aee064120ba3edba4441a4b16448b12d9a195f31";
+const PINNED_HEX: &str = "1abe0e4955771c2d52928e89b0da1b9888e991d73542c68f5ddbf2ec5d13a094";
 
 #[test]
 fn key_changes_with_every_parameter_and_not_with_field_order() {

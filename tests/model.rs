@@ -239,3 +239,27 @@ fn evaluation_is_bitwise_identical_with_one_and_two_threads() {
     );
     assert_eq!(run(1), run(2));
 }
+
+/// `min_length_ratio` is 1 in the affine reference state and sees a folded bond.
+#[test]
+fn min_length_ratio_sees_a_folded_bond() {
+    let net = wrinkling::network::triangular::generate(10, 1.0, 1.0).unwrap();
+    let model = Model::new(&net, Material::from_lb(1e-3), Dims::Spatial);
+    let mut x = vec![0.0; model.dim()];
+    assert!((model.min_length_ratio(&x) - 1.0).abs() < 1e-12);
+    let free: std::collections::HashMap<usize, usize> = (0..model.free_nodes())
+        .map(|f| (model.node_of(f), f))
+        .collect();
+    let bond = net
+        .bonds
+        .iter()
+        .find(|b| free.contains_key(&b.i) && free.contains_key(&b.j))
+        .unwrap();
+    let (pi, pj) = (net.nodes[bond.i].pos, net.nodes[bond.j].pos);
+    let fj = free[&bond.j];
+    // Move j 90% of the way onto i: |b| = 0.1 l0.
+    x[3 * fj] = -0.9 * (pj[0] - pi[0]);
+    x[3 * fj + 1] = -0.9 * (pj[1] - pi[1]);
+    let r = model.min_length_ratio(&x);
+    assert!((r - 0.1).abs() < 1e-9, "ratio {r}");
+}

@@ -31,8 +31,10 @@ use std::sync::Mutex;
 /// change to the code changes results: every key changes, so nothing stale is reused.
 /// History: `wrinkling-2` — Newton's pivot floor 1e-12 -> 1e-18 (a different minimiser path);
 /// `wrinkling-3` — Newton stops as `Resolved` (Newton decrement below the energy resolution);
-/// `wrinkling-4` — sweeps start every increment with the tangent predictor.
-pub const MODEL_VERSION: &str = "wrinkling-4";
+/// `wrinkling-4` — sweeps start every increment with the tangent predictor;
+/// `wrinkling-5` — the predictor's step must lower the max force too (it folded segments), and
+/// a state with a collapsed bond is not converged.
+pub const MODEL_VERSION: &str = "wrinkling-5";
 
 /// Name of the manifest inside an entry.
 pub const MANIFEST: &str = "MANIFEST.json";

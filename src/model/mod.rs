@@ -383,6 +383,15 @@ impl Model {
             .collect()
     }
 
+    /// The smallest `|b| / l0` over all bonds of state `x`.
+    pub fn min_length_ratio(&self, x: &[f64]) -> f64 {
+        self.bond_vectors(x)
+            .iter()
+            .zip(&self.bonds)
+            .map(|(v, b)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() / b.l0)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Deformed bond vectors `A(gamma) b0 + w_j - w_i` of every bond, in network bond order.
     pub fn bond_vectors(&self, x: &[f64]) -> Vec<[f64; 3]> {
         self.bonds

@@ -13,6 +13,7 @@
 //! iterations after the predictor instead of 57, and both reach `E = 5.301775361306e-3`.
 
 use crate::model::Model;
+use crate::numerics::max_abs;
 use crate::solve::ldlt::ModifiedLdlt;
 use crate::solve::newton::NewtonOptions;
 use std::time::Instant;
@@ -38,9 +39,13 @@ pub struct Predictor {
 
 impl Predictor {
     /// Moves `x` (the previous minimum, at `model.gamma` after the affine step to it) along
-    /// `-H(x, gamma_prev)^{-1} g(x, gamma)`, halving the step until the energy falls. The pivots
-    /// are modified as in Newton's method ([`NewtonOptions`] defaults), so the direction descends
-    /// even if the previous state was not a minimum.
+    /// `-H(x, gamma_prev)^{-1} g(x, gamma)`, halving the step until both the energy and the max
+    /// force fall. The pivots are modified as in Newton's method ([`NewtonOptions`] defaults), so
+    /// the direction descends even if the previous state was not a minimum. The force test
+    /// matters: from the flat reference state `H_zz` is singular, the floored pivots turn the
+    /// random kick's forces into huge `z` steps, and a step cut until only the energy falls
+    /// can still fold a short segment (random `eta = 32` seed 2 in 1.5 x 1.5, kick seed 2:
+    /// max force 7e4 after 1000 Newton iterations at `gamma = 0.01`, 1e11 at 0.02).
     pub fn apply(&mut self, model: &mut Model, x: &mut [f64], gamma_prev: f64) -> Prediction {
         let t = Instant::now();
         let opt = NewtonOptions::default();
@@ -69,20 +74,22 @@ impl Predictor {
         out.factorizations = 1;
         let mut s = vec![0.0; x.len()];
         let e0 = model.gradient(x, &mut s);
+        let f0 = max_abs(&s);
         out.evaluations = 1;
         for v in s.iter_mut() {
             *v = -*v;
         }
         ldlt.solve_in_place(&mut s);
         let mut xt = vec![0.0; x.len()];
+        let mut gt = vec![0.0; x.len()];
         let mut alpha = 1.0;
         for _ in 0..MAX_HALVINGS {
             for ((t, &xi), &si) in xt.iter_mut().zip(x.iter()).zip(&s) {
                 *t = xi + alpha * si;
             }
-            let e = model.energy(&xt);
+            let e = model.gradient(&xt, &mut gt);
             out.evaluations += 1;
-            if e < e0 {
+            if e < e0 && max_abs(&gt) < f0 {
                 x.copy_from_slice(&xt);
                 out.alpha = alpha;
                 break;

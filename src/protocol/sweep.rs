@@ -15,8 +15,13 @@ use crate::network::Network;
 use crate::protocol::perturb::Perturbation;
 use crate::protocol::predictor::{Prediction, Predictor};
 use crate::protocol::relax::State;
-use crate::solve::{Report, Settings, SolverKind};
+use crate::solve::{Report, Settings, SolverKind, StopReason};
 use serde::{Deserialize, Serialize};
+
+/// A minimised state with a bond shorter than this fraction of its rest length is reported as
+/// [`StopReason::Collapsed`] (not converged): stretching is stiff (`mu = 1` against
+/// `kappa = l_b^2`), so at the strains of the paper bonds stay within some 10% of their length.
+pub const COLLAPSED_LENGTH_RATIO: f64 = 0.5;
 
 /// How increments between recorded strains are chosen.
 ///
@@ -190,7 +195,11 @@ pub fn run(
             if spec.tangent_predictor && model.gamma != gamma0 {
                 acc.add_prediction(&predictor.apply(&mut model, &mut x, gamma0));
             }
-            let report = spec.solver.minimize(&mut model, &mut x, &spec.settings);
+            let mut report = spec.solver.minimize(&mut model, &mut x, &spec.settings);
+            if model.min_length_ratio(&x) < COLLAPSED_LENGTH_RATIO {
+                report.converged = false;
+                report.stop_reason = StopReason::Collapsed;
+            }
             acc.add(&report);
             let dz = crate::numerics::max_abs(&model.z(&x));
             let too_fast = (dz - dz_prev).abs() > spec.stepping.max_dz || !report.converged;

@@ -53,6 +53,10 @@ pub enum StopReason {
     NonFinite,
     /// The linear algebra failed (e.g. a factorisation).
     LinearAlgebra,
+    /// Set by the shear protocol, not a solver: the state has a bond shorter than half its
+    /// rest length, a folded segment (bending gradients grow like `1/|b|`, so the force and
+    /// its round-off floor explode), not a state these strains can reach physically.
+    Collapsed,
 }
 
 impl StopReason {
@@ -71,6 +75,7 @@ impl StopReason {
             StopReason::Stagnated => "stagnated",
             StopReason::NonFinite => "non_finite",
             StopReason::LinearAlgebra => "linear_algebra",
+            StopReason::Collapsed => "collapsed",
         }
     }
 }
