@@ -155,10 +155,10 @@ enum Command {
         /// Wrinkle modes n = 1..N tried by the fit.
         #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..))]
         n_max: u32,
-        /// Start every increment at the affine state itself, without the tangent predictor's
-        /// first step (the bare protocol of MODEL.md; slower on random networks).
+        /// Take the tangent predictor's step first in every increment (off by default: see
+        /// the README, "The tangent predictor").
         #[arg(long)]
-        no_predictor: bool,
+        predictor: bool,
         /// Start from this directory's state.json (written by `relax` or `sweep`).
         #[arg(long)]
         from: Option<PathBuf>,
@@ -471,7 +471,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
             min_step,
             max_dz,
             n_max,
-            no_predictor,
+            predictor,
             from,
             out,
         } => {
@@ -529,7 +529,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
                     ..Settings::default()
                 },
                 n_max,
-                tangent_predictor: !no_predictor,
+                tangent_predictor: predictor,
             };
             let result = sweep::run(&net, material, &spec, start.as_ref(), &mut |g| {
                 eprintln!("gamma = {g:.6e}");

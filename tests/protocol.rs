@@ -60,7 +60,7 @@ fn spec(dims: Dims, path: Vec<f64>, perturb: Perturbation, when: PerturbWhen) ->
             ..Settings::default()
         },
         n_max: 4,
-        tangent_predictor: true,
+        tangent_predictor: false,
     }
 }
 
@@ -750,15 +750,15 @@ fn tangent_predictor_keeps_the_minima_and_saves_iterations() {
     let net = random::generate(24.0, 1.0, 1.0, 1).unwrap();
     let mat = Material::from_lb(2.5e-3);
     let path = linspace(0.002, 0.02, 10);
-    let with = spec(
+    let without = spec(
         Dims::Planar,
         path.clone(),
         Perturbation::None,
         PerturbWhen::Once,
     );
-    let without = SweepSpec {
-        tangent_predictor: false,
-        ..with.clone()
+    let with = SweepSpec {
+        tangent_predictor: true,
+        ..without.clone()
     };
     let a = sweep::run(&net, mat, &with, None, &mut |_| {}).unwrap();
     let b = sweep::run(&net, mat, &without, None, &mut |_| {}).unwrap();

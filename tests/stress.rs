@@ -231,7 +231,7 @@ proptest! {
             solver: SolverKind::Newton,
             settings: Settings { ftol: 1e-10, max_iter: 40, max_seconds: 1.0, ..Settings::default() },
             n_max: 4,
-            tangent_predictor: true,
+            tangent_predictor: false,
         };
         let res = sweep::run(&net, Material::from_lb(10f64.powf(log_lb)), &spec, None, &mut |_| {}).unwrap();
         for r in &res.rows {
@@ -265,7 +265,7 @@ fn sweeps_of_a_network_with_sub_1e6_segments_stay_finite() {
                     ..Settings::default()
                 },
                 n_max: 2,
-                tangent_predictor: true,
+                tangent_predictor: false,
             };
             let res = sweep::run(&net, Material::from_lb(lb), &spec, None, &mut |_| {}).unwrap();
             for r in &res.rows {

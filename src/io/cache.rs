@@ -32,8 +32,8 @@ use std::sync::Mutex;
 /// History: `wrinkling-2` — Newton's pivot floor 1e-12 -> 1e-18 (a different minimiser path);
 /// `wrinkling-3` — Newton stops as `Resolved` (Newton decrement below the energy resolution);
 /// `wrinkling-4` — sweeps start every increment with the tangent predictor;
-/// `wrinkling-5` — the predictor's step must lower the max force too (it folded segments), and
-/// a state with a collapsed bond is not converged.
+/// `wrinkling-5` — the predictor off by default again (it folded segments on the paper preset),
+/// a state with a collapsed bond is not converged; results otherwise as `wrinkling-3`.
 pub const MODEL_VERSION: &str = "wrinkling-5";
 
 /// Name of the manifest inside an entry.

@@ -19,9 +19,10 @@ use crate::solve::{Report, Settings, SolverKind, StopReason};
 use serde::{Deserialize, Serialize};
 
 /// A minimised state with a bond shorter than this fraction of its rest length is reported as
-/// [`StopReason::Collapsed`] (not converged): stretching is stiff (`mu = 1` against
-/// `kappa = l_b^2`), so at the strains of the paper bonds stay within some 10% of their length.
-pub const COLLAPSED_LENGTH_RATIO: f64 = 0.5;
+/// [`StopReason::Collapsed`] (not converged). Collapsed segments measured `|b|/l0 = 5e-9`
+/// (session-3 kick of 1e-7); a short half-bond (1e-6) can legitimately be compressed a lot,
+/// since its bending stiffness `kappa/l^3` dwarfs `mu/l`, so the bound sits far below 1.
+pub const COLLAPSED_LENGTH_RATIO: f64 = 1e-3;
 
 /// How increments between recorded strains are chosen.
 ///
@@ -88,6 +89,7 @@ pub struct SweepSpec {
     /// Wrinkle modes `n = 1..n_max` tried by the fit.
     pub n_max: u32,
     /// Start each minimisation with the [`Predictor`] step (the minimiser's counts include it).
+    /// Off in every figure configuration: see the README, "The tangent predictor".
     pub tangent_predictor: bool,
 }
 

@@ -59,7 +59,7 @@ pub fn extrapolated(
         solver,
         settings: settings.clone(),
         n_max: 4,
-        tangent_predictor: true,
+        tangent_predictor: false,
     };
     let res = sweep::run(net, material, &spec, None, &mut |_| {})?;
     let g: Vec<f64> = res.rows.iter().map(|r| r.gamma).collect();
@@ -151,7 +151,7 @@ pub fn random_onset(
             solver,
             settings: settings.clone(),
             n_max: 4,
-            tangent_predictor: true,
+            tangent_predictor: false,
         };
         let res = sweep::run(net, material, &spec, state.as_ref(), &mut |_| {})?;
         let row = res.rows[0].clone();

@@ -140,7 +140,7 @@ pub fn sweep_spec(
         solver: solver.kind,
         settings: solver.settings()?,
         n_max,
-        tangent_predictor: true,
+        tangent_predictor: false,
     })
 }
 
