@@ -21,6 +21,8 @@ use wrinkling::protocol::perturb::Perturbation;
 use wrinkling::protocol::precondition::{self, LatticeField};
 use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
 use wrinkling::protocol::threshold::{self, HessianSearch, WrinkleCriterion};
+use wrinkling::scene::continuum::Continuum;
+use wrinkling::scene::task::NetworkSpec;
 use wrinkling::solve::{Settings, SolverKind};
 use wrinkling::theory;
 
@@ -181,11 +183,11 @@ fn hessian_search_started_above_threshold_halves_its_start() {
 #[test]
 fn random_hessian_threshold_below_the_first_march_step() {
     let lb = 2.5e-3;
-    let net = random::generate(47.0, 1.5, 1.5, 2).unwrap();
+    let spec = NetworkSpec::random(47.0, 1.5, 1.5, 2);
+    let net = spec.build().unwrap();
     let eta = net.stats().eta;
-    let g = theory::shear_modulus_random(1.0, 1.0, eta).unwrap();
-    let b = theory::bending_stiffness(g, lb * lb, 1.0).unwrap();
-    let plate = theory::gamma_c_plate(b, g, net.lx, net.ly).unwrap();
+    // The guess Fig. 2(a) uses.
+    let plate = Continuum::of(&spec, lb).unwrap().gamma_c_plate;
     let mut search = HessianSearch::around(plate);
     search.gamma_start = search.gamma_step;
     let t = std::time::Instant::now();

@@ -8,9 +8,10 @@
 //! `g(w, gamma_0) = 0`, so `s = -H(w, gamma_0)^{-1} g(w, gamma_1)` is the linear response of the
 //! minimum to the strain step (the tangent of the branch, as in continuation methods). The
 //! minimisation still starts at the affine state: `s` is its first search direction, accepted
-//! only where it lowers the energy. Measured on the 3D increment `0.02 -> 0.03` of random
-//! `eta = 47` seed 1 in 1.5 x 1.5 (`l_b = 2.5e-3`, eps 1e-10, one core): Newton needs 16
-//! iterations after the predictor instead of 57, and both reach `E = 5.301775361306e-3`.
+//! only where it lowers both energy and max force ([`Predictor::apply`]). Measured with an
+//! energy-only acceptance on the 3D increment `0.02 -> 0.03` of random `eta = 47` seed 1 in
+//! 1.5 x 1.5 (`l_b = 2.5e-3`, eps 1e-10, one core): Newton needed 16 iterations after the
+//! predictor instead of 57, and both reached `E = 5.301775361306e-3`.
 
 use crate::model::Model;
 use crate::numerics::max_abs;
@@ -27,8 +28,6 @@ pub struct Prediction {
     pub evaluations: usize,
     pub factorizations: usize,
     pub seconds: f64,
-    /// Fraction of the step taken (0: rejected).
-    pub alpha: f64,
 }
 
 /// A tangent predictor that keeps its symbolic analysis across the increments of a sweep.
@@ -64,8 +63,7 @@ impl Predictor {
             model.gamma = gamma;
             return out;
         };
-        ldlt.rel_floor = opt.rel_pivot_floor;
-        ldlt.neg_rel_floor = opt.neg_pivot_floor;
+        opt.set_floors(ldlt);
         let factored = ldlt.factorize(h).is_ok();
         model.gamma = gamma;
         if !factored {
@@ -91,7 +89,6 @@ impl Predictor {
             out.evaluations += 1;
             if e < e0 && max_abs(&gt) < f0 {
                 x.copy_from_slice(&xt);
-                out.alpha = alpha;
                 break;
             }
             alpha *= 0.5;

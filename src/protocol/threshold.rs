@@ -546,25 +546,26 @@ pub fn hessian_threshold(
             "must lie below threshold (H_zz not positive definite there, after halving the start)",
         ));
     }
-    // March along the planar path until H_zz loses definiteness.
-    let hi = loop {
-        if let Some(p) = above {
-            break p;
-        }
-        let g = lo.gamma + search.gamma_step;
-        if g.abs() > search.gamma_max {
-            return Err(Error::Other(format!(
-                "no wrinkling threshold of H_zz up to |gamma| = {}",
-                search.gamma_max
-            )));
-        }
-        let mut x = x_lo.clone();
-        let p = path.eval(g, &mut x)?;
-        if p.negative != 0 || p.lambda_min <= 0.0 {
-            break p;
-        }
-        lo = p;
-        x_lo = x;
+    // March along the planar path until H_zz loses definiteness (unless halving the start
+    // already bracketed it).
+    let hi = match above {
+        Some(p) => p,
+        None => loop {
+            let g = lo.gamma + search.gamma_step;
+            if g.abs() > search.gamma_max {
+                return Err(Error::Other(format!(
+                    "no wrinkling threshold of H_zz up to |gamma| = {}",
+                    search.gamma_max
+                )));
+            }
+            let mut x = x_lo.clone();
+            let p = path.eval(g, &mut x)?;
+            if p.negative != 0 || p.lambda_min <= 0.0 {
+                break p;
+            }
+            lo = p;
+            x_lo = x;
+        },
     };
     // Illinois regula falsi on lambda_min(gamma), always restarting from the state below.
     let (mut a, mut b) = (lo, hi);

@@ -112,6 +112,15 @@ impl Default for NewtonOptions {
     }
 }
 
+impl NewtonOptions {
+    /// Gives `ldlt` these options' pivot modification (floors, negative-curvature handling).
+    pub fn set_floors(&self, ldlt: &mut ModifiedLdlt) {
+        ldlt.rel_floor = self.rel_pivot_floor;
+        ldlt.neg_rel_floor = self.neg_pivot_floor;
+        ldlt.neg_to_boundary = self.negative_to_boundary;
+    }
+}
+
 /// Cumulative work counters of a [`NewtonSolver`] (over all its calls).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct NewtonStats {
@@ -387,9 +396,7 @@ impl NewtonSolver {
                 self.stats.analysis_seconds += t1.elapsed().as_secs_f64();
             }
             let ldlt = self.ldlt.as_mut().expect("analysed above");
-            ldlt.rel_floor = opt.rel_pivot_floor;
-            ldlt.neg_rel_floor = opt.neg_pivot_floor;
-            ldlt.neg_to_boundary = opt.negative_to_boundary;
+            opt.set_floors(ldlt);
             // Inexact Newton with the last positive definite factorisation as preconditioner.
             let t2 = Instant::now();
             let mut reused = false;
