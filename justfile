@@ -61,3 +61,7 @@ bench:
 # The same, quick: problems a, c, e, three tolerances, 20 s budget per run.
 bench-quick:
     cargo run --release --bin work_precision -- --quick --out paper
+
+# Print a rows.parquet as a table: just rows data/<key>/rows.parquet gamma e_total iterations
+rows file *columns:
+    cargo run --release -q --example rows -- {{file}} {{columns}}

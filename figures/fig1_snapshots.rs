@@ -7,10 +7,11 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::Arc;
 use wrinkling::model::{Dims, Material, Model};
+use wrinkling::scene::continuum::Continuum;
 use wrinkling::scene::figure::{self, Figure};
 use wrinkling::scene::plot::{self, colormap, plot_err, Drawing};
 use wrinkling::scene::task::{NetworkSpec, Output, Start, SweepConfig, Task};
-use wrinkling::Error;
+use wrinkling::{theory, Error};
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -138,6 +139,7 @@ impl Figure for Fig {
     ) -> Result<serde_json::Value, Error> {
         let spec = tasks[0].network();
         let net = spec.build()?;
+        let cet = Continuum::of(spec, cfg.sweep.lb)?;
         let mut panels = Vec::new();
         let mut heads = Vec::new();
         for out in outputs {
@@ -176,10 +178,14 @@ impl Figure for Fig {
                 ly: cfg.ly,
                 zmax,
             });
+            // What eq. (2) expects in this cell: its wavelength and the closest allowed mode.
+            let lambda_eq2 = theory::wavelength_eq2(cet.ly, cet.b, cet.y, row.gamma)?;
             heads.push(serde_json::json!({
                 "gamma": row.gamma,
                 "mode_n": row.mode_n,
+                "mode_eq2": theory::closest_mode(cet.lx, lambda_eq2)?,
                 "wavelength": row.wavelength,
+                "wavelength_eq2": lambda_eq2,
                 "amplitude": row.amplitude,
                 "r2_minus": row.r2,
                 "r2_plus": row.r2_plus,

@@ -163,7 +163,11 @@ pub fn measure(c: &Claim, h: &Value) -> Result<(String, bool), String> {
             .as_array()
             .ok_or_else(|| missing("snapshots"))?
             .iter()
-            .map(|x| (format!("gamma {}", x["gamma"]), num(&x["mode_n"])))
+            .map(|x| {
+                let expected = num(&x["mode_eq2"]).map_or("?".into(), |n| n.to_string());
+                let label = format!("gamma {}; eq. (2) gives n = {expected}", x["gamma"]);
+                (label, num(&x["mode_n"]))
+            })
             .collect()),
         "amplitude_grows" => {
             let s = h["snapshots"]
