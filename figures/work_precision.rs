@@ -8,7 +8,9 @@
 //! is not run at tighter ones (it would only burn the budget again); the table says so.
 //! A solver named `<solver>+tangent` first takes the sweep's tangent-predictor step
 //! ([`wrinkling::protocol::predictor`], its cost included) on the increments (a) and (b), whose
-//! previous minimum it needs.
+//! previous minimum it needs. `newton+joint` is Newton without
+//! [`wrinkling::solve::newton::NewtonOptions::split_negative`] (one step length for the whole
+//! modified step, the default before `wrinkling-6`; combinable: `newton+joint+tangent`).
 
 use clap::Parser;
 use plotters::prelude::*;
@@ -19,6 +21,7 @@ use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network::{self, Network};
 use wrinkling::protocol::perturb::Perturbation;
 use wrinkling::protocol::predictor::Predictor;
+use wrinkling::solve::newton::{NewtonOptions, NewtonSolver};
 use wrinkling::solve::{Settings, SolverKind};
 
 #[derive(Parser)]
@@ -31,7 +34,7 @@ struct Args {
     #[arg(long)]
     problems: Option<String>,
     /// Solvers to run (comma-separated subset of cg,fire,lbfgs,newton, each optionally with
-    /// `+tangent`).
+    /// `+tangent`; newton also with `+joint`).
     #[arg(long)]
     solvers: Option<String>,
     /// Force tolerances (comma-separated), loosest first.
@@ -62,6 +65,8 @@ struct Case {
 struct Method {
     kind: SolverKind,
     tangent: bool,
+    /// Newton without `split_negative`.
+    joint: bool,
 }
 
 impl Method {
@@ -70,15 +75,25 @@ impl Method {
             Some(n) => (n, true),
             None => (s, false),
         };
+        let (name, joint) = match name.strip_suffix("+joint") {
+            Some(n) => (n, true),
+            None => (name, false),
+        };
+        let kind = SolverKind::parse(name)?;
+        if joint && kind != SolverKind::Newton {
+            anyhow::bail!("`+joint` is a Newton option, not one of {name}");
+        }
         Ok(Method {
-            kind: SolverKind::parse(name)?,
+            kind,
             tangent,
+            joint,
         })
     }
 
     fn name(&self) -> String {
-        let plus = if self.tangent { "+tangent" } else { "" };
-        format!("{}{plus}", self.kind.name())
+        let joint = if self.joint { "+joint" } else { "" };
+        let tangent = if self.tangent { "+tangent" } else { "" };
+        format!("{}{joint}{tangent}", self.kind.name())
     }
 }
 
@@ -309,7 +324,7 @@ fn main() -> anyhow::Result<()> {
     let solvers: Vec<Method> = list(
         args.solvers
             .as_deref()
-            .unwrap_or("newton,newton+tangent,lbfgs,fire,cg"),
+            .unwrap_or("newton,newton+joint,newton+tangent,lbfgs,fire,cg"),
         Method::parse,
     )?;
     let tols: Vec<f64> = list(
@@ -327,6 +342,11 @@ fn main() -> anyhow::Result<()> {
 
     let mut runs: Vec<Run> = Vec::new();
     let mut summaries = Vec::new();
+    // Like the default's thread-local solver, it keeps its symbolic analysis between runs.
+    let mut joint_newton = NewtonSolver::new(NewtonOptions {
+        split_negative: false,
+        ..NewtonOptions::default()
+    });
     for &id in &problems {
         eprintln!("problem ({id})");
         let mut case = build(id)?;
@@ -349,7 +369,11 @@ fn main() -> anyhow::Result<()> {
                     }
                     _ => Default::default(),
                 };
-                let mut r = solver.kind.minimize(&mut case.model, &mut x, &settings);
+                let mut r = if solver.joint {
+                    joint_newton.minimize(&mut case.model, &mut x, &settings)
+                } else {
+                    solver.kind.minimize(&mut case.model, &mut x, &settings)
+                };
                 r.evaluations += predicted.evaluations;
                 r.factorizations += predicted.factorizations;
                 r.seconds += predicted.seconds;

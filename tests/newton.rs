@@ -4,6 +4,7 @@
 use proptest::prelude::*;
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network::triangular;
+use wrinkling::solve::ldlt::{ModifiedLdlt, PivotRule};
 use wrinkling::solve::newton::{self, Iterate, NewtonSolver};
 use wrinkling::solve::{Problem, Settings, StopReason};
 use wrinkling::sparse::SymCsc;
@@ -238,6 +239,76 @@ fn rosenbrock_reaches_its_minimum() {
     assert!(r.energy < 1e-16);
     assert!(monotone(&seen));
     assert_eq!(seen.len(), r.iterations + 1);
+}
+
+/// `split_negative`: positive- and negative-curvature parts searched one after the other.
+fn split_solver() -> NewtonSolver {
+    NewtonSolver::new(wrinkling::solve::newton::NewtonOptions {
+        split_negative: true,
+        ..Default::default()
+    })
+}
+
+#[test]
+fn split_step_follows_negative_curvature_out_of_a_maximum() {
+    let n = 8;
+    let mut p = DoubleWells::new(n, 0.1);
+    let mut x: Vec<f64> = (0..n).map(|i| 1e-3 * (1.0 + i as f64)).collect();
+    let mut seen = Vec::new();
+    let r = split_solver().minimize_observed(&mut p, &mut x, &tight(), &mut |it| seen.push(*it));
+    assert!(r.converged, "{r:?}");
+    assert!(seen[1].negative_pivots > 0, "{:?}", seen[1]);
+    for xi in &x {
+        assert!((xi - 1.0).abs() < 1e-8, "{x:?}");
+    }
+    assert!(monotone(&seen));
+}
+
+/// On a triangular network above its wrinkling threshold, from a small random `z`, the split
+/// search escapes the planar saddle into a minimum (no negative pivot there), never raising
+/// the energy, like the default search.
+#[test]
+fn split_step_reaches_a_wrinkled_minimum() {
+    let net = triangular::generate(10, 1.5, 1.5).unwrap();
+    let start = |model: &Model| -> Vec<f64> {
+        let mut x = vec![0.0; model.dim()];
+        for f in 0..model.free_nodes() {
+            let h = (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
+            x[3 * f + 2] = 1e-3 * (2.0 * (h as f64 / (1u64 << 53) as f64) - 1.0);
+        }
+        x
+    };
+    for split in [false, true] {
+        let mut model = Model::new(&net, Material::from_lb(5e-3), Dims::Spatial);
+        model.gamma = 0.05;
+        let mut x = start(&model);
+        let mut seen = Vec::new();
+        let mut solver = if split {
+            split_solver()
+        } else {
+            NewtonSolver::default()
+        };
+        let r = solver.minimize_observed(&mut model, &mut x, &tight(), &mut |it| seen.push(*it));
+        assert!(r.converged, "split {split}: {r:?}");
+        assert!(monotone(&seen), "split {split}");
+        assert!(
+            seen.iter().any(|it| it.negative_pivots > 0),
+            "a saddle on the way"
+        );
+        let zmax = model.z(&x).iter().fold(0.0f64, |m, z| m.max(z.abs()));
+        assert!(zmax > 1e-2, "split {split}: wrinkled, max |z| = {zmax}");
+        let h = model.hessian(&x).clone();
+        let mut l = ModifiedLdlt::analyse(&h, PivotRule::BunchKaufman).unwrap();
+        assert_eq!(
+            l.factorize(&h).unwrap().negative,
+            0,
+            "split {split}: a minimum"
+        );
+        println!(
+            "split {split}: {} iterations, E {:.15e}",
+            r.iterations, r.energy
+        );
+    }
 }
 
 #[test]

@@ -463,6 +463,41 @@ impl ModifiedLdlt {
         }
     }
 
+    /// The modified step in factor coordinates split by curvature: `z_pos` holds the components
+    /// along the eigen-directions of `B` with positive (or floored) pivots, `z_neg` those along
+    /// negative ones (flipped), so `z_pos + z_neg` is [`ModifiedLdlt::box_step`]'s unclipped `z`.
+    pub fn split_step(&self, w: &[f64], z_pos: &mut [f64], z_neg: &mut [f64]) {
+        let (floor, neg_floor) = self.floors;
+        let part = |wi: f64, l: f64| {
+            let u = -wi / l.abs().max(if l < 0.0 { neg_floor } else { floor });
+            if l < 0.0 {
+                (0.0, u)
+            } else {
+                (u, 0.0)
+            }
+        };
+        let n = self.n;
+        let mut j = 0;
+        while j < n {
+            let b = self.orig_sub[j];
+            if b == 0.0 || j + 1 == n {
+                (z_pos[j], z_neg[j]) = part(w[j], self.orig_diag[j]);
+                j += 1;
+                continue;
+            }
+            let (a, c) = (self.orig_diag[j], self.orig_diag[j + 1]);
+            let mid = 0.5 * (a + c);
+            let rad = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+            let t = 0.5 * (2.0 * b).atan2(a - c);
+            let (sn, cs) = t.sin_cos();
+            let (p1, n1) = part(cs * w[j] + sn * w[j + 1], mid + rad);
+            let (p2, n2) = part(-sn * w[j] + cs * w[j + 1], mid - rad);
+            (z_pos[j], z_pos[j + 1]) = (cs * p1 - sn * p2, sn * p1 + cs * p2);
+            (z_neg[j], z_neg[j + 1]) = (cs * n1 - sn * n2, sn * n1 + cs * n2);
+            j += 2;
+        }
+    }
+
     /// The step in factor coordinates: per eigen-direction of each pivot block of `B`, the
     /// modified Newton component `-w / max(|b|, floor)` clipped to `[-delta, delta]`
     /// (`delta = inf`: `z = L^T P M^{-1}(-g)`, the plain modified step). Returns `w.z`,

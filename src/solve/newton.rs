@@ -8,7 +8,9 @@
 //! positive definite, and searches along `s = -M^{-1} g`:
 //! - first the full step `alpha = 1`; Armijo sufficient decrease, else safeguarded quadratic
 //!   backtracking;
-//! - when the Hessian was indefinite and the full step was accepted, the step is **extrapolated**
+//! - when the Hessian is indefinite, by default ([`NewtonOptions::split_negative`]) the step is
+//!   split into its positive- and negative-curvature parts, searched one after the other with
+//!   their own lengths; otherwise, when the full step was accepted, it is **extrapolated**
 //!   (`alpha = 2, 4, ...` while the energy keeps falling): near a saddle the flipped step only
 //!   mirrors the distance to the saddle, and doubling it escapes faster (counted in
 //!   [`NewtonStats::extrapolated`]);
@@ -85,6 +87,14 @@ pub struct NewtonOptions {
     /// `trust_good`.
     pub trust_grow: f64,
     pub trust_good: f64,
+    /// On an indefinite Hessian, search the positive- and negative-curvature parts of the
+    /// modified step one after the other, each with its own step length (Bunch-Kaufman only,
+    /// see [`ModifiedLdlt::split_step`]; no extrapolation then): one shared length is set by
+    /// whichever part overshoots most, measured 1e2-1e4 too long right after an affine strain
+    /// step, which stalls the other part too. Measured (issue 3 problems, iterations, on vs
+    /// off): (a) 9 / 9, (b) 19 / 32, (c) 122 / 147, (d) 229 / 180 (to a minimum 0.7% lower),
+    /// (e) 32 / 49; a Fig. 3(a) mode-change increment 291 / 493.
+    pub split_negative: bool,
 }
 
 impl Default for NewtonOptions {
@@ -108,6 +118,7 @@ impl Default for NewtonOptions {
             trust_shrink: 0.25,
             trust_grow: 2.0,
             trust_good: 0.75,
+            split_negative: true,
         }
     }
 }
@@ -309,6 +320,7 @@ impl NewtonSolver {
             w: vec![0.0; n],
             z: vec![0.0; n],
         };
+        let mut split = Split::default();
         loop {
             if !e.is_finite() || !fmax.is_finite() {
                 out.reason = StopReason::NonFinite;
@@ -463,11 +475,18 @@ impl NewtonSolver {
             }
             let noisy = -0.5 * slope <= resolution(e);
             let trust = opt.trust_region && !reused && ldlt.can_split();
+            let split_now =
+                opt.split_negative && !trust && !reused && inertia.negative > 0 && ldlt.can_split();
             let ls = if trust {
                 let t = Instant::now();
                 ldlt.forward(g, &mut tr.w);
                 self.stats.solve_seconds += t.elapsed().as_secs_f64();
                 trust_search(p, ldlt, x, e, fmax, &opt, &mut tr, &mut s, &mut xt, &mut gt)
+            } else if split_now {
+                let t = Instant::now();
+                split.directions(ldlt, g);
+                self.stats.solve_seconds += t.elapsed().as_secs_f64();
+                split.search(p, x, g, e, fmax, &opt, &mut s, &mut xt, &mut gt)
             } else {
                 line_search(p, x, &s, e, fmax, slope, &opt, &mut xt, &mut gt)
             };
@@ -481,7 +500,7 @@ impl NewtonSolver {
             x.copy_from_slice(&xt);
             g.copy_from_slice(&gt);
             // Extrapolation out of a saddle region.
-            if !trust && alpha == 1.0 && inertia.negative > 0 && !noisy {
+            if !trust && !split_now && alpha == 1.0 && inertia.negative > 0 && !noisy {
                 for _ in 0..opt.max_extrapolations {
                     if start.elapsed().as_secs_f64() >= settings.max_seconds {
                         break;
@@ -659,6 +678,85 @@ fn line_search(
         }
     }
     (None, evals)
+}
+
+/// The two parts of a modified step on an indefinite Hessian ([`NewtonOptions::split_negative`]).
+#[derive(Default)]
+struct Split {
+    w: Vec<f64>,
+    z_pos: Vec<f64>,
+    z_neg: Vec<f64>,
+    pos: Vec<f64>,
+    neg: Vec<f64>,
+    x1: Vec<f64>,
+    g1: Vec<f64>,
+}
+
+impl Split {
+    fn directions(&mut self, ldlt: &mut ModifiedLdlt, g: &[f64]) {
+        let n = g.len();
+        for v in [
+            &mut self.w,
+            &mut self.z_pos,
+            &mut self.z_neg,
+            &mut self.pos,
+            &mut self.neg,
+        ] {
+            v.resize(n, 0.0);
+        }
+        ldlt.forward(g, &mut self.w);
+        ldlt.split_step(&self.w, &mut self.z_pos, &mut self.z_neg);
+        ldlt.backward(&mut self.z_pos, &mut self.pos);
+        ldlt.backward(&mut self.z_neg, &mut self.neg);
+    }
+
+    /// Line search along the positive part from `x`, then along the negative part from there;
+    /// either may be skipped (not a descent direction, or no acceptable length). Leaves the
+    /// accepted point in `xt`, `gt` and the combined step in `s`, and returns `(1, E)` like
+    /// [`line_search`] (`s` already holds the lengths).
+    #[allow(clippy::too_many_arguments)]
+    fn search(
+        &mut self,
+        p: &mut dyn Problem,
+        x: &[f64],
+        g: &[f64],
+        e: f64,
+        fmax: f64,
+        opt: &NewtonOptions,
+        s: &mut [f64],
+        xt: &mut [f64],
+        gt: &mut [f64],
+    ) -> (Option<(f64, f64)>, usize) {
+        self.x1.clear();
+        self.x1.extend_from_slice(x);
+        self.g1.clear();
+        self.g1.extend_from_slice(g);
+        let (mut e1, mut f1, mut evals, mut moved) = (e, fmax, 0, false);
+        s.fill(0.0);
+        for part in [&self.pos, &self.neg] {
+            let slope = dot(part, &self.g1);
+            if slope.is_nan() || slope >= 0.0 {
+                continue;
+            }
+            let (found, k) = line_search(p, &self.x1, part, e1, f1, slope, opt, xt, gt);
+            evals += k;
+            let Some((alpha, et)) = found else {
+                continue;
+            };
+            for (si, di) in s.iter_mut().zip(part.iter()) {
+                *si += alpha * di;
+            }
+            self.x1.copy_from_slice(xt);
+            self.g1.copy_from_slice(gt);
+            (e1, f1, moved) = (et, max_abs(gt), true);
+        }
+        if !moved {
+            return (None, evals);
+        }
+        xt.copy_from_slice(&self.x1);
+        gt.copy_from_slice(&self.g1);
+        (Some((1.0, e1)), evals)
+    }
 }
 
 /// State of the trust region in factor coordinates (see [`trust_search`]).
