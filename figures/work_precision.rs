@@ -8,9 +8,8 @@
 //! is not run at tighter ones (it would only burn the budget again); the table says so.
 //! A solver named `<solver>+tangent` first takes the sweep's tangent-predictor step
 //! ([`wrinkling::protocol::predictor`], its cost included) on the increments (a) and (b), whose
-//! previous minimum it needs. `newton+joint` is Newton without
-//! [`wrinkling::solve::newton::NewtonOptions::split_negative`] (one step length for the whole
-//! modified step, the default before `wrinkling-6`; combinable: `newton+joint+tangent`).
+//! previous minimum it needs. `newton+split` is Newton with
+//! [`wrinkling::solve::newton::NewtonOptions::split_negative`] (combinable: `newton+split+tangent`).
 
 use clap::Parser;
 use plotters::prelude::*;
@@ -34,7 +33,7 @@ struct Args {
     #[arg(long)]
     problems: Option<String>,
     /// Solvers to run (comma-separated subset of cg,fire,lbfgs,newton, each optionally with
-    /// `+tangent`; newton also with `+joint`).
+    /// `+tangent`; newton also with `+split`).
     #[arg(long)]
     solvers: Option<String>,
     /// Force tolerances (comma-separated), loosest first.
@@ -65,8 +64,8 @@ struct Case {
 struct Method {
     kind: SolverKind,
     tangent: bool,
-    /// Newton without `split_negative`.
-    joint: bool,
+    /// Newton with `split_negative`.
+    split: bool,
 }
 
 impl Method {
@@ -75,25 +74,25 @@ impl Method {
             Some(n) => (n, true),
             None => (s, false),
         };
-        let (name, joint) = match name.strip_suffix("+joint") {
+        let (name, split) = match name.strip_suffix("+split") {
             Some(n) => (n, true),
             None => (name, false),
         };
         let kind = SolverKind::parse(name)?;
-        if joint && kind != SolverKind::Newton {
-            anyhow::bail!("`+joint` is a Newton option, not one of {name}");
+        if split && kind != SolverKind::Newton {
+            anyhow::bail!("`+split` is a Newton option, not one of {name}");
         }
         Ok(Method {
             kind,
             tangent,
-            joint,
+            split,
         })
     }
 
     fn name(&self) -> String {
-        let joint = if self.joint { "+joint" } else { "" };
+        let split = if self.split { "+split" } else { "" };
         let tangent = if self.tangent { "+tangent" } else { "" };
-        format!("{}{joint}{tangent}", self.kind.name())
+        format!("{}{split}{tangent}", self.kind.name())
     }
 }
 
@@ -324,7 +323,7 @@ fn main() -> anyhow::Result<()> {
     let solvers: Vec<Method> = list(
         args.solvers
             .as_deref()
-            .unwrap_or("newton,newton+joint,newton+tangent,lbfgs,fire,cg"),
+            .unwrap_or("newton,newton+split,newton+tangent,lbfgs,fire,cg"),
         Method::parse,
     )?;
     let tols: Vec<f64> = list(
@@ -343,8 +342,8 @@ fn main() -> anyhow::Result<()> {
     let mut runs: Vec<Run> = Vec::new();
     let mut summaries = Vec::new();
     // Like the default's thread-local solver, it keeps its symbolic analysis between runs.
-    let mut joint_newton = NewtonSolver::new(NewtonOptions {
-        split_negative: false,
+    let mut split_newton = NewtonSolver::new(NewtonOptions {
+        split_negative: true,
         ..NewtonOptions::default()
     });
     for &id in &problems {
@@ -369,8 +368,8 @@ fn main() -> anyhow::Result<()> {
                     }
                     _ => Default::default(),
                 };
-                let mut r = if solver.joint {
-                    joint_newton.minimize(&mut case.model, &mut x, &settings)
+                let mut r = if solver.split {
+                    split_newton.minimize(&mut case.model, &mut x, &settings)
                 } else {
                     solver.kind.minimize(&mut case.model, &mut x, &settings)
                 };

@@ -297,6 +297,10 @@ fn split_step_reaches_a_wrinkled_minimum() {
         );
         let zmax = model.z(&x).iter().fold(0.0f64, |m, z| m.max(z.abs()));
         assert!(zmax > 1e-2, "split {split}: wrinkled, max |z| = {zmax}");
+        assert!(
+            model.min_length_ratio(&x) > 0.5,
+            "split {split}: no bond collapsed"
+        );
         let h = model.hessian(&x).clone();
         let mut l = ModifiedLdlt::analyse(&h, PivotRule::BunchKaufman).unwrap();
         assert_eq!(

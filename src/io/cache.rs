@@ -33,10 +33,10 @@ use std::sync::Mutex;
 /// `wrinkling-3` — Newton stops as `Resolved` (Newton decrement below the energy resolution);
 /// `wrinkling-4` — sweeps start every increment with the tangent predictor;
 /// `wrinkling-5` — the predictor off by default again (it folded segments on the paper preset),
-/// a state with a collapsed bond is not converged; results otherwise as `wrinkling-3`;
-/// `wrinkling-6` — Newton searches the positive- and negative-curvature parts of an indefinite
-/// step separately (`NewtonOptions::split_negative`).
-pub const MODEL_VERSION: &str = "wrinkling-6";
+/// a state with a collapsed bond is not converged; results otherwise as `wrinkling-3`.
+/// (`wrinkling-6` was Newton's `split_negative` as default for one afternoon: withdrawn, see
+/// [`crate::solve::newton::NewtonOptions::split_negative`]; never reuse the name.)
+pub const MODEL_VERSION: &str = "wrinkling-5";
 
 /// Name of the manifest inside an entry.
 pub const MANIFEST: &str = "MANIFEST.json";

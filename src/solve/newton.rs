@@ -8,12 +8,12 @@
 //! positive definite, and searches along `s = -M^{-1} g`:
 //! - first the full step `alpha = 1`; Armijo sufficient decrease, else safeguarded quadratic
 //!   backtracking;
-//! - when the Hessian is indefinite, by default ([`NewtonOptions::split_negative`]) the step is
-//!   split into its positive- and negative-curvature parts, searched one after the other with
-//!   their own lengths; otherwise, when the full step was accepted, it is **extrapolated**
+//! - when the Hessian was indefinite and the full step was accepted, it is **extrapolated**
 //!   (`alpha = 2, 4, ...` while the energy keeps falling): near a saddle the flipped step only
 //!   mirrors the distance to the saddle, and doubling it escapes faster (counted in
-//!   [`NewtonStats::extrapolated`]);
+//!   [`NewtonStats::extrapolated`]); optionally ([`NewtonOptions::split_negative`]) the step is
+//!   instead split into its positive- and negative-curvature parts, searched one after the
+//!   other with their own lengths;
 //! - when the predicted decrease `-g.s/2` is below what the energy can resolve,
 //!   `16 eps |E|` (the last iterations of a converging run), a step that lowers the max force
 //!   and changes the energy by no more than that resolution is accepted instead of the Armijo
@@ -93,7 +93,11 @@ pub struct NewtonOptions {
     /// whichever part overshoots most, measured 1e2-1e4 too long right after an affine strain
     /// step, which stalls the other part too. Measured (issue 3 problems, iterations, on vs
     /// off): (a) 9 / 9, (b) 19 / 32, (c) 122 / 147, (d) 229 / 180 (to a minimum 0.7% lower),
-    /// (e) 32 / 49; a Fig. 3(a) mode-change increment 291 / 493.
+    /// (e) 32 / 49; a Fig. 3(a) mode-change increment 291 / 493. Off by default: from the
+    /// planar minimum of random `eta = 47` at `gamma = 0.045` plus a sine of 1e-3 (the
+    /// preparation of problem (b)) it collapsed a half-bond to `|b|/l0 = 2.4e-8`, an
+    /// unphysical state of lower energy (1.158e-2) where bending loses its meaning; the joint
+    /// search reaches the wrinkled minimum there.
     pub split_negative: bool,
 }
 
@@ -118,7 +122,7 @@ impl Default for NewtonOptions {
             trust_shrink: 0.25,
             trust_grow: 2.0,
             trust_good: 0.75,
-            split_negative: true,
+            split_negative: false,
         }
     }
 }
