@@ -588,3 +588,42 @@ fn sweep_is_bit_identical_with_one_and_two_threads_and_on_repeat() {
     assert!(runs[1] == runs[2], "repeated run differs");
     std::fs::remove_dir_all(&net).unwrap();
 }
+
+/// A kick of 1e-7 folds the shortest half-bond of random `eta = 47` (1.35e-6 long) in the first
+/// increment: the sweep stops with an error naming the collapse and writes nothing.
+#[test]
+fn sweep_stops_at_a_collapsed_bond() {
+    let net = network(
+        "collapse-net",
+        &["--kind", "random", "--eta", "47", "--seed", "1"],
+    );
+    let out = scratch("collapse-out");
+    let o = run(
+        &[
+            "sweep",
+            "--network",
+            net.to_str().unwrap(),
+            "--lb",
+            "2.5e-3",
+            "--mode",
+            "wrinkled",
+            "--gammas",
+            "0.01:0.01:0.01",
+            "--perturb",
+            "random:1e-7",
+            "--max-iter",
+            "60",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        None,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("a bond collapsed") && err.contains("gamma = 0.01"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing written");
+    std::fs::remove_dir_all(&net).unwrap();
+}

@@ -233,12 +233,27 @@ proptest! {
             n_max: 4,
             tangent_predictor: false,
         };
-        let res = sweep::run(&net, Material::from_lb(10f64.powf(log_lb)), &spec, None, &mut |_| {}).unwrap();
+        let run = sweep::run(&net, Material::from_lb(10f64.powf(log_lb)), &spec, None, &mut |_| {});
+        let Some(res) = unless_collapsed(run) else { return Ok(()) };
         for r in &res.rows {
             prop_assert!(row_floats(r).iter().all(|v| v.is_finite()), "{r:?}");
             prop_assert!(r.converged == (r.stop_reason == "converged"), "{r:?}");
         }
         prop_assert!(finite(&res.end.x));
+    }
+}
+
+/// A sweep's result, or `None` when it stopped at a collapsed bond (the only error these
+/// extreme sweeps may end with; its message must say so).
+fn unless_collapsed<T>(r: Result<T, wrinkling::Error>) -> Option<T> {
+    match r {
+        Ok(v) => Some(v),
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(msg.contains("a bond collapsed"), "{msg}");
+            println!("stopped: {msg}");
+            None
+        }
     }
 }
 
@@ -267,7 +282,10 @@ fn sweeps_of_a_network_with_sub_1e6_segments_stay_finite() {
                 n_max: 2,
                 tangent_predictor: false,
             };
-            let res = sweep::run(&net, Material::from_lb(lb), &spec, None, &mut |_| {}).unwrap();
+            let run = sweep::run(&net, Material::from_lb(lb), &spec, None, &mut |_| {});
+            let Some(res) = unless_collapsed(run) else {
+                continue;
+            };
             for r in &res.rows {
                 println!(
                     "gap {gap} l_b {lb} eps {eps}: gamma {} E {:.3e} |F| {:.2e} {}",

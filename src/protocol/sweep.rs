@@ -22,6 +22,9 @@ use serde::{Deserialize, Serialize};
 /// [`StopReason::Collapsed`] (not converged). Collapsed segments measured `|b|/l0 = 5e-9`
 /// (session-3 kick of 1e-7); a short half-bond (1e-6) can legitimately be compressed a lot,
 /// since its bending stiffness `kappa/l^3` dwarfs `mu/l`, so the bound sits far below 1.
+/// A sweep that cannot refine its step around such a state stops with an error: random
+/// `eta = 39` seed 2 of Fig. 2(c) (kick 1e-10) collapsed at `gamma = 0.01` and then spent
+/// 1 000 iterations on each of its 19 later increments.
 pub const COLLAPSED_LENGTH_RATIO: f64 = 1e-3;
 
 /// How increments between recorded strains are chosen.
@@ -211,6 +214,17 @@ pub fn run(
                 x = x0;
                 step = (0.5 * step).max(spec.stepping.min_step);
                 continue;
+            }
+            if report.stop_reason == StopReason::Collapsed {
+                // Past a collapsed bond the energy has no meaning (bending of a zero-length
+                // segment) and every later increment starts from it: stop, do not record.
+                return Err(Error::Other(format!(
+                    "a bond collapsed to {:.1e} of its rest length at gamma = {} (max force \
+                     {:.1e}); the states past it are not physical",
+                    model.min_length_ratio(&x),
+                    model.gamma,
+                    report.max_force
+                )));
             }
             step_index += 1;
             acc.steps += 1;
