@@ -590,7 +590,8 @@ fn sweep_is_bit_identical_with_one_and_two_threads_and_on_repeat() {
 }
 
 /// A kick of 1e-7 folds the shortest half-bond of random `eta = 47` (1.35e-6 long) in the first
-/// increment: the sweep stops with an error naming the collapse and writes nothing.
+/// increment: the sweep stops with an error naming the collapse and writes nothing; `relax`
+/// reports the state as collapsed.
 #[test]
 fn sweep_stops_at_a_collapsed_bond() {
     let net = network(
@@ -625,5 +626,31 @@ fn sweep_stops_at_a_collapsed_bond() {
         "{err}"
     );
     assert!(!out.exists(), "nothing written");
+    // The same single increment as a relaxation: written, but reported as collapsed.
+    let o = run(
+        &[
+            "relax",
+            "--network",
+            net.to_str().unwrap(),
+            "--gamma",
+            "0.01",
+            "--mode",
+            "wrinkled",
+            "--perturb",
+            "random:1e-7",
+            "--lb",
+            "2.5e-3",
+            "--max-iter",
+            "60",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = json(&out.join("summary.json"));
+    assert_eq!(summary["stop_reason"], "collapsed", "{summary}");
+    assert_eq!(summary["converged"], false);
+    std::fs::remove_dir_all(&out).unwrap();
     std::fs::remove_dir_all(&net).unwrap();
 }
