@@ -249,19 +249,14 @@ fn split_solver() -> NewtonSolver {
     })
 }
 
-#[test]
-fn split_step_follows_negative_curvature_out_of_a_maximum() {
-    let n = 8;
-    let mut p = DoubleWells::new(n, 0.1);
-    let mut x: Vec<f64> = (0..n).map(|i| 1e-3 * (1.0 + i as f64)).collect();
-    let mut seen = Vec::new();
-    let r = split_solver().minimize_observed(&mut p, &mut x, &tight(), &mut |it| seen.push(*it));
-    assert!(r.converged, "{r:?}");
-    assert!(seen[1].negative_pivots > 0, "{:?}", seen[1]);
-    for xi in &x {
-        assert!((xi - 1.0).abs() < 1e-8, "{x:?}");
+/// A 3D start with a fixed pseudo-random `z` in `[-1e-3, 1e-3]` on every free node.
+fn pseudo_random_z(model: &Model) -> Vec<f64> {
+    let mut x = vec![0.0; model.dim()];
+    for f in 0..model.free_nodes() {
+        let h = (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
+        x[3 * f + 2] = 1e-3 * (2.0 * (h as f64 / (1u64 << 53) as f64) - 1.0);
     }
-    assert!(monotone(&seen));
+    x
 }
 
 /// On a triangular network above its wrinkling threshold, from a small random `z`, the split
@@ -270,18 +265,10 @@ fn split_step_follows_negative_curvature_out_of_a_maximum() {
 #[test]
 fn split_step_reaches_a_wrinkled_minimum() {
     let net = triangular::generate(10, 1.5, 1.5).unwrap();
-    let start = |model: &Model| -> Vec<f64> {
-        let mut x = vec![0.0; model.dim()];
-        for f in 0..model.free_nodes() {
-            let h = (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
-            x[3 * f + 2] = 1e-3 * (2.0 * (h as f64 / (1u64 << 53) as f64) - 1.0);
-        }
-        x
-    };
     for split in [false, true] {
         let mut model = Model::new(&net, Material::from_lb(5e-3), Dims::Spatial);
         model.gamma = 0.05;
-        let mut x = start(&model);
+        let mut x = pseudo_random_z(&model);
         let mut seen = Vec::new();
         let mut solver = if split {
             split_solver()
@@ -315,21 +302,26 @@ fn split_step_reaches_a_wrinkled_minimum() {
     }
 }
 
+/// Both searches (joint step and `split_negative`).
 #[test]
 fn negative_curvature_is_followed_out_of_a_maximum() {
     let n = 8;
-    let mut p = DoubleWells::new(n, 0.1);
-    // Near the origin, a maximum: every pivot is negative at the start.
-    let mut x: Vec<f64> = (0..n).map(|i| 1e-3 * (1.0 + i as f64)).collect();
-    let (r, seen) = run_observed(&mut p, &mut x, &tight());
-    assert!(r.converged, "{r:?}");
-    assert!(seen[1].negative_pivots > 0, "{:?}", seen[1]);
-    // The minimum with all wells on the side of the start: x_i = 1 exactly (no coupling
-    // strain).
-    for xi in &x {
-        assert!((xi - 1.0).abs() < 1e-8, "{x:?}");
+    for mut solver in [NewtonSolver::default(), split_solver()] {
+        let mut p = DoubleWells::new(n, 0.1);
+        // Near the origin, a maximum: every pivot is negative at the start.
+        let mut x: Vec<f64> = (0..n).map(|i| 1e-3 * (1.0 + i as f64)).collect();
+        let mut seen = Vec::new();
+        let r = solver.minimize_observed(&mut p, &mut x, &tight(), &mut |it| seen.push(*it));
+        let split = solver.options.split_negative;
+        assert!(r.converged, "split {split}: {r:?}");
+        assert!(seen[1].negative_pivots > 0, "{:?}", seen[1]);
+        // The minimum with all wells on the side of the start: x_i = 1 exactly (no coupling
+        // strain).
+        for xi in &x {
+            assert!((xi - 1.0).abs() < 1e-8, "split {split}: {x:?}");
+        }
+        assert!(monotone(&seen), "split {split}");
     }
-    assert!(monotone(&seen));
 }
 
 #[test]
@@ -491,12 +483,7 @@ fn measure_triangular() {
         let net = triangular::generate(eta, 1.5, 1.5).unwrap();
         let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
         model.gamma = 0.05;
-        let mut x = vec![0.0; model.dim()];
-        for f in 0..model.free_nodes() {
-            // Fixed pseudo-random z in [-1e-3, 1e-3].
-            let h = (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
-            x[3 * f + 2] = 1e-3 * (2.0 * (h as f64 / (1u64 << 53) as f64) - 1.0);
-        }
+        let mut x = pseudo_random_z(&model);
         let mut solver = NewtonSolver::new(NewtonOptions {
             max_extrapolations: extrap,
             reuse_iterations: std::env::var("NEWTON_REUSE")

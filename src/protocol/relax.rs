@@ -208,11 +208,7 @@ pub fn affine_relax(
     let mut x = vec![0.0; model.dim()];
     perturb.apply(net, &model, &mut x, seed)?;
     let mut report = solver.minimize(&mut model, &mut x, settings);
-    if model.min_length_ratio(&x) < crate::protocol::sweep::COLLAPSED_LENGTH_RATIO {
-        // As in a sweep: a collapsed bond is not a minimum of the model.
-        report.converged = false;
-        report.stop_reason = crate::solve::StopReason::Collapsed;
-    }
+    crate::protocol::sweep::flag_collapse(&model, &x, &mut report);
     let energies = model.energies(&x);
     Ok(Relaxed {
         model,

@@ -27,6 +27,15 @@ use serde::{Deserialize, Serialize};
 /// 1 000 iterations on each of its 19 later increments.
 pub const COLLAPSED_LENGTH_RATIO: f64 = 1e-3;
 
+/// Marks a minimised state with a collapsed bond as [`StopReason::Collapsed`], not converged:
+/// it is not a minimum of the model, whatever the force says.
+pub fn flag_collapse(model: &Model, x: &[f64], report: &mut Report) {
+    if model.min_length_ratio(x) < COLLAPSED_LENGTH_RATIO {
+        report.converged = false;
+        report.stop_reason = StopReason::Collapsed;
+    }
+}
+
 /// How increments between recorded strains are chosen.
 ///
 /// A step is **rejected and halved** (down to `min_step`) when it changes the out-of-plane
@@ -201,10 +210,7 @@ pub fn run(
                 acc.add_prediction(&predictor.apply(&mut model, &mut x, gamma0));
             }
             let mut report = spec.solver.minimize(&mut model, &mut x, &spec.settings);
-            if model.min_length_ratio(&x) < COLLAPSED_LENGTH_RATIO {
-                report.converged = false;
-                report.stop_reason = StopReason::Collapsed;
-            }
+            flag_collapse(&model, &x, &mut report);
             acc.add(&report);
             let dz = crate::numerics::max_abs(&model.z(&x));
             let too_fast = (dz - dz_prev).abs() > spec.stepping.max_dz || !report.converged;

@@ -319,12 +319,7 @@ impl ModifiedLdlt {
                     if !(a.is_finite() && b.is_finite() && c.is_finite()) {
                         return Err(Error::Other("non-finite pivot block in LBL^T".into()));
                     }
-                    let mid = 0.5 * (a + c);
-                    let rad = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-                    let (l1, l2) = (mid + rad, mid - rad);
-                    // Unit eigenvector of l1: (cos t, sin t) with tan 2t = 2b / (a - c).
-                    let t = 0.5 * (2.0 * b).atan2(a - c);
-                    let (sn, cs) = t.sin_cos();
+                    let (l1, l2, cs, sn) = block_eig(a, b, c);
                     let m1 = modify(l1, floor, &mut inertia)?;
                     let m2 = modify(l2, floor, &mut inertia)?;
                     self.values[ka] = m1 * cs * cs + m2 * sn * sn;
@@ -468,34 +463,14 @@ impl ModifiedLdlt {
     /// negative ones (flipped), so `z_pos + z_neg` is [`ModifiedLdlt::box_step`]'s unclipped `z`.
     pub fn split_step(&self, w: &[f64], z_pos: &mut [f64], z_neg: &mut [f64]) {
         let (floor, neg_floor) = self.floors;
-        let part = |wi: f64, l: f64| {
+        self.map_directions(w, [z_pos, z_neg], |wi, l| {
             let u = -wi / l.abs().max(if l < 0.0 { neg_floor } else { floor });
             if l < 0.0 {
-                (0.0, u)
+                [0.0, u]
             } else {
-                (u, 0.0)
+                [u, 0.0]
             }
-        };
-        let n = self.n;
-        let mut j = 0;
-        while j < n {
-            let b = self.orig_sub[j];
-            if b == 0.0 || j + 1 == n {
-                (z_pos[j], z_neg[j]) = part(w[j], self.orig_diag[j]);
-                j += 1;
-                continue;
-            }
-            let (a, c) = (self.orig_diag[j], self.orig_diag[j + 1]);
-            let mid = 0.5 * (a + c);
-            let rad = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-            let t = 0.5 * (2.0 * b).atan2(a - c);
-            let (sn, cs) = t.sin_cos();
-            let (p1, n1) = part(cs * w[j] + sn * w[j + 1], mid + rad);
-            let (p2, n2) = part(-sn * w[j] + cs * w[j + 1], mid - rad);
-            (z_pos[j], z_pos[j + 1]) = (cs * p1 - sn * p2, sn * p1 + cs * p2);
-            (z_neg[j], z_neg[j + 1]) = (cs * n1 - sn * n2, sn * n1 + cs * n2);
-            j += 2;
-        }
+        });
     }
 
     /// The step in factor coordinates: per eigen-direction of each pivot block of `B`, the
@@ -524,29 +499,40 @@ impl ModifiedLdlt {
             zbz += l * u * u;
             u
         };
+        self.map_directions(w, [z], |wi, l| [clip(wi, l)]);
+        (wz, zbz, umax)
+    }
+
+    /// Walks the eigen-directions of the unmodified pivot blocks of `B`: `f(w_i, l)` gets the
+    /// component of `w` along each direction and its eigenvalue and returns that direction's
+    /// components of `K` vectors, which are rotated back into `out` (factor coordinates).
+    fn map_directions<const K: usize>(
+        &self,
+        w: &[f64],
+        mut out: [&mut [f64]; K],
+        mut f: impl FnMut(f64, f64) -> [f64; K],
+    ) {
         let n = self.n;
         let mut j = 0;
         while j < n {
             let b = self.orig_sub[j];
             if b == 0.0 || j + 1 == n {
-                z[j] = clip(w[j], self.orig_diag[j]);
+                let u = f(w[j], self.orig_diag[j]);
+                for (o, uk) in out.iter_mut().zip(u) {
+                    o[j] = uk;
+                }
                 j += 1;
                 continue;
             }
-            let (a, c) = (self.orig_diag[j], self.orig_diag[j + 1]);
-            let mid = 0.5 * (a + c);
-            let rad = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-            let t = 0.5 * (2.0 * b).atan2(a - c);
-            let (sn, cs) = t.sin_cos();
-            let o1 = cs * w[j] + sn * w[j + 1];
-            let o2 = -sn * w[j] + cs * w[j + 1];
-            let u1 = clip(o1, mid + rad);
-            let u2 = clip(o2, mid - rad);
-            z[j] = cs * u1 - sn * u2;
-            z[j + 1] = sn * u1 + cs * u2;
+            let (l1, l2, cs, sn) = block_eig(self.orig_diag[j], b, self.orig_diag[j + 1]);
+            let u1 = f(cs * w[j] + sn * w[j + 1], l1);
+            let u2 = f(-sn * w[j] + cs * w[j + 1], l2);
+            for (o, (a, b)) in out.iter_mut().zip(u1.into_iter().zip(u2)) {
+                o[j] = cs * a - sn * b;
+                o[j + 1] = sn * a + cs * b;
+            }
             j += 2;
         }
-        (wz, zbz, umax)
     }
 }
 
@@ -743,6 +729,17 @@ pub fn nested_dissection(h: &SymCsc) -> Vec<usize> {
 }
 
 /// The modified pivot `max(|d|, floor)`, counted into `inertia`.
+/// Eigen-decomposition of the symmetric block `[[a, b], [b, c]] = V diag(l1, l2) V^T`:
+/// `(l1, l2, cos t, sin t)` with `(cos t, sin t)` the unit eigenvector of `l1`,
+/// `tan 2t = 2b / (a - c)`.
+fn block_eig(a: f64, b: f64, c: f64) -> (f64, f64, f64, f64) {
+    let mid = 0.5 * (a + c);
+    let rad = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    let t = 0.5 * (2.0 * b).atan2(a - c);
+    let (sn, cs) = t.sin_cos();
+    (mid + rad, mid - rad, cs, sn)
+}
+
 fn modify(d: f64, floor: f64, inertia: &mut Inertia) -> Result<f64, Error> {
     if !d.is_finite() {
         return Err(Error::Other("non-finite pivot in LDL^T".into()));
