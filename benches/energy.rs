@@ -52,7 +52,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 let mut s = 0.0;
                 for (v, l, ext) in &bonds {
-                    let (e, gr) = kernels::stretch(1.0, *l, v, *ext);
+                    let (e, gr) = kernels::stretch(1.0, 6.25e-6, *l, v, *ext);
                     s += e + gr[0];
                 }
                 black_box(s)

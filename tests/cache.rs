@@ -97,15 +97,15 @@ fn round_trip_and_hit_statistics() {
 #[test]
 fn key_is_pinned() {
     let key = Key::of(&params()).unwrap();
-    assert_eq!(MODEL_VERSION, "wrinkling-5");
+    assert_eq!(MODEL_VERSION, "wrinkling-7");
     assert_eq!(
         key.canonical,
-        r#"{"model_version":"wrinkling-5","task":{"eta":20.0,"kind":"triangular","lb":0.001,"path":[0.0,0.05,0.1],"seed":7,"solver":"newton","tolerance":1e-10}}"#
+        r#"{"model_version":"wrinkling-7","task":{"eta":20.0,"kind":"triangular","lb":0.001,"path":[0.0,0.05,0.1],"seed":7,"solver":"newton","tolerance":1e-10}}"#
     );
     assert_eq!(key.hex(), PINNED_HEX);
 }
 
-const PINNED_HEX: &str = "1abe0e4955771c2d52928e89b0da1b9888e991d73542c68f5ddbf2ec5d13a094";
+const PINNED_HEX: &str = "30e9ca647e768e7894e37c88f8a6ca70b224fd3a5804785050c42dc83a453532";
 
 #[test]
 fn key_changes_with_every_parameter_and_not_with_field_order() {

@@ -589,68 +589,46 @@ fn sweep_is_bit_identical_with_one_and_two_threads_and_on_repeat() {
     std::fs::remove_dir_all(&net).unwrap();
 }
 
-/// A kick of 1e-7 folds the shortest half-bond of random `eta = 47` (1.35e-6 long) in the first
-/// increment: the sweep stops with an error naming the collapse and writes nothing; `relax`
-/// reports the state as collapsed.
+/// A kick of 1e-7 tilts the shortest half-bond of random `eta = 47` (1.35e-6 long) so far that
+/// the harmonic model collapsed it in the first increment (`|b|/l0 = 5e-9`, max force 3e10).
+/// With the compression barrier the increment reaches the minimum that a kick of 1e-10 (too
+/// small to fold anything) reaches.
 #[test]
-fn sweep_stops_at_a_collapsed_bond() {
+fn a_kick_that_folded_the_shortest_bond_reaches_the_gentle_minimum() {
     let net = network(
-        "collapse-net",
+        "fold-net",
         &["--kind", "random", "--eta", "47", "--seed", "1"],
     );
-    let out = scratch("collapse-out");
-    let o = run(
-        &[
-            "sweep",
-            "--network",
-            net.to_str().unwrap(),
-            "--lb",
-            "2.5e-3",
-            "--mode",
-            "wrinkled",
-            "--gammas",
-            "0.01:0.01:0.01",
-            "--perturb",
-            "random:1e-7",
-            "--max-iter",
-            "60",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        None,
-    );
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    let relax = |eps: &str| {
+        let out = scratch(&format!("fold-{eps}"));
+        let o = run(
+            &[
+                "relax",
+                "--network",
+                net.to_str().unwrap(),
+                "--gamma",
+                "0.01",
+                "--mode",
+                "wrinkled",
+                "--perturb",
+                &format!("random:{eps}"),
+                "--lb",
+                "2.5e-3",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            None,
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let summary = json(&out.join("summary.json"));
+        std::fs::remove_dir_all(&out).unwrap();
+        assert_eq!(summary["converged"], true, "{summary}");
+        summary["energy"]["total"].as_f64().unwrap()
+    };
+    let (folded, gentle) = (relax("1e-7"), relax("1e-10"));
     assert!(
-        err.contains("a bond collapsed") && err.contains("gamma = 0.01"),
-        "{err}"
+        (folded - gentle).abs() <= 1e-9 * gentle,
+        "kick 1e-7: E = {folded:e}, kick 1e-10: E = {gentle:e}"
     );
-    assert!(!out.exists(), "nothing written");
-    // The same single increment as a relaxation: written, but reported as collapsed.
-    let o = run(
-        &[
-            "relax",
-            "--network",
-            net.to_str().unwrap(),
-            "--gamma",
-            "0.01",
-            "--mode",
-            "wrinkled",
-            "--perturb",
-            "random:1e-7",
-            "--lb",
-            "2.5e-3",
-            "--max-iter",
-            "60",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        None,
-    );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let summary = json(&out.join("summary.json"));
-    assert_eq!(summary["stop_reason"], "collapsed", "{summary}");
-    assert_eq!(summary["converged"], false);
-    std::fs::remove_dir_all(&out).unwrap();
     std::fs::remove_dir_all(&net).unwrap();
 }

@@ -240,9 +240,10 @@ fn evaluation_is_bitwise_identical_with_one_and_two_threads() {
     assert_eq!(run(1), run(2));
 }
 
-/// `min_length_ratio` is 1 in the affine reference state and sees a folded bond.
+/// `min_length_ratio` is 1 in the affine reference state and sees a folded bond; the barrier
+/// charges for it; the collapse flag marks it below 1e-3.
 #[test]
-fn min_length_ratio_sees_a_folded_bond() {
+fn a_folded_bond_is_seen_charged_and_flagged() {
     let net = wrinkling::network::triangular::generate(10, 1.0, 1.0).unwrap();
     let model = Model::new(&net, Material::from_lb(1e-3), Dims::Spatial);
     let mut x = vec![0.0; model.dim()];
@@ -262,4 +263,45 @@ fn min_length_ratio_sees_a_folded_bond() {
     x[3 * fj + 1] = -0.9 * (pj[1] - pi[1]);
     let r = model.min_length_ratio(&x);
     assert!((r - 0.1).abs() < 1e-9, "ratio {r}");
+    // Beyond the harmonic law, exactly the barrier s u^3 of that bond: u = 0.25/0.1 - 1,
+    // s = mu l0/2 + kappa/l0.
+    let mut m = Model::new(&net, Material::from_lb(1e-3), Dims::Spatial);
+    let harmonic: f64 = m
+        .bond_vectors(&x)
+        .iter()
+        .zip(&net.bonds)
+        .map(|(v, b)| {
+            0.5 * ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() - b.l0).powi(2) / b.l0
+        })
+        .sum();
+    let barrier = (0.5 * bond.l0 + 1e-6 / bond.l0) * 1.5f64.powi(3);
+    let extra = m.energies(&x).stretch - harmonic;
+    assert!(
+        (extra - barrier).abs() < 1e-9 * barrier,
+        "{extra} vs {barrier}"
+    );
+    // Below 1e-3 of its rest length the bond counts as collapsed: a converged report is not.
+    let converged = wrinkling::solve::Report {
+        solver: "newton".into(),
+        converged: true,
+        stop_reason: wrinkling::solve::StopReason::Converged,
+        iterations: 1,
+        evaluations: 1,
+        hessian_evaluations: 1,
+        factorizations: 1,
+        energy: 0.0,
+        max_force: 0.0,
+        ftol: 1e-8,
+        gradient_floor: 0.0,
+        effective_tol: 1e-8,
+        seconds: 0.0,
+    };
+    let mut report = converged.clone();
+    wrinkling::protocol::sweep::flag_collapse(&model, &x, &mut report);
+    assert_eq!(report, converged, "0.1 l0 is compressed, not collapsed");
+    x[3 * fj] = -0.9995 * (pj[0] - pi[0]);
+    x[3 * fj + 1] = -0.9995 * (pj[1] - pi[1]);
+    wrinkling::protocol::sweep::flag_collapse(&model, &x, &mut report);
+    assert!(!report.converged);
+    assert_eq!(report.stop_reason, wrinkling::solve::StopReason::Collapsed);
 }

@@ -234,26 +234,13 @@ proptest! {
             tangent_predictor: false,
         };
         let run = sweep::run(&net, Material::from_lb(10f64.powf(log_lb)), &spec, None, &mut |_| {});
-        let Some(res) = unless_collapsed(run) else { return Ok(()) };
+        // The compression barrier keeps every bond open: no sweep may stop at a collapse.
+        let res = run.map_err(|e| TestCaseError::fail(e.to_string()))?;
         for r in &res.rows {
             prop_assert!(row_floats(r).iter().all(|v| v.is_finite()), "{r:?}");
             prop_assert!(r.converged == (r.stop_reason == "converged"), "{r:?}");
         }
         prop_assert!(finite(&res.end.x));
-    }
-}
-
-/// A sweep's result, or `None` when it stopped at a collapsed bond (the only error these
-/// extreme sweeps may end with; its message must say so).
-fn unless_collapsed<T>(r: Result<T, wrinkling::Error>) -> Option<T> {
-    match r {
-        Ok(v) => Some(v),
-        Err(e) => {
-            let msg = e.to_string();
-            assert!(msg.contains("a bond collapsed"), "{msg}");
-            println!("stopped: {msg}");
-            None
-        }
     }
 }
 
@@ -283,9 +270,7 @@ fn sweeps_of_a_network_with_sub_1e6_segments_stay_finite() {
                 tangent_predictor: false,
             };
             let run = sweep::run(&net, Material::from_lb(lb), &spec, None, &mut |_| {});
-            let Some(res) = unless_collapsed(run) else {
-                continue;
-            };
+            let res = run.unwrap_or_else(|e| panic!("gap {gap} l_b {lb} eps {eps}: {e}"));
             for r in &res.rows {
                 println!(
                     "gap {gap} l_b {lb} eps {eps}: gamma {} E {:.3e} |F| {:.2e} {}",

@@ -36,7 +36,9 @@ use std::sync::Mutex;
 /// a state with a collapsed bond is not converged; results otherwise as `wrinkling-3`.
 /// (`wrinkling-6` was Newton's `split_negative` as default for one afternoon: withdrawn, see
 /// [`crate::solve::newton::NewtonOptions::split_negative`]; never reuse the name.)
-pub const MODEL_VERSION: &str = "wrinkling-5";
+/// `wrinkling-7` — stretching has a compression barrier below a quarter of the rest length
+/// ([`crate::model::kernels::barrier`]), so bonds no longer collapse into free hinges.
+pub const MODEL_VERSION: &str = "wrinkling-7";
 
 /// Name of the manifest inside an entry.
 pub const MANIFEST: &str = "MANIFEST.json";

@@ -7,6 +7,10 @@
 //!   `E = K (phi - phi0)^2` with `phi = pi - theta` the bond angle, `K = kappa / (l1 + l2)` and
 //!   `phi0 = 180` degrees.
 //!
+//! Not exported: the compression barrier of bonds shorter than `l0/4`
+//! ([`crate::model::kernels::barrier`]), which no stock bond style has. It is zero in every
+//! state whose bonds are all longer, so there the two energies agree exactly.
+//!
 //! Rest lengths differ from bond to bond, so coefficients are per type: **one bond type per
 //! distinct `(K, r0)` and one angle type per distinct `K`** (exact `f64` values, numbered in
 //! order of first appearance). A triangular network then has a handful of types, a random one

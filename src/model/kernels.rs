@@ -1,7 +1,8 @@
 //! The two energy terms of MODEL.md as small kernels of bond vectors, apart from the loops over
 //! bonds and triplets: value, gradient and Hessian with respect to the bond vectors.
 //!
-//! Stretching `(mu/2)(|b| - l)^2 / l`; bending `kappa theta^2 / (l_a + l_b)` with
+//! Stretching `(mu/2)(|b| - l)^2 / l` plus a compression barrier below `|b| = l/4` (see
+//! [`barrier`]); bending `kappa theta^2 / (l_a + l_b)` with
 //! `theta = atan2(|b_a x b_b|, b_a . b_b)`. Both are written so that they stay accurate where
 //! naive formulas lose digits: the extension `|b| - l` is formed from the strain of the bond
 //! (no cancellation of two nearly equal lengths), and `theta^2` near straight uses the smooth
@@ -28,23 +29,58 @@ pub fn deformed_bond(b0: [f64; 2], l: f64, gamma: f64, d: V3) -> (V3, f64) {
     (b, ext)
 }
 
-/// Stretching energy of one bond and its gradient with respect to `b`.
+/// A bond shorter than this fraction of its rest length meets the compression barrier.
+pub const BARRIER_RATIO: f64 = 0.25;
+
+/// Compression barrier of a bond at `r = |b| / l < BARRIER_RATIO = r0`:
+/// `s u^3` with `u = r0/r - 1` and `s = mu l/2 + kappa/l`, zero above `r0` (and with its first
+/// two derivatives continuous there). Returns the energy and its first two derivatives with
+/// respect to `|b|`.
+///
+/// Why (not in MODEL.md): the harmonic law costs only `mu l/2` to shrink a bond to zero length,
+/// while a bond of zero length has no direction, so its end nodes become free hinges. For a short
+/// segment that is far cheaper than the bending `kappa theta^2/l` it relieves (`l = 1.4e-6`,
+/// `l_b = 2.5e-3`: cheaper above `theta ~ 4e-4`), and minimisers found such states below the
+/// real minima. The barrier's scale holds both channels: pushing a bond to `r0/11` costs
+/// `1000 s`, more than any bend at its ends can pay (`< 2 pi^2 kappa/l`). Converged minima of
+/// the harmonic model had every `r >= 0.67` (335 cached sweep end states, seven collapsed ones
+/// apart), so they do not feel it.
 #[inline]
-pub fn stretch(mu: f64, l: f64, b: &V3, ext: f64) -> (f64, V3) {
-    let r = b.norm();
-    let e = 0.5 * mu * ext * ext / l;
-    (e, b * (mu * ext / (l * r)))
+pub fn barrier(mu: f64, kappa: f64, l: f64, len: f64) -> (f64, f64, f64) {
+    let r = len / l;
+    if r >= BARRIER_RATIO {
+        return (0.0, 0.0, 0.0);
+    }
+    let s = 0.5 * mu * l + kappa / l;
+    let q = BARRIER_RATIO / r;
+    let u = q - 1.0;
+    // du/dr = -q/r, d2u/dr2 = 2q/r^2; chain rule with dr/d|b| = 1/l.
+    let e = s * u * u * u;
+    let d1 = -3.0 * s * u * u * q / r;
+    let d2 = 6.0 * s * u * q * (q + u) / (r * r);
+    (e, d1 / l, d2 / (l * l))
 }
 
-/// Hessian of the stretching energy with respect to `b`:
-/// `(mu/l) [t t^T + (ext/|b|)(I - t t^T)]` with `t = b/|b|`. Its transverse part is negative
-/// for a compressed bond.
+/// Stretching energy of one bond and its gradient with respect to `b`.
 #[inline]
-pub fn stretch_hessian(mu: f64, l: f64, b: &V3, ext: f64) -> M3 {
+pub fn stretch(mu: f64, kappa: f64, l: f64, b: &V3, ext: f64) -> (f64, V3) {
+    let r = b.norm();
+    let (eb, db, _) = barrier(mu, kappa, l, r);
+    let e = 0.5 * mu * ext * ext / l + eb;
+    (e, b * ((mu * ext / l + db) / r))
+}
+
+/// Hessian of the stretching energy with respect to `b`: for an energy `E(|b|)`,
+/// `E'' t t^T + (E'/|b|)(I - t t^T)` with `t = b/|b|`; the harmonic part is
+/// `(mu/l) [t t^T + (ext/|b|)(I - t t^T)]`. Its transverse part is negative for a compressed
+/// bond.
+#[inline]
+pub fn stretch_hessian(mu: f64, kappa: f64, l: f64, b: &V3, ext: f64) -> M3 {
     let r = b.norm();
     let t = b / r;
     let tt = t * t.transpose();
-    (tt + (M3::identity() - tt) * (ext / r)) * (mu / l)
+    let (_, db, d2b) = barrier(mu, kappa, l, r);
+    tt * (mu / l + d2b) + (M3::identity() - tt) * ((mu * ext / l + db) / r)
 }
 
 /// Angle between two bond vectors, with the factors needed for smooth derivatives of theta^2.
@@ -238,13 +274,21 @@ mod tests {
     fn stretch_hessian_matches_finite_differences() {
         let b0 = [0.3, 0.4];
         let l = 0.5;
-        for d in [V3::new(0.01, -0.02, 0.03), V3::new(-0.1, 0.05, 0.0)] {
+        // Stretched, compressed, and compressed into the barrier (|b| / l = 0.19).
+        let cases = [
+            V3::new(0.01, -0.02, 0.03),
+            V3::new(-0.1, 0.05, 0.0),
+            V3::new(-0.25, -0.34, 0.01),
+        ];
+        let mut inside = 0;
+        for d in cases {
             let g = |d: V3| {
                 let (b, ext) = deformed_bond(b0, l, 0.05, d);
-                stretch(1.0, l, &b, ext).1
+                stretch(1.0, 1e-4, l, &b, ext).1
             };
             let (b, ext) = deformed_bond(b0, l, 0.05, d);
-            let h = stretch_hessian(1.0, l, &b, ext);
+            let h = stretch_hessian(1.0, 1e-4, l, &b, ext);
+            inside += usize::from(b.norm() < BARRIER_RATIO * l);
             for j in 0..3 {
                 let mut e = V3::zeros();
                 e[j] = 1e-6;
@@ -254,5 +298,40 @@ mod tests {
                 }
             }
         }
+        assert_eq!(inside, 1, "one case in the barrier");
+    }
+
+    #[test]
+    fn barrier_is_smooth_at_its_threshold_and_matches_finite_differences() {
+        let (mu, kappa, l) = (1.0, 6.25e-6, 1.4e-6);
+        let at = |r: f64| barrier(mu, kappa, l, r * l);
+        assert_eq!(at(BARRIER_RATIO), (0.0, 0.0, 0.0));
+        // C2 at r0: with u = 1e-4, energy s u^3, slope 12 s u^2 / l, curvature 96 s u / l^2.
+        let (e, d1, d2) = at(BARRIER_RATIO * (1.0 - 1e-4));
+        let s = 0.5 * mu * l + kappa / l;
+        assert!(e < 1.1e-12 * s && d1.abs() * l < 1.3e-7 * s && d2.abs() * l * l < 1e-2 * s);
+        for r in [0.2, 0.1, 0.03, 0.003] {
+            let (_, d1, d2) = at(r);
+            let h = 1e-7 * r * l;
+            let fd1 = (at(r + h / l).0 - at(r - h / l).0) / (2.0 * h);
+            let fd2 = (at(r + h / l).1 - at(r - h / l).1) / (2.0 * h);
+            assert!((fd1 - d1).abs() <= 1e-6 * d1.abs(), "r {r}: {fd1} vs {d1}");
+            assert!((fd2 - d2).abs() <= 1e-6 * d2.abs(), "r {r}: {fd2} vs {d2}");
+        }
+    }
+
+    #[test]
+    fn collapsing_a_short_bond_costs_more_than_the_bending_it_could_relieve() {
+        // The paper's shortest half-bond at l_b = 2.5e-3: the harmonic law alone charges only
+        // l/2 for zero length, less than one bend of 0.01 rad at the bond.
+        let (mu, kappa, l) = (1.0, 6.25e-6, 1.35e-6);
+        let harmonic = 0.5 * mu * l;
+        assert!(harmonic < kappa * 0.01f64.powi(2) / (2.0 * l));
+        let b = V3::new(l / 11.0 * BARRIER_RATIO, 0.0, 0.0);
+        let (e, g) = stretch(mu, kappa, l, &b, b.norm() - l);
+        let most_bending = 2.0 * std::f64::consts::PI.powi(2) * kappa / l;
+        assert!(e > most_bending, "{e} vs {most_bending}");
+        // The force pushes the bond open.
+        assert!(g[0] < 0.0);
     }
 }

@@ -296,7 +296,7 @@ impl Model {
                     let b = &bonds[c * CHUNK + k];
                     let d = node_w(dims, x, b.j) - node_w(dims, x, b.i);
                     let (bv, ext) = kernels::deformed_bond(b.b0, b.l0, gamma, d);
-                    let (ek, gk) = kernels::stretch(mu, b.l0, &bv, ext);
+                    let (ek, gk) = kernels::stretch(mu, kappa, b.l0, &bv, ext);
                     vec[k] = bv;
                     xt[k] = ext;
                     e[k] = ek;
@@ -339,7 +339,8 @@ impl Model {
             .for_each(|(c, h)| {
                 for (k, hk) in h.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    *hk = kernels::stretch_hessian(mu, bonds[i].l0, &bond_vec[i], bond_ext[i]);
+                    *hk =
+                        kernels::stretch_hessian(mu, kappa, bonds[i].l0, &bond_vec[i], bond_ext[i]);
                 }
             });
         let bends = &self.bends;

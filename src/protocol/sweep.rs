@@ -19,12 +19,10 @@ use crate::solve::{Report, Settings, SolverKind, StopReason};
 use serde::{Deserialize, Serialize};
 
 /// A minimised state with a bond shorter than this fraction of its rest length is reported as
-/// [`StopReason::Collapsed`] (not converged). Collapsed segments measured `|b|/l0 = 5e-9`
-/// (session-3 kick of 1e-7); a short half-bond (1e-6) can legitimately be compressed a lot,
-/// since its bending stiffness `kappa/l^3` dwarfs `mu/l`, so the bound sits far below 1.
-/// A sweep that cannot refine its step around such a state stops with an error: random
-/// `eta = 39` seed 2 of Fig. 2(c) (kick 1e-10) collapsed at `gamma = 0.01` and then spent
-/// 1 000 iterations on each of its 19 later increments.
+/// [`StopReason::Collapsed`] (not converged): a guard, since the compression barrier
+/// ([`crate::model::kernels::barrier`], `wrinkling-7`) charges `10^7` times its scale there.
+/// Before the barrier, collapsed half-bonds measured `|b|/l0 = 5e-9`, and 8 of the 30 paper
+/// Fig. 2(b) sweeps and one Fig. 2(c) realisation stopped at one.
 pub const COLLAPSED_LENGTH_RATIO: f64 = 1e-3;
 
 /// Marks a minimised state with a collapsed bond as [`StopReason::Collapsed`], not converged:

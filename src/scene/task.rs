@@ -322,7 +322,8 @@ fn encode_state(s: &State) -> Vec<u8> {
     b
 }
 
-fn decode_state(b: &[u8]) -> Result<State, Error> {
+/// Decodes [`STATE_FILE`] as written by [`encode`]; a malformed file is an error naming it.
+pub fn decode_state(b: &[u8]) -> Result<State, Error> {
     let bad = |why: &str| Error::Other(format!("{STATE_FILE}: {why}"));
     if b.len() < 41 || &b[..8] != STATE_MAGIC {
         return Err(bad("not a state (magic or length)"));

@@ -92,12 +92,10 @@ pub struct NewtonOptions {
     /// see [`ModifiedLdlt::split_step`]; no extrapolation then): one shared length is set by
     /// whichever part overshoots most, measured 1e2-1e4 too long right after an affine strain
     /// step, which stalls the other part too. Measured (issue 3 problems, iterations, on vs
-    /// off): (a) 9 / 9, (b) 19 / 32, (c) 122 / 147, (d) 229 / 180 (to a minimum 0.7% lower),
-    /// (e) 32 / 49; a Fig. 3(a) mode-change increment 291 / 493. Off by default: from the
-    /// planar minimum of random `eta = 47` at `gamma = 0.045` plus a sine of 1e-3 (the
-    /// preparation of problem (b)) it collapsed a half-bond to `|b|/l0 = 2.4e-8`, an
-    /// unphysical state of lower energy (1.158e-2) where bending loses its meaning; the joint
-    /// search reaches the wrinkled minimum there.
+    /// off, `wrinkling-7`): (a) 7 / 7, (b) 26 / 32, (c) 115 / 129, (d) 150 / 200 but to a
+    /// minimum 0.64% higher, (e) 38 / 60. Off by default: not a clear gain. (Under the
+    /// harmonic model, before the compression barrier, it collapsed a half-bond to
+    /// `|b|/l0 = 2.4e-8` from the preparation of problem (b), a state 18% below the minimum.)
     pub split_negative: bool,
 }
 
