@@ -1226,3 +1226,67 @@ fn measure_predictor() {
         t.elapsed().as_secs_f64()
     );
 }
+
+/// `E = 1 + (k/2)(x0 - 1)^2 + x1^2/2` with a soft `k = 1e-6` and a claimed round-off floor of
+/// 1e-3: the force at `x0 = 0` (1e-6) is far below the floor-relaxed tolerance, yet the minimum
+/// is a unit away, as on a wrinkling soft mode.
+struct SoftMode {
+    h: SymCsc,
+}
+
+impl SoftMode {
+    const K: f64 = 1e-6;
+    fn new() -> Self {
+        SoftMode {
+            h: SymCsc {
+                n: 2,
+                col_ptr: vec![0, 1, 2],
+                row_idx: vec![0, 1],
+                values: vec![Self::K, 1.0],
+            },
+        }
+    }
+}
+
+impl Problem for SoftMode {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        1.0 + 0.5 * Self::K * (x[0] - 1.0).powi(2) + 0.5 * x[1] * x[1]
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        g[0] = Self::K * (x[0] - 1.0);
+        g[1] = x[1];
+        self.energy(x)
+    }
+    fn hessian(&mut self, _x: &[f64]) -> Option<&SymCsc> {
+        Some(&self.h)
+    }
+    fn gradient_floor(&mut self, _x: &[f64]) -> f64 {
+        1e-3
+    }
+}
+
+/// A force under the floor-relaxed tolerance but above `ftol` is not taken as converged until
+/// the Newton step confirms it: the soft mode is followed to its minimum, while a state whose
+/// step would gain less than the energy's resolution is accepted without moving.
+#[test]
+fn a_soft_mode_below_the_rounding_floor_is_still_followed() {
+    let settings = Settings {
+        ftol: 1e-14,
+        ..tight()
+    };
+    let mut x = vec![0.0, 0.0];
+    let r = newton::minimize(&mut SoftMode::new(), &mut x, &settings);
+    assert!(r.converged, "{r:?}");
+    assert!(
+        r.iterations >= 1 && (x[0] - 1.0).abs() < 1e-9,
+        "{r:?} x {x:?}"
+    );
+    // At the minimum but for 1e-6 in x0: the step would gain 5e-19 < 16 eps E = 3.6e-15.
+    let mut x = vec![1.0 + 1e-6, 0.0];
+    let r = newton::minimize(&mut SoftMode::new(), &mut x, &settings);
+    assert!(r.converged && r.iterations == 0, "{r:?}");
+    assert_eq!(x, vec![1.0 + 1e-6, 0.0]);
+}

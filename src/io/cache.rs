@@ -37,8 +37,10 @@ use std::sync::Mutex;
 /// (`wrinkling-6` was Newton's `split_negative` as default for one afternoon: withdrawn, see
 /// [`crate::solve::newton::NewtonOptions::split_negative`]; never reuse the name.)
 /// `wrinkling-7` — stretching has a compression barrier below a quarter of the rest length
-/// ([`crate::model::kernels::barrier`]), so bonds no longer collapse into free hinges.
-pub const MODEL_VERSION: &str = "wrinkling-7";
+/// ([`crate::model::kernels::barrier`]), so bonds no longer collapse into free hinges;
+/// `wrinkling-8` — Newton accepts a force between `ftol` and the floor-relaxed tolerance only
+/// when its step would gain less than the energy's resolution (soft modes were frozen).
+pub const MODEL_VERSION: &str = "wrinkling-8";
 
 /// Name of the manifest inside an entry.
 pub const MANIFEST: &str = "MANIFEST.json";

@@ -328,10 +328,15 @@ impl NewtonSolver {
                 out.reason = StopReason::NonFinite;
                 break;
             }
-            if fmax <= tol {
+            if fmax <= settings.ftol {
                 out.reason = StopReason::Converged;
                 break;
             }
+            // Between `ftol` and the floor-relaxed `tol` the force is within rounding of zero,
+            // which says nothing about a soft mode: near a wrinkling threshold an affine
+            // increment leaves forces of 6e-5 against a tolerance of 3e-4, and accepting them
+            // froze the amplitude over five increments. The Newton step decides (below).
+            let confirm = fmax <= tol;
             if out.iterations >= settings.max_iter {
                 out.reason = StopReason::MaxIterations;
                 break;
@@ -476,6 +481,10 @@ impl NewtonSolver {
                 break;
             }
             let noisy = -0.5 * slope <= resolution(e);
+            if confirm && noisy && inertia.negative == 0 && !reused {
+                out.reason = StopReason::Converged;
+                break;
+            }
             let trust = opt.trust_region && !reused && ldlt.can_split();
             let split_now =
                 opt.split_negative && !trust && !reused && inertia.negative > 0 && ldlt.can_split();
