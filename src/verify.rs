@@ -349,6 +349,20 @@ pub fn verify(
             figs.push((c.figure.clone(), v));
         }
     }
+    // A figure computed under another model version than this code's still says what it
+    // measured, but not what the current model gives: every number from it carries its version.
+    let current = crate::io::cache::MODEL_VERSION;
+    let version = |v: &Value| {
+        v["model_version"]
+            .as_str()
+            .unwrap_or("unrecorded")
+            .to_string()
+    };
+    let stale: Vec<(String, String)> = figs
+        .iter()
+        .filter_map(|(n, v)| v.as_ref().map(|v| (n.clone(), version(v))))
+        .filter(|(_, m)| m != current)
+        .collect();
     let mut notes = String::new();
     for c in &claims.claim {
         let fig = figs
@@ -372,6 +386,12 @@ pub fn verify(
                 Ok((text, false)) => (Verdict::Differs, text),
                 Err(e) => (Verdict::NotComputed, e),
             },
+        };
+        let reproduced = match stale.iter().find(|(n, _)| *n == c.figure) {
+            Some((_, m)) if verdict != Verdict::NotComputed => {
+                format!("{reproduced} [model `{m}`, not the current `{current}`]")
+            }
+            _ => reproduced,
         };
         if verdict == Verdict::Differs {
             let _ = writeln!(
@@ -408,6 +428,15 @@ pub fn verify(
         count(Verdict::Differs),
         count(Verdict::NotComputed)
     );
+    if !stale.is_empty() {
+        let list: Vec<String> = stale.iter().map(|(n, m)| format!("{n} (`{m}`)")).collect();
+        let _ = writeln!(
+            md,
+            "Computed under an older model than the code's (`{current}`), so their verdicts are \
+             marked and are not evidence for the current model until rerun: {}.\n",
+            list.join(", ")
+        );
+    }
     let _ = writeln!(
         md,
         "| claim | source | published | reproduced | tolerance | verdict |"
@@ -439,16 +468,17 @@ pub fn verify(
     let _ = writeln!(md, "\n## Figures and what they cost\n");
     let _ = writeln!(
         md,
-        "| figure | wall time (s) | tasks | cached | computed | minimiser time (s) | evaluations | minimiser time of all its data (s) |"
+        "| figure | model | wall time (s) | tasks | cached | computed | minimiser time (s) | evaluations | minimiser time of all its data (s) |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     for (name, v) in &figs {
         match v {
             Some(v) => {
                 let c = &v["cost"];
                 let _ = writeln!(
                     md,
-                    "| {name} | {:.1} | {} | {} | {} | {:.1} | {} | {:.1} |",
+                    "| {name} | {} | {:.1} | {} | {} | {} | {:.1} | {} | {:.1} |",
+                    version(v),
                     num(&c["wall_seconds"]).unwrap_or(f64::NAN),
                     c["tasks"],
                     c["cache_hits"],
@@ -459,7 +489,7 @@ pub fn verify(
                 );
             }
             None => {
-                let _ = writeln!(md, "| {name} | not run | | | | | | |");
+                let _ = writeln!(md, "| {name} | | not run | | | | | | |");
             }
         }
     }
@@ -480,5 +510,63 @@ pub fn default_report(preset: &str) -> (PathBuf, String) {
             PathBuf::from(format!("figures/{preset}/REPORT.md")),
             String::new(),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A figure from another model version is named in the report and marks its numbers.
+    #[test]
+    fn figures_of_an_older_model_are_marked() {
+        let claims: Claims = toml::from_str(
+            r#"
+            [[claim]]
+            id = "amplitude_grows"
+            statement = "s"
+            source = "Fig. 1"
+            published = "A(0.12) > A(0.06)"
+            figure = "fig1_snapshots"
+            measure = "m"
+            presets = ["quick"]
+            must_hold = false
+            "#,
+        )
+        .unwrap();
+        let dir = std::env::temp_dir().join(format!("verify-stale-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let report = |version: &str| {
+            let fig = serde_json::json!({
+                "model_version": version,
+                "headline": {
+                    "amplitude_grows": true,
+                    "snapshots": [{"amplitude": 0.01, "gamma": 0.06}, {"amplitude": 0.02, "gamma": 0.12}],
+                },
+                "cost": {},
+            });
+            std::fs::write(dir.join("fig1_snapshots.json"), fig.to_string()).unwrap();
+            verify(&claims, &dir, "quick", "").unwrap()
+        };
+        let (checked, md) = report("wrinkling-1");
+        assert_eq!(checked[0].verdict, Verdict::Reproduced);
+        let mark = format!(
+            "[model `wrinkling-1`, not the current `{}`]",
+            crate::io::cache::MODEL_VERSION
+        );
+        assert!(
+            checked[0].reproduced.ends_with(&mark),
+            "{}",
+            checked[0].reproduced
+        );
+        assert!(
+            md.contains("until rerun: fig1_snapshots (`wrinkling-1`)"),
+            "{md}"
+        );
+        assert!(md.contains("| fig1_snapshots | wrinkling-1 |"), "{md}");
+        let (checked, md) = report(crate::io::cache::MODEL_VERSION);
+        assert!(!checked[0].reproduced.contains("[model"));
+        assert!(!md.contains("older model"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
