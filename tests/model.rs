@@ -245,7 +245,7 @@ fn evaluation_is_bitwise_identical_with_one_and_two_threads() {
 #[test]
 fn a_folded_bond_is_seen_charged_and_flagged() {
     let net = wrinkling::network::triangular::generate(10, 1.0, 1.0).unwrap();
-    let model = Model::new(&net, Material::from_lb(1e-3), Dims::Spatial);
+    let mut model = Model::new(&net, Material::from_lb(1e-3), Dims::Spatial);
     let mut x = vec![0.0; model.dim()];
     assert!((model.min_length_ratio(&x) - 1.0).abs() < 1e-12);
     let free: std::collections::HashMap<usize, usize> = (0..model.free_nodes())
@@ -265,8 +265,7 @@ fn a_folded_bond_is_seen_charged_and_flagged() {
     assert!((r - 0.1).abs() < 1e-9, "ratio {r}");
     // Beyond the harmonic law, exactly the barrier s u^3 of that bond: u = 0.25/0.1 - 1,
     // s = mu l0/2 + kappa/l0.
-    let mut m = Model::new(&net, Material::from_lb(1e-3), Dims::Spatial);
-    let harmonic: f64 = m
+    let harmonic: f64 = model
         .bond_vectors(&x)
         .iter()
         .zip(&net.bonds)
@@ -275,7 +274,7 @@ fn a_folded_bond_is_seen_charged_and_flagged() {
         })
         .sum();
     let barrier = (0.5 * bond.l0 + 1e-6 / bond.l0) * 1.5f64.powi(3);
-    let extra = m.energies(&x).stretch - harmonic;
+    let extra = model.energies(&x).stretch - harmonic;
     assert!(
         (extra - barrier).abs() < 1e-9 * barrier,
         "{extra} vs {barrier}"
