@@ -1,6 +1,7 @@
 //! Fig. 2(b): `E_wr/E_pl` of random networks swept up with a random perturbation and back
 //! down from the wrinkled end state (hysteresis), and of the same networks preconditioned with
-//! the wrinkled field of a regular network of matched moduli at `gamma_0`.
+//! the wrinkled field of a regular network of matched moduli at `gamma_0`; and the onset
+//! `gamma_c,r` of wrinkling under random kicks of several sizes, on a fine strain grid.
 
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -24,6 +25,16 @@ struct Config {
     ly: f64,
     sweep: SweepConfig,
     precondition: Precondition,
+    onset: Onset,
+}
+
+/// Up-sweeps from the flat state on a strain grid fine enough to bracket `gamma_c,r`, one per
+/// random kick `perturb` (in increasing size) and seed; otherwise as `sweep`.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Onset {
+    gammas: wrinkling::scene::config::Range,
+    perturb: Vec<String>,
 }
 
 struct Fig;
@@ -59,6 +70,21 @@ impl Figure for Fig {
             v.extend([up, planar, Task::Sweep(down)]);
             v.extend(cfg.precondition.tasks(&net, &cfg.sweep)?);
         }
+        // After every seed's block, so that the blocks keep their places (and cache keys).
+        let fine = cfg.onset.gammas.values()?;
+        for &seed in &cfg.seeds {
+            let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed);
+            for p in &cfg.onset.perturb {
+                let mut sweep = cfg.sweep.clone();
+                sweep.perturb = p.clone();
+                v.push(Task::Sweep(sweep.task(
+                    &net,
+                    Dims::Spatial,
+                    fine.clone(),
+                    Start::Reference,
+                )?));
+            }
+        }
         Ok(v)
     }
 
@@ -72,9 +98,6 @@ impl Figure for Fig {
         let (mut up, mut down) = (Vec::new(), Vec::new());
         let mut pre: Vec<Vec<Vec<(f64, f64)>>> = vec![Vec::new(); cfg.precondition.gamma0.len()];
         let mut failed = Vec::new();
-        let mut onset = Vec::new();
-        let eps = Perturbation::parse(&cfg.sweep.perturb)?.eps();
-        let criterion = WrinkleCriterion::default();
         for (s, &seed) in cfg.seeds.iter().enumerate() {
             let o = &outputs[s * n..(s + 1) * n];
             let planar = match o[1]
@@ -98,14 +121,6 @@ impl Figure for Fig {
                 Ok((u, d))
             }) {
                 Ok((u, d)) => {
-                    // gamma_c,r: the first recorded strain of the up-sweep that is wrinkled.
-                    if let Some(r) = u.iter().find(|r| criterion.is_wrinkled(r, eps)) {
-                        let c = Continuum::of(
-                            &NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed),
-                            cfg.sweep.lb,
-                        )?;
-                        onset.push(r.gamma / c.gamma_c_plate);
-                    }
                     up.push(energy_ratio(u, planar)?);
                     let mut d = energy_ratio(d, planar)?;
                     d.reverse();
@@ -124,6 +139,7 @@ impl Figure for Fig {
                 }
             }
         }
+        let onset = onset_brackets(cfg, &outputs[cfg.seeds.len() * n..], &mut failed)?;
         let (mu, md) = (mean_curve(&up), mean_curve(&down));
         let pts = |m: &[(f64, f64, f64)]| m.iter().map(|&(g, v, _)| (g, v)).collect::<Vec<_>>();
         let errs = |m: &[(f64, f64, f64)]| m.iter().map(|&(_, v, s)| (v - s, v + s)).collect();
@@ -182,7 +198,7 @@ impl Figure for Fig {
             "eta": cfg.eta,
             "realisations": up.len(),
             "failed": failed,
-            "onset_over_plate": onset,
+            "onset": onset,
             "up": mu,
             "down": md,
             "hysteresis_max_gap": max_gap,
@@ -194,6 +210,53 @@ impl Figure for Fig {
             "preconditioned": pre_json,
         }))
     }
+}
+
+/// Per kick size: each realisation's bracket (last flat, first wrinkled strain] of
+/// `gamma_c,r` over its continuum plate threshold.
+fn onset_brackets(
+    cfg: &Config,
+    outputs: &[Arc<Output>],
+    failed: &mut Vec<String>,
+) -> Result<Vec<serde_json::Value>, Error> {
+    let criterion = WrinkleCriterion::default();
+    let kinds = cfg.onset.perturb.len();
+    let mut v = Vec::new();
+    for (k, p) in cfg.onset.perturb.iter().enumerate() {
+        let eps = Perturbation::parse(p)?.eps();
+        let mut brackets = Vec::new();
+        for (s, &seed) in cfg.seeds.iter().enumerate() {
+            let rows = match outputs[s * kinds + k]
+                .rows()
+                .map_err(|e| e.to_string())
+                .and_then(|r| check_converged(r).map(|_| r))
+            {
+                Ok(r) => r,
+                Err(e) => {
+                    failed.push(format!("seed {seed} onset {p}: {e}"));
+                    continue;
+                }
+            };
+            let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed);
+            let plate = Continuum::of(&net, cfg.sweep.lb)?.gamma_c_plate;
+            // Flat over the whole grid: only a lower bound (null upper end).
+            brackets.push(
+                match rows.iter().position(|r| criterion.is_wrinkled(r, eps)) {
+                    Some(i) => {
+                        let flat = if i > 0 { rows[i - 1].gamma } else { 0.0 };
+                        [Some(flat / plate), Some(rows[i].gamma / plate)]
+                    }
+                    None => [rows.last().map(|r| r.gamma / plate), None],
+                },
+            );
+        }
+        v.push(serde_json::json!({
+            "perturb": p,
+            "eps": eps,
+            "brackets_over_plate": brackets,
+        }));
+    }
+    Ok(v)
 }
 
 fn main() -> std::process::ExitCode {

@@ -84,6 +84,35 @@ fn within(x: f64, t: [f64; 2]) -> bool {
     x >= t[0] && x <= t[1]
 }
 
+/// The onset brackets `[lower, upper]` of kick `k` (`upper` absent: flat over the grid).
+fn onset_brackets(h: &Value, k: usize) -> Option<Vec<(f64, Option<f64>)>> {
+    h["onset"][k]["brackets_over_plate"]
+        .as_array()?
+        .iter()
+        .map(|b| {
+            let lo = num(&b[0]).filter(|x| x.is_finite())?;
+            Some((lo, num(&b[1]).filter(|x| x.is_finite())))
+        })
+        .collect::<Option<Vec<_>>>()
+        .filter(|v| !v.is_empty())
+}
+
+/// `a` or `a .. b`, the range of `v` to two decimals.
+fn span(v: &[f64]) -> String {
+    let (a, b) = v
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    if v.is_empty() {
+        "-".into()
+    } else if format!("{a:.2}") == format!("{b:.2}") {
+        format!("{a:.2}")
+    } else {
+        format!("{a:.2} .. {b:.2}")
+    }
+}
+
 fn families<'a>(h: &'a Value, kind: &str) -> Vec<&'a Value> {
     h["families"]
         .as_array()
@@ -189,13 +218,51 @@ pub fn measure(c: &Claim, h: &Value) -> Result<(String, bool), String> {
             Ok((a.join(", "), grows))
         }
         "random_later" => {
-            let r = h["onset_over_plate"]
-                .as_array()
-                .ok_or_else(|| missing("onset_over_plate"))?;
-            all(r
+            // Each realisation's bracket (last flat, first wrinkled strain] / plate threshold,
+            // for the smallest kick: later is certain when every lower end reaches the
+            // tolerance's lower bound; an upper end must exist and lie below its upper bound.
+            let b = onset_brackets(h, 0).ok_or_else(|| missing("onset brackets"))?;
+            let lo: Vec<f64> = b.iter().map(|x| x.0).collect();
+            let hi: Vec<f64> = b.iter().filter_map(|x| x.1).collect();
+            let flat = b.len() - hi.len();
+            let mut text = format!(
+                "gamma_c,r / gamma_c,plate in ({}, {}] for {} realisations (last flat, first wrinkled strain; eps {})",
+                span(&lo),
+                span(&hi),
+                hi.len(),
+                h["onset"][0]["eps"]
+            );
+            if flat > 0 {
+                text += &format!(", {flat} flat over the whole grid");
+            }
+            let ok =
+                flat == 0 && lo.iter().all(|&x| x >= tol[0]) && hi.iter().all(|&x| x <= tol[1]);
+            Ok((text, ok))
+        }
+        "larger_kick_earlier" => {
+            // The mean upper end of the brackets must fall as the kick grows.
+            let kicks = h["onset"].as_array().ok_or_else(|| missing("onset"))?;
+            let mut means = Vec::new();
+            for (k, kick) in kicks.iter().enumerate() {
+                let b = onset_brackets(h, k).ok_or_else(|| missing("onset brackets"))?;
+                let hi: Vec<f64> = b.iter().filter_map(|x| x.1).collect();
+                if hi.len() < b.len() || hi.is_empty() {
+                    return Ok((
+                        format!("eps {}: not every realisation wrinkled", kick["eps"]),
+                        false,
+                    ));
+                }
+                means.push((
+                    kicks[k]["eps"].to_string(),
+                    crate::scene::stats::mean_std(&hi).0,
+                ));
+            }
+            let ok = means.len() >= 2 && means.windows(2).all(|w| w[1].1 < w[0].1);
+            let text: Vec<String> = means
                 .iter()
-                .map(|x| ("gamma_c,r / gamma_c,plate".into(), num(x)))
-                .collect())
+                .map(|(e, m)| format!("eps {e}: mean first wrinkled strain {m:.2} gamma_c,plate"))
+                .collect();
+            Ok((text.join("; "), ok))
         }
         "hysteresis" => {
             let s = h["hysteresis_strains"]
@@ -568,5 +635,84 @@ mod tests {
         assert!(!checked[0].reproduced.contains("[model"));
         assert!(!md.contains("older model"));
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A wrinkling onset is "later" only when the whole grid bracket lies above the plate
+    /// threshold; a bracket that straddles it, or a realisation that never wrinkled, is not
+    /// evidence. A larger kick must lower the mean onset.
+    #[test]
+    fn a_later_onset_needs_the_whole_bracket_above_the_plate() {
+        let claim = |id: &str| Claim {
+            id: id.into(),
+            statement: String::new(),
+            source: String::new(),
+            published: String::new(),
+            figure: "fig2b_hysteresis".into(),
+            measure: String::new(),
+            tolerance: Some([1.0, 100.0]),
+            tolerance_reason: None,
+            presets: vec!["quick".into()],
+            must_hold: false,
+            explanation: None,
+        };
+        let later = claim("random_later");
+        let h = |b: serde_json::Value| serde_json::json!({ "onset": [{ "eps": 1e-10, "brackets_over_plate": b }] });
+        let (text, ok) =
+            measure(&later, &h(serde_json::json!([[8.4, 12.6], [8.4, 12.6]]))).unwrap();
+        assert!(ok);
+        assert_eq!(
+            text,
+            "gamma_c,r / gamma_c,plate in (8.40, 12.60] for 2 realisations (last flat, first wrinkled strain; eps 1e-10)"
+        );
+        let (text, ok) = measure(&later, &h(serde_json::json!([[8.4, 12.6], [0.5, 4.0]]))).unwrap();
+        assert!(!ok, "{text}");
+        assert!(text.contains("(0.50 .. 8.40, 4.00 .. 12.60]"), "{text}");
+        let (_, ok) = measure(&later, &h(serde_json::json!([[50.0, 120.0]]))).unwrap();
+        assert!(!ok);
+        let (text, ok) =
+            measure(&later, &h(serde_json::json!([[2.0, 3.0], [12.6, null]]))).unwrap();
+        assert!(!ok);
+        assert!(text.ends_with("1 flat over the whole grid"), "{text}");
+        assert!(measure(&later, &h(serde_json::json!([]))).is_err());
+        assert!(measure(&later, &h(serde_json::json!([[null, 1.0]]))).is_err());
+
+        let earlier = claim("larger_kick_earlier");
+        let two = |a: serde_json::Value, b: serde_json::Value| {
+            serde_json::json!({ "onset": [
+                { "eps": 1e-10, "brackets_over_plate": a },
+                { "eps": 1e-6, "brackets_over_plate": b },
+            ] })
+        };
+        let (text, ok) = measure(
+            &earlier,
+            &two(
+                serde_json::json!([[2.0, 3.0], [3.0, 4.0]]),
+                serde_json::json!([[1.0, 2.0], [2.0, 3.0]]),
+            ),
+        )
+        .unwrap();
+        assert!(ok, "{text}");
+        assert!(
+            text.contains("eps 1e-6: mean first wrinkled strain 2.50"),
+            "{text}"
+        );
+        let (_, ok) = measure(
+            &earlier,
+            &two(
+                serde_json::json!([[2.0, 3.0]]),
+                serde_json::json!([[2.0, 3.0]]),
+            ),
+        )
+        .unwrap();
+        assert!(!ok, "equal onsets are not earlier");
+        let (_, ok) = measure(
+            &earlier,
+            &two(
+                serde_json::json!([[2.0, 3.0]]),
+                serde_json::json!([[12.0, null]]),
+            ),
+        )
+        .unwrap();
+        assert!(!ok);
     }
 }
