@@ -91,6 +91,10 @@ pub struct SolverConfig {
     pub ftol: f64,
     pub max_iter: usize,
     pub max_seconds: f64,
+    /// Start each increment with the tangent predictor (README, "The tangent predictor"); off
+    /// unless set, and then absent from the written configuration.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub tangent_predictor: bool,
 }
 
 impl SolverConfig {
@@ -140,13 +144,41 @@ pub fn sweep_spec(
         solver: solver.kind,
         settings: solver.settings()?,
         n_max,
-        tangent_predictor: false,
+        tangent_predictor: solver.tangent_predictor,
     })
 }
 
 #[cfg(test)]
 mod tests {
-    use super::Range;
+    use super::{sweep_spec, Range, SolverConfig};
+
+    /// The predictor is off unless a configuration asks for it, and a configuration that does
+    /// not name it writes the same text as before the option existed.
+    #[test]
+    fn the_tangent_predictor_is_opt_in_and_invisible_when_off() {
+        let off: SolverConfig =
+            toml::from_str("kind = \"newton\"\nftol = 1e-8\nmax_iter = 10\nmax_seconds = 5.0")
+                .unwrap();
+        assert!(!off.tangent_predictor);
+        assert!(!serde_json::to_string(&off).unwrap().contains("predictor"));
+        let on = SolverConfig {
+            tangent_predictor: true,
+            ..off.clone()
+        };
+        let spec = |c: &SolverConfig| {
+            sweep_spec(
+                crate::model::Dims::Spatial,
+                vec![0.01, 0.02],
+                "none",
+                1,
+                c,
+                4,
+            )
+            .unwrap()
+        };
+        assert!(!spec(&off).tangent_predictor);
+        assert!(spec(&on).tangent_predictor);
+    }
 
     #[test]
     fn range_values_are_the_decimals_they_name() {
