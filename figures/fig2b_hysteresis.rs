@@ -29,12 +29,14 @@ struct Config {
 }
 
 /// Up-sweeps from the flat state on a strain grid fine enough to bracket `gamma_c,r`, one per
-/// random kick `perturb` (in increasing size) and seed; otherwise as `sweep`.
+/// random kick `perturb` (in increasing size) and seed, with their own `solver`; otherwise as
+/// `sweep`.
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Onset {
     gammas: wrinkling::scene::config::Range,
     perturb: Vec<String>,
+    solver: wrinkling::scene::config::SolverConfig,
 }
 
 struct Fig;
@@ -77,6 +79,7 @@ impl Figure for Fig {
             for p in &cfg.onset.perturb {
                 let mut sweep = cfg.sweep.clone();
                 sweep.perturb = p.clone();
+                sweep.solver = cfg.onset.solver.clone();
                 v.push(Task::Sweep(sweep.task(
                     &net,
                     Dims::Spatial,

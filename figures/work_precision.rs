@@ -360,6 +360,7 @@ fn main() -> anyhow::Result<()> {
                 let settings = Settings {
                     ftol,
                     max_seconds: budget,
+                    confirm_minimum: solver.tangent,
                     ..Settings::default()
                 };
                 let predicted = match case.gamma_prev {

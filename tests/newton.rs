@@ -1290,3 +1290,73 @@ fn a_soft_mode_below_the_rounding_floor_is_still_followed() {
     assert!(r.converged && r.iterations == 0, "{r:?}");
     assert_eq!(x, vec![1.0 + 1e-6, 0.0]);
 }
+
+/// A saddle at the origin, `E = x1^2/2 - A x0^2/2 + B x0^4/4`, with minima at
+/// `x0 = +-sqrt(A/B) = +-0.1`: a flat wrinkling mode just above its threshold.
+struct Saddle {
+    h: SymCsc,
+}
+
+impl Saddle {
+    const A: f64 = 1e-2;
+    const B: f64 = 1.0;
+    fn new() -> Self {
+        Saddle {
+            h: SymCsc {
+                n: 2,
+                col_ptr: vec![0, 1, 2],
+                row_idx: vec![0, 1],
+                values: vec![-Self::A, 1.0],
+            },
+        }
+    }
+}
+
+impl Problem for Saddle {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        0.5 * x[1] * x[1] - 0.5 * Self::A * x[0] * x[0] + 0.25 * Self::B * x[0].powi(4)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        g[0] = -Self::A * x[0] + Self::B * x[0].powi(3);
+        g[1] = x[1];
+        self.energy(x)
+    }
+    fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
+        self.h.values[0] = -Self::A + 3.0 * Self::B * x[0] * x[0];
+        Some(&self.h)
+    }
+    fn gradient_floor(&mut self, _x: &[f64]) -> f64 {
+        0.0
+    }
+}
+
+/// A state a hair off a saddle has a force below `ftol` (here 1e-11 against 1e-10): taken on
+/// its force it passes for a minimum; with `confirm_minimum` the factorisation's negative pivot
+/// sends Newton down the unstable direction to the minimum.
+#[test]
+fn a_saddle_below_ftol_is_left_when_the_minimum_must_be_confirmed() {
+    let start = vec![1e-9, 0.0];
+    let mut x = start.clone();
+    let r = newton::minimize(&mut Saddle::new(), &mut x, &tight());
+    assert!(r.converged && r.iterations == 0, "{r:?}");
+    assert_eq!(x, start, "accepted where it started");
+    let settings = Settings {
+        confirm_minimum: true,
+        ..tight()
+    };
+    let mut x = start.clone();
+    let r = newton::minimize(&mut Saddle::new(), &mut x, &settings);
+    assert!(r.converged, "{r:?}");
+    assert!(
+        (x[0] - 0.1).abs() < 1e-9 && x[1].abs() < 1e-9,
+        "{r:?} x {x:?}"
+    );
+    // At a true minimum the confirmation costs one factorisation and moves nothing.
+    let mut x = vec![0.1, 0.0];
+    let r = newton::minimize(&mut Saddle::new(), &mut x, &settings);
+    assert!(r.converged && r.factorizations == 1, "{r:?}");
+    assert!((x[0] - 0.1).abs() < 1e-12, "{x:?}");
+}

@@ -204,10 +204,15 @@ pub fn run(
                 spec.perturb
                     .apply(net, &model, &mut x, spec.seed.wrapping_add(step_index))?;
             }
-            if spec.tangent_predictor && model.gamma != gamma0 {
+            let predicted = spec.tangent_predictor && model.gamma != gamma0;
+            if predicted {
                 acc.add_prediction(&predictor.apply(&mut model, &mut x, gamma0));
             }
-            let mut report = spec.solver.minimize(&mut model, &mut x, &spec.settings);
+            let settings = Settings {
+                confirm_minimum: predicted || spec.settings.confirm_minimum,
+                ..spec.settings.clone()
+            };
+            let mut report = spec.solver.minimize(&mut model, &mut x, &settings);
             flag_collapse(&model, &x, &mut report);
             acc.add(&report);
             let dz = crate::numerics::max_abs(&model.z(&x));

@@ -95,6 +95,9 @@ pub struct SolverConfig {
     /// unless set, and then absent from the written configuration.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub tangent_predictor: bool,
+    /// [`Settings::confirm_minimum`] for every relaxation (the predictor implies it).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub confirm_minimum: bool,
 }
 
 impl SolverConfig {
@@ -108,6 +111,7 @@ impl SolverConfig {
             ftol: self.ftol,
             max_iter: self.max_iter,
             max_seconds: self.max_seconds,
+            confirm_minimum: self.confirm_minimum,
             ..Settings::default()
         })
     }

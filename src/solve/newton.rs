@@ -323,12 +323,14 @@ impl NewtonSolver {
             z: vec![0.0; n],
         };
         let mut split = Split::default();
+        // Negative pivots of the last factorisation of this run (`confirm_minimum`).
+        let mut last_negative: Option<usize> = None;
         loop {
             if !e.is_finite() || !fmax.is_finite() {
                 out.reason = StopReason::NonFinite;
                 break;
             }
-            if fmax <= settings.ftol {
+            if fmax <= settings.ftol && (!settings.confirm_minimum || last_negative == Some(0)) {
                 out.reason = StopReason::Converged;
                 break;
             }
@@ -463,6 +465,7 @@ impl NewtonSolver {
                 self.stats.solve_seconds += t3.elapsed().as_secs_f64();
                 inertia
             };
+            last_negative = Some(inertia.negative);
             let slope = crate::numerics::sum(s.iter().zip(g.iter()).map(|(a, b)| a * b));
             if slope.is_nan() || slope >= 0.0 {
                 // M is positive definite, so only a breakdown of the arithmetic lands here: a

@@ -12,6 +12,14 @@ pub struct Settings {
     pub max_iter: usize,
     /// Wall-clock budget in seconds.
     pub max_seconds: f64,
+    /// Newton only: a force below `ftol` counts only when the last factorisation had no
+    /// negative pivot (with none yet, one is made first), so that a saddle whose unstable
+    /// component is tiny is not taken for a minimum. Measured: just above a wrinkling threshold
+    /// a sine-kicked flat state is left with forces of 5e-11 < `ftol` after one step along the
+    /// negative curvature, and the tangent predictor's linear step leaves 8e-12. Off unless
+    /// set, and then not written (see the README, "Saddles below ftol").
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub confirm_minimum: bool,
 }
 
 impl Default for Settings {
@@ -21,6 +29,7 @@ impl Default for Settings {
             floor_factor: 10.0,
             max_iter: 100_000,
             max_seconds: 600.0,
+            confirm_minimum: false,
         }
     }
 }
