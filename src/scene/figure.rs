@@ -80,8 +80,15 @@ pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<Record>, Error> {
     let cfg: F::Config = super::config::load(&config_path, &args.preset)?;
     let tasks = F::tasks(&cfg)?;
     if args.list_tasks {
+        use std::io::Write;
+        let mut out = std::io::stdout().lock();
         for t in &tasks {
-            println!("{} {}", Key::of(t)?.hex(), t.label());
+            match writeln!(out, "{} {}", Key::of(t)?.hex(), t.label()) {
+                Ok(()) => {}
+                // A reader that has seen enough (`| head`) is not an error.
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => break,
+                Err(e) => return Err(Error::Other(format!("writing the task list: {e}"))),
+            }
         }
         return Ok(None);
     }
