@@ -29,11 +29,12 @@ struct Config {
 }
 
 /// Up-sweeps from the flat state on a strain grid fine enough to bracket `gamma_c,r`, one per
-/// random kick `perturb` (in increasing size) and seed, with their own `solver`; otherwise as
-/// `sweep`.
+/// random kick `perturb` (in increasing size) and seed of `seeds`, with their own `solver`;
+/// otherwise as `sweep`.
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Onset {
+    seeds: Vec<u64>,
     gammas: wrinkling::scene::config::Range,
     perturb: Vec<String>,
     solver: wrinkling::scene::config::SolverConfig,
@@ -74,7 +75,7 @@ impl Figure for Fig {
         }
         // After every seed's block, so that the blocks keep their places (and cache keys).
         let fine = cfg.onset.gammas.values()?;
-        for &seed in &cfg.seeds {
+        for &seed in &cfg.onset.seeds {
             let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed);
             for p in &cfg.onset.perturb {
                 let mut sweep = cfg.sweep.clone();
@@ -228,7 +229,7 @@ fn onset_brackets(
     for (k, p) in cfg.onset.perturb.iter().enumerate() {
         let eps = Perturbation::parse(p)?.eps();
         let mut brackets = Vec::new();
-        for (s, &seed) in cfg.seeds.iter().enumerate() {
+        for (s, &seed) in cfg.onset.seeds.iter().enumerate() {
             let rows = match outputs[s * kinds + k]
                 .rows()
                 .map_err(|e| e.to_string())
