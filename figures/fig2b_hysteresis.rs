@@ -8,6 +8,7 @@ use std::path::Path;
 use std::sync::Arc;
 use wrinkling::model::Dims;
 use wrinkling::protocol::perturb::Perturbation;
+use wrinkling::protocol::sweep::SweepRow;
 use wrinkling::protocol::threshold::WrinkleCriterion;
 use wrinkling::scene::continuum::Continuum;
 use wrinkling::scene::figure::{self, Figure};
@@ -104,11 +105,7 @@ impl Figure for Fig {
         let mut failed = Vec::new();
         for (s, &seed) in cfg.seeds.iter().enumerate() {
             let o = &outputs[s * n..(s + 1) * n];
-            let planar = match o[1]
-                .rows()
-                .map_err(|e| e.to_string())
-                .and_then(|p| check_converged(p).map(|_| p))
-            {
+            let planar = match converged_rows(&o[1]) {
                 Ok(p) => p,
                 Err(e) => {
                     failed.push(format!("seed {seed} planar: {e}"));
@@ -133,11 +130,7 @@ impl Figure for Fig {
                 Err(e) => failed.push(format!("seed {seed}: {e}")),
             }
             for (k, out) in o[3..].iter().enumerate() {
-                match out
-                    .rows()
-                    .map_err(|e| e.to_string())
-                    .and_then(|r| check_converged(r).map(|_| r))
-                {
+                match converged_rows(out) {
                     Ok(r) => pre[k].push(energy_ratio(r, planar)?),
                     Err(e) => failed.push(format!("seed {seed} preconditioned: {e}")),
                 }
@@ -225,24 +218,28 @@ fn onset_brackets(
 ) -> Result<Vec<serde_json::Value>, Error> {
     let criterion = WrinkleCriterion::default();
     let kinds = cfg.onset.perturb.len();
+    let plates = cfg
+        .onset
+        .seeds
+        .iter()
+        .map(|&seed| {
+            let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed);
+            Ok(Continuum::of(&net, cfg.sweep.lb)?.gamma_c_plate)
+        })
+        .collect::<Result<Vec<f64>, Error>>()?;
     let mut v = Vec::new();
     for (k, p) in cfg.onset.perturb.iter().enumerate() {
         let eps = Perturbation::parse(p)?.eps();
         let mut brackets = Vec::new();
         for (s, &seed) in cfg.onset.seeds.iter().enumerate() {
-            let rows = match outputs[s * kinds + k]
-                .rows()
-                .map_err(|e| e.to_string())
-                .and_then(|r| check_converged(r).map(|_| r))
-            {
+            let rows = match converged_rows(&outputs[s * kinds + k]) {
                 Ok(r) => r,
                 Err(e) => {
                     failed.push(format!("seed {seed} onset {p}: {e}"));
                     continue;
                 }
             };
-            let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed);
-            let plate = Continuum::of(&net, cfg.sweep.lb)?.gamma_c_plate;
+            let plate = plates[s];
             // Flat over the whole grid: only a lower bound (null upper end).
             brackets.push(
                 match rows.iter().position(|r| criterion.is_wrinkled(r, eps)) {
@@ -261,6 +258,13 @@ fn onset_brackets(
         }));
     }
     Ok(v)
+}
+
+/// The rows of a sweep that converged at every strain, or why not.
+fn converged_rows(out: &Output) -> Result<&[SweepRow], String> {
+    let rows = out.rows().map_err(|e| e.to_string())?;
+    check_converged(rows)?;
+    Ok(rows)
 }
 
 fn main() -> std::process::ExitCode {
