@@ -9,7 +9,8 @@
 //! A solver named `<solver>+tangent` first takes the sweep's tangent-predictor step
 //! ([`wrinkling::protocol::predictor`], its cost included) on the increments (a) and (b), whose
 //! previous minimum it needs. `newton+split` is Newton with
-//! [`wrinkling::solve::newton::NewtonOptions::split_negative`] (combinable: `newton+split+tangent`).
+//! [`wrinkling::solve::newton::NewtonOptions::split_negative`], `newton+auto` Newton (and its
+//! predictor) with [`Ordering::Auto`] (combinable, in this order: `newton+split+auto+tangent`).
 
 use clap::Parser;
 use plotters::prelude::*;
@@ -20,6 +21,7 @@ use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network::{self, Network};
 use wrinkling::protocol::perturb::Perturbation;
 use wrinkling::protocol::predictor::Predictor;
+use wrinkling::solve::ldlt::Ordering;
 use wrinkling::solve::newton::{NewtonOptions, NewtonSolver};
 use wrinkling::solve::{Settings, SolverKind};
 
@@ -33,7 +35,7 @@ struct Args {
     #[arg(long)]
     problems: Option<String>,
     /// Solvers to run (comma-separated subset of cg,fire,lbfgs,newton, each optionally with
-    /// `+tangent`; newton also with `+split`).
+    /// `+tangent`; newton also with `+split` and `+auto`).
     #[arg(long)]
     solvers: Option<String>,
     /// Force tolerances (comma-separated), loosest first.
@@ -66,6 +68,8 @@ struct Method {
     tangent: bool,
     /// Newton with `split_negative`.
     split: bool,
+    /// Newton with [`Ordering::Auto`].
+    auto: bool,
 }
 
 impl Method {
@@ -74,25 +78,35 @@ impl Method {
             Some(n) => (n, true),
             None => (s, false),
         };
+        let (name, auto) = match name.strip_suffix("+auto") {
+            Some(n) => (n, true),
+            None => (name, false),
+        };
         let (name, split) = match name.strip_suffix("+split") {
             Some(n) => (n, true),
             None => (name, false),
         };
         let kind = SolverKind::parse(name)?;
-        if split && kind != SolverKind::Newton {
-            anyhow::bail!("`+split` is a Newton option, not one of {name}");
+        if (split || auto) && kind != SolverKind::Newton {
+            anyhow::bail!("`+split` and `+auto` are Newton options, not ones of {name}");
         }
         Ok(Method {
             kind,
             tangent,
             split,
+            auto,
         })
     }
 
     fn name(&self) -> String {
         let split = if self.split { "+split" } else { "" };
+        let auto = if self.auto { "+auto" } else { "" };
         let tangent = if self.tangent { "+tangent" } else { "" };
-        format!("{}{split}{tangent}", self.kind.name())
+        format!("{}{split}{auto}{tangent}", self.kind.name())
+    }
+
+    fn ordering(&self) -> Option<Ordering> {
+        self.auto.then_some(Ordering::Auto)
     }
 }
 
@@ -361,12 +375,14 @@ fn main() -> anyhow::Result<()> {
                     ftol,
                     max_seconds: budget,
                     confirm_minimum: solver.tangent,
+                    ordering: solver.ordering(),
                     ..Settings::default()
                 };
                 let predicted = match case.gamma_prev {
-                    Some(g) if solver.tangent => {
-                        Predictor::default().apply(&mut case.model, &mut x, g)
-                    }
+                    Some(g) if solver.tangent => Predictor::with_ordering(
+                        solver.ordering().unwrap_or_default(),
+                    )
+                    .apply(&mut case.model, &mut x, g),
                     _ => Default::default(),
                 };
                 let mut r = if solver.split {

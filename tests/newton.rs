@@ -698,6 +698,60 @@ fn nested_dissection_orders_nodes_with_less_fill() {
     );
 }
 
+/// `Ordering::Auto` keeps whichever ordering fills less: nested dissection on a triangular
+/// sheet, AMD on a random one (measured 4.69 M against 5.91 M entries of L at random
+/// `eta = 47`, 1.5 x 1.5, seed 1); `Settings::ordering` selects the solver's.
+#[test]
+fn the_automatic_ordering_keeps_the_one_with_less_fill() {
+    use wrinkling::network::random;
+    use wrinkling::solve::ldlt::Ordering;
+    let tri = triangular::generate(20, 1.5, 1.5).unwrap();
+    let rnd = random::generate(32.0, 1.0, 1.0, 1).unwrap();
+    for (net, expect) in [(&tri, Ordering::NestedDissection), (&rnd, Ordering::Amd)] {
+        let mut model = Model::new(net, Material::from_lb(2.5e-3), Dims::Spatial);
+        model.gamma = 0.05;
+        let x = vec![0.0; model.dim()];
+        let h = model.hessian(&x).clone();
+        let nnz = |o| {
+            ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, o)
+                .unwrap()
+                .nnz_l()
+        };
+        let mut auto =
+            ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, Ordering::Auto).unwrap();
+        assert_eq!(auto.ordering(), expect);
+        assert_eq!(
+            auto.nnz_l(),
+            nnz(Ordering::NestedDissection).min(nnz(Ordering::Amd))
+        );
+        assert!(auto.matches(&h, PivotRule::BunchKaufman, Ordering::Auto));
+        assert!(!auto.matches(&h, PivotRule::BunchKaufman, expect));
+        assert!(auto.factorize(&h).is_ok());
+    }
+    // `Settings::ordering` reaches the solver: its analysis is the one asked for. (The
+    // minima differ: from random z on triangular eta' = 10 the two reach energies 3e-4 apart,
+    // the ordering decides which pivots get modified.)
+    let net = triangular::generate(10, 1.0, 1.0).unwrap();
+    for ordering in [Ordering::NestedDissection, Ordering::Amd, Ordering::Auto] {
+        let mut m = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
+        m.gamma = 0.05;
+        let mut x = pseudo_random_z(&m);
+        let h = m.hessian(&x).clone();
+        let expect = ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, ordering)
+            .unwrap()
+            .nnz_l();
+        let settings = Settings {
+            ftol: 1e-10,
+            ordering: Some(ordering),
+            ..Settings::default()
+        };
+        let mut solver = NewtonSolver::default();
+        let r = solver.minimize(&mut m, &mut x, &settings);
+        assert!(r.converged, "{ordering:?}: {:?}", r.stop_reason);
+        assert_eq!(solver.nnz_l(), expect, "{ordering:?}");
+    }
+}
+
 /// Fill and factorisation time against size (report, not a check).
 #[test]
 #[ignore]

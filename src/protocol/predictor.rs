@@ -15,7 +15,7 @@
 
 use crate::model::Model;
 use crate::numerics::max_abs;
-use crate::solve::ldlt::ModifiedLdlt;
+use crate::solve::ldlt::{ModifiedLdlt, Ordering};
 use crate::solve::newton::NewtonOptions;
 use std::time::Instant;
 
@@ -34,9 +34,18 @@ pub struct Prediction {
 #[derive(Default)]
 pub struct Predictor {
     ldlt: Option<ModifiedLdlt>,
+    ordering: Ordering,
 }
 
 impl Predictor {
+    /// A predictor whose factorisations use `ordering` (as the sweep's Newton solver does).
+    pub fn with_ordering(ordering: Ordering) -> Self {
+        Predictor {
+            ldlt: None,
+            ordering,
+        }
+    }
+
     /// Moves `x` (the previous minimum, at `model.gamma` after the affine step to it) along
     /// `-H(x, gamma_prev)^{-1} g(x, gamma)`, halving the step until both the energy and the max
     /// force fall. The pivots are modified as in Newton's method ([`NewtonOptions`] defaults), so
@@ -47,7 +56,10 @@ impl Predictor {
     /// max force 7e4 after 1000 Newton iterations at `gamma = 0.01`, 1e11 at 0.02).
     pub fn apply(&mut self, model: &mut Model, x: &mut [f64], gamma_prev: f64) -> Prediction {
         let t = Instant::now();
-        let opt = NewtonOptions::default();
+        let opt = NewtonOptions {
+            ordering: self.ordering,
+            ..NewtonOptions::default()
+        };
         let gamma = model.gamma;
         model.gamma = gamma_prev;
         let h = model.hessian(x);

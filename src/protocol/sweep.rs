@@ -179,7 +179,7 @@ pub fn run(
     let mut step_index: u64 = 0;
     let mut step = spec.stepping.max_step;
     let mut dz_prev = crate::numerics::max_abs(&model.z(&x));
-    let mut predictor = Predictor::default();
+    let mut predictor = Predictor::with_ordering(spec.settings.ordering.unwrap_or_default());
     for &target in &spec.path {
         let mut acc = Totals::default();
         let mut last: Option<Report> = None;

@@ -5,6 +5,7 @@
 //! spells strains and solver settings the same way.
 
 use crate::error::{check_positive, Error};
+use crate::solve::ldlt::Ordering;
 use crate::solve::{Settings, SolverKind};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -98,6 +99,10 @@ pub struct SolverConfig {
     /// [`Settings::confirm_minimum`] for every relaxation (the predictor implies it).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub confirm_minimum: bool,
+    /// [`Settings::ordering`]: `"nested_dissection"`, `"amd"` or `"auto"`; unset, Newton's
+    /// default (nested dissection), and then absent from the written configuration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ordering: Option<Ordering>,
 }
 
 impl SolverConfig {
@@ -112,6 +117,7 @@ impl SolverConfig {
             max_iter: self.max_iter,
             max_seconds: self.max_seconds,
             confirm_minimum: self.confirm_minimum,
+            ordering: self.ordering,
             ..Settings::default()
         })
     }
@@ -182,6 +188,30 @@ mod tests {
         };
         assert!(!spec(&off).tangent_predictor);
         assert!(spec(&on).tangent_predictor);
+    }
+
+    #[test]
+    fn the_ordering_is_opt_in_and_invisible_when_unset() {
+        let off: SolverConfig =
+            toml::from_str("kind = \"newton\"\nftol = 1e-8\nmax_iter = 10\nmax_seconds = 5.0")
+                .unwrap();
+        assert_eq!(off.settings().unwrap().ordering, None);
+        assert!(!serde_json::to_string(&off.settings().unwrap())
+            .unwrap()
+            .contains("ordering"));
+        let on: SolverConfig = toml::from_str(
+            "kind = \"newton\"\nftol = 1e-8\nmax_iter = 10\nmax_seconds = 5.0\nordering = \"auto\"",
+        )
+        .unwrap();
+        let s = on.settings().unwrap();
+        assert_eq!(s.ordering, Some(crate::solve::ldlt::Ordering::Auto));
+        assert!(serde_json::to_string(&s)
+            .unwrap()
+            .contains("\"ordering\":\"auto\""));
+        let bad = toml::from_str::<SolverConfig>(
+            "kind = \"newton\"\nftol = 1e-8\nmax_iter = 10\nmax_seconds = 5.0\nordering = \"metis\"",
+        );
+        assert!(bad.unwrap_err().to_string().contains("metis"));
     }
 
     #[test]

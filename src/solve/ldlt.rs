@@ -51,13 +51,19 @@ pub enum PivotRule {
 }
 
 /// The fill-reducing ordering of the symbolic analysis.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Ordering {
     /// faer's approximate minimum degree on the scalar pattern.
     Amd,
     /// Our nested dissection on the node graph (see [`nested_dissection`]).
     #[default]
     NestedDissection,
+    /// Whichever of the two gives `L` fewer entries (both analyses are cheap and made once per
+    /// pattern). Measured (`examples/fill.rs`, 3D, 1.5 x 1.5): nested dissection wins on
+    /// triangular networks (`eta' = 35`: 4.0 M against 13.1 M entries), AMD on random ones
+    /// (`eta = 54`: 6.5-7.4 M against 7.9-8.6 M over ten seeds).
+    Auto,
 }
 
 /// What one numeric factorisation found.
@@ -89,6 +95,8 @@ pub struct ModifiedLdlt {
     piv_fwd: Vec<usize>,
     piv_inv: Vec<usize>,
     rule: PivotRule,
+    /// The ordering asked for, and the one used (they differ only for [`Ordering::Auto`]).
+    requested: Ordering,
     ordering: Ordering,
     mem: MemBuffer,
     /// Relative pivot floor: `floor = rel_floor * max |diag H|`.
@@ -116,11 +124,19 @@ impl ModifiedLdlt {
     }
 
     pub fn analyse_with(h: &SymCsc, rule: PivotRule, ordering: Ordering) -> Result<Self, Error> {
+        if ordering == Ordering::Auto {
+            let nd = Self::analyse_with(h, rule, Ordering::NestedDissection)?;
+            let amd = Self::analyse_with(h, rule, Ordering::Amd)?;
+            // Ties go to nested dissection, the default.
+            let mut best = if amd.nnz_l() < nd.nnz_l() { amd } else { nd };
+            best.requested = Ordering::Auto;
+            return Ok(best);
+        }
         let n = h.n;
         validate(h)?;
         let sym = symbolic_ref(h);
         let (fwd, inv) = match ordering {
-            Ordering::Amd => (Vec::new(), Vec::new()),
+            Ordering::Amd | Ordering::Auto => (Vec::new(), Vec::new()),
             Ordering::NestedDissection => {
                 let fwd = nested_dissection(h);
                 let mut inv = vec![0; n];
@@ -131,7 +147,7 @@ impl ModifiedLdlt {
             }
         };
         let order = match ordering {
-            Ordering::Amd => SymmetricOrdering::Amd,
+            Ordering::Amd | Ordering::Auto => SymmetricOrdering::Amd,
             Ordering::NestedDissection => {
                 SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&fwd, &inv, n))
             }
@@ -185,6 +201,7 @@ impl ModifiedLdlt {
             piv_fwd: (0..n).collect(),
             piv_inv: (0..n).collect(),
             rule,
+            requested: ordering,
             ordering,
             mem,
             rel_floor: 1e-18,
@@ -201,7 +218,7 @@ impl ModifiedLdlt {
     /// Whether `h` has the pattern this analysis was made for (and the same rule).
     pub fn matches(&self, h: &SymCsc, rule: PivotRule, ordering: Ordering) -> bool {
         rule == self.rule
-            && ordering == self.ordering
+            && ordering == self.requested
             && h.n == self.n
             && h.col_ptr == self.col_ptr
             && h.row_idx == self.row_idx
@@ -209,6 +226,11 @@ impl ModifiedLdlt {
 
     pub fn rule(&self) -> PivotRule {
         self.rule
+    }
+
+    /// The ordering the analysis used (never [`Ordering::Auto`]).
+    pub fn ordering(&self) -> Ordering {
+        self.ordering
     }
 
     pub fn dim(&self) -> usize {
@@ -233,7 +255,7 @@ impl ModifiedLdlt {
     /// Numeric factorisation of `h` (same pattern), then pivots replaced by
     /// `max(|d|, floor)`.
     pub fn factorize(&mut self, h: &SymCsc) -> Result<Inertia, Error> {
-        if !self.matches(h, self.rule, self.ordering) {
+        if !self.matches(h, self.rule, self.requested) {
             return Err(Error::Other(
                 "Hessian pattern differs from the analysed one".into(),
             ));

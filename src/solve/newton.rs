@@ -290,6 +290,9 @@ impl NewtonSolver {
     ) -> (Outcome, f64) {
         let n = x.len();
         let mut opt = self.options.clone();
+        if let Some(ordering) = settings.ordering {
+            opt.ordering = ordering;
+        }
         let mut out = Outcome {
             reason: StopReason::MaxIterations,
             iterations: 0,

@@ -1,5 +1,6 @@
 //! Solver settings and the report every solver returns.
 
+use super::ldlt::Ordering;
 use serde::{Deserialize, Serialize};
 
 /// Stopping criteria with the same meaning for every solver.
@@ -20,6 +21,12 @@ pub struct Settings {
     /// set, and then not written (see the README, "Saddles below ftol").
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub confirm_minimum: bool,
+    /// Newton (and the tangent predictor) only: the fill-reducing ordering, overriding the
+    /// solver's own ([`crate::solve::newton::NewtonOptions::ordering`]). The ordering changes
+    /// the path (it decides which pivots get modified), so it is part of a task's key; unset,
+    /// it is not written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ordering: Option<Ordering>,
 }
 
 impl Default for Settings {
@@ -30,6 +37,7 @@ impl Default for Settings {
             max_iter: 100_000,
             max_seconds: 600.0,
             confirm_minimum: false,
+            ordering: None,
         }
     }
 }

@@ -1,0 +1,46 @@
+//! Fill and factorisation time of the 3D Hessian of random or triangular networks (1.5 x 1.5,
+//! `l_b = 2.5e-3`, affine state at `gamma = 0.05`), per ordering.
+//!
+//! `cargo run --release --example fill -- random ETA SEED...` or `-- triangular ETA'`
+use std::time::Instant;
+use wrinkling::model::{Dims, Material, Model};
+use wrinkling::network;
+use wrinkling::solve::ldlt::{ModifiedLdlt, Ordering, PivotRule};
+
+fn main() -> anyhow::Result<()> {
+    let kind = std::env::args().nth(1).unwrap_or_default();
+    let args: Vec<f64> = std::env::args()
+        .skip(2)
+        .map(|s| s.parse())
+        .collect::<Result<_, _>>()?;
+    let (eta, seeds) = args
+        .split_first()
+        .ok_or_else(|| anyhow::anyhow!("random|triangular ETA SEED..."))?;
+    let seeds = if seeds.is_empty() { &[1.0][..] } else { seeds };
+    println!("seed dof ordering nnz_l analyse_s factor_s");
+    for &seed in seeds {
+        let net = match kind.as_str() {
+            "random" => network::random::generate(*eta, 1.5, 1.5, seed as u64)?,
+            "triangular" => network::triangular::generate(*eta as u32, 1.5, 1.5)?,
+            _ => anyhow::bail!("kind must be random or triangular, not {kind:?}"),
+        };
+        let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
+        model.gamma = 0.05;
+        let x = vec![0.0; model.dim()];
+        let h = model.hessian(&x);
+        for ordering in [Ordering::NestedDissection, Ordering::Amd] {
+            let t = Instant::now();
+            let mut l = ModifiedLdlt::analyse_with(h, PivotRule::BunchKaufman, ordering)?;
+            let analyse = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            l.factorize(h)?;
+            println!(
+                "{seed} {} {ordering:?} {} {analyse:.3} {:.3}",
+                x.len(),
+                l.nnz_l(),
+                t.elapsed().as_secs_f64()
+            );
+        }
+    }
+    Ok(())
+}
