@@ -92,6 +92,11 @@ fn killed_run_resumes_to_identical_results_and_damage_is_recomputed() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let reference = headline(&ref_out, "fig2a_critical_shear");
+    let ref_factorizations = cost(&ref_out, "fig2a_critical_shear")["data_factorizations"].clone();
+    assert!(
+        ref_factorizations.as_u64().unwrap() > 0,
+        "{ref_factorizations}"
+    );
     let total = entries(&ref_data);
     assert!(total >= 10, "tiny run has its tasks: {total}");
 
@@ -132,6 +137,23 @@ fn killed_run_resumes_to_identical_results_and_damage_is_recomputed() {
         .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
         .count();
     assert_eq!(leftovers, 0);
+    // What the data cost is a property of the data: the same on every cached rerun, whatever
+    // order the threads finish in, and the same factorisations as the uninterrupted run's.
+    let cached_cost = || {
+        let o = tiny(&data, &out, &[])
+            .env("RAYON_NUM_THREADS", "2")
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let c = cost(&out, "fig2a_critical_shear");
+        (
+            c["data_solver_seconds"].clone(),
+            c["data_factorizations"].clone(),
+        )
+    };
+    let first = cached_cost();
+    assert_eq!(first.1, ref_factorizations);
+    assert_eq!(cached_cost(), first);
 
     // Damage one payload: detected, reported, recomputed, same result.
     let victim = std::fs::read_dir(&data)

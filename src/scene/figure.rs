@@ -155,14 +155,15 @@ pub fn main<F: Figure>() -> ExitCode {
                 serde_json::to_string(&r.headline).unwrap_or_default()
             );
             println!(
-                "cost: {:.1} s wall, {} tasks ({} cached, {} computed), {:.1} s in minimisers, {} evaluations; the data cost {:.1} s in minimisers",
+                "cost: {:.1} s wall, {} tasks ({} cached, {} computed), {:.1} s in minimisers, {} evaluations; the data cost {:.1} s in minimisers, {} factorisations",
                 r.cost.wall_seconds,
                 r.cost.tasks,
                 r.cost.cache_hits,
                 r.cost.computed,
                 r.cost.solver_seconds,
                 r.cost.evaluations,
-                r.cost.data_solver_seconds
+                r.cost.data_solver_seconds,
+                r.cost.data_factorizations
             );
             ExitCode::SUCCESS
         }

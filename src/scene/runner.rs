@@ -33,6 +33,11 @@ pub struct Cost {
     /// Minimiser time recorded in every task result used, cached or computed: what the
     /// figure's data cost to make, also when a rerun finds all of it in the cache.
     pub data_solver_seconds: f64,
+    /// Sparse factorisations recorded in every sweep used, cached or computed: the same cost
+    /// independent of the machine and its load (recorded seconds include time the process
+    /// waited for a core: 0.15-1.35 s per factorisation of one network size were recorded).
+    #[serde(default)]
+    pub data_factorizations: u64,
     pub iterations: u64,
     pub evaluations: u64,
     pub factorizations: u64,
@@ -91,6 +96,12 @@ impl Runner {
         let outputs = keys.iter().map(|k| done[&k.hex()].clone()).collect();
         let after = self.cache.stats();
         let mut cost = work.into_inner().unwrap();
+        // In task order, not completion order, so that the sums are the same bits every run.
+        for (key, _) in levels.iter().flatten() {
+            let out = &done[&key.hex()];
+            cost.data_solver_seconds += recorded_seconds(out);
+            cost.data_factorizations += recorded_factorizations(out);
+        }
         cost.tasks = total;
         cost.cache_hits = after.hits - before.hits;
         cost.computed = after.misses - before.misses;
@@ -155,14 +166,12 @@ impl Runner {
                     key.hex()
                 ))
             })?;
-            work.lock().unwrap().data_solver_seconds += recorded_seconds(&out);
             return Ok(out);
         }
         let out = computed.expect("computed on a miss");
         let seconds = recorded_seconds(&out);
         let mut w = work.lock().unwrap();
         w.solver_seconds += seconds;
-        w.data_solver_seconds += seconds;
         if let Output::Sweep { rows, .. } = &out {
             for r in rows {
                 w.iterations += r.iterations as u64;
@@ -188,6 +197,14 @@ impl Runner {
         );
         bar.enable_steady_tick(std::time::Duration::from_millis(500));
         bar
+    }
+}
+
+/// The factorisations an output records (sweeps only; a Hessian threshold search records none).
+fn recorded_factorizations(out: &Output) -> u64 {
+    match out {
+        Output::Sweep { rows, .. } => rows.iter().map(|r| r.factorizations as u64).sum(),
+        Output::Hessian(_) | Output::Failed(_) => 0,
     }
 }
 
