@@ -1,0 +1,102 @@
+//! Traces Newton's iterations on one strain increment of a random-kick 3D sweep (the unit of
+//! work of Figs. 2(b), 2(c), S): sweeps random `eta` (1.5 x 1.5, `l_b = 2.5e-3`, kick 1e-10,
+//! steps of `step`) up to `gamma - step`, then prints every accepted iterate of the increment
+//! to `gamma`, optionally cut into `SUB` equal sub-increments (totals per sub-increment then).
+//!
+//! `cargo run --release --example trace_increment -- ETA SEED GAMMA [STEP [SUB [PREDICT [NEG_FLOOR]]]]`
+use std::time::Instant;
+use wrinkling::model::{Dims, Material, Model};
+use wrinkling::network;
+use wrinkling::protocol::perturb::Perturbation;
+use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
+use wrinkling::solve::newton::{NewtonOptions, NewtonSolver};
+use wrinkling::solve::{Settings, SolverKind};
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let num = |i: usize, d: f64| -> anyhow::Result<f64> {
+        Ok(args.get(i).map(|s| s.parse()).transpose()?.unwrap_or(d))
+    };
+    let (eta, seed, gamma, step) = (
+        num(0, 39.0)?,
+        num(1, 1.0)? as u64,
+        num(2, 0.04)?,
+        num(3, 0.01)?,
+    );
+    let sub = num(4, 1.0)? as usize;
+    let predict = num(5, 0.0)? != 0.0;
+    let neg_floor = num(6, 0.0)?;
+    let net = network::random::generate(eta, 1.5, 1.5, seed)?;
+    let material = Material::from_lb(2.5e-3);
+    let perturb = Perturbation::Random { eps: 1e-10 };
+    let settings = Settings {
+        ftol: 1e-8,
+        max_iter: 1000,
+        ..Settings::default()
+    };
+    let n = ((gamma - step) / step).round() as usize;
+    let path: Vec<f64> = (1..=n).map(|k| k as f64 * step).collect();
+    let t = Instant::now();
+    let spec = SweepSpec {
+        dims: Dims::Spatial,
+        path,
+        stepping: Stepping::fixed(step),
+        perturb,
+        perturb_when: PerturbWhen::EveryStep,
+        seed,
+        solver: SolverKind::Newton,
+        settings: settings.clone(),
+        n_max: 8,
+        tangent_predictor: false,
+    };
+    let res = sweep::run(&net, material, &spec, None, &mut |_| {})?;
+    eprintln!(
+        "swept to {} in {:.1} s",
+        res.end.gamma,
+        t.elapsed().as_secs_f64()
+    );
+    let mut model = Model::new(&net, material, Dims::Spatial);
+    let mut x = res.end.x.clone();
+    let mut solver = NewtonSolver::new(NewtonOptions {
+        neg_pivot_floor: neg_floor,
+        ..NewtonOptions::default()
+    });
+    let g0 = res.end.gamma;
+    let mut predictor = wrinkling::protocol::predictor::Predictor::default();
+    model.gamma = g0;
+    println!("it E fmax alpha neg step_max evals");
+    for k in 1..=sub {
+        let prev = model.gamma;
+        model.gamma = g0 + (gamma - g0) * k as f64 / sub as f64;
+        perturb.apply(&net, &model, &mut x, seed + 1000 + k as u64)?;
+        if predict {
+            predictor.apply(&mut model, &mut x, if k == 1 { g0 } else { prev });
+        }
+        let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| {
+            if sub == 1 {
+                println!(
+                    "{} {:.12e} {:.2e} {:.2e} {} {:.2e} {}",
+                    it.iteration,
+                    it.energy,
+                    it.max_force,
+                    it.alpha,
+                    it.negative_pivots,
+                    it.step_max,
+                    it.evaluations
+                )
+            }
+        });
+        eprintln!(
+            "gamma {:.5}: {} E {:.12e}, {} iterations, {} factorisations, {:.2} s, tol {:.1e}",
+            model.gamma,
+            r.stop_reason.name(),
+            r.energy,
+            r.iterations,
+            r.factorizations,
+            r.seconds,
+            r.effective_tol,
+        );
+    }
+    eprintln!("stats {:?}", solver.stats);
+    Ok(())
+}
