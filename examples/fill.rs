@@ -1,18 +1,28 @@
-//! Fill and factorisation time of the 3D Hessian of random or triangular networks (1.5 x 1.5,
-//! `l_b = 2.5e-3`, affine state at `gamma = 0.05`), per ordering.
+//! Fill and factorisation time of the 3D (or, with `planar`, the in-plane) Hessian of random
+//! or triangular networks (1.5 x 1.5, `l_b = 2.5e-3`, affine state at `gamma = 0.05`), per
+//! ordering.
 //!
-//! `cargo run --release --example fill -- random ETA SEED...` or `-- triangular ETA'`
+//! `cargo run --release --example fill -- random [planar] ETA SEED...` or
+//! `-- triangular [planar] ETA'`
 use std::time::Instant;
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network;
 use wrinkling::solve::ldlt::{ModifiedLdlt, Ordering, PivotRule};
 
 fn main() -> anyhow::Result<()> {
-    let kind = std::env::args().nth(1).unwrap_or_default();
-    let args: Vec<f64> = std::env::args()
-        .skip(2)
-        .map(|s| s.parse())
-        .collect::<Result<_, _>>()?;
+    let mut words: Vec<String> = std::env::args().skip(1).collect();
+    let kind = if words.is_empty() {
+        String::new()
+    } else {
+        words.remove(0)
+    };
+    let dims = if words.first().is_some_and(|w| w == "planar") {
+        words.remove(0);
+        Dims::Planar
+    } else {
+        Dims::Spatial
+    };
+    let args: Vec<f64> = words.iter().map(|s| s.parse()).collect::<Result<_, _>>()?;
     let (eta, seeds) = args
         .split_first()
         .ok_or_else(|| anyhow::anyhow!("random|triangular ETA SEED..."))?;
@@ -24,11 +34,15 @@ fn main() -> anyhow::Result<()> {
             "triangular" => network::triangular::generate(*eta as u32, 1.5, 1.5)?,
             _ => anyhow::bail!("kind must be random or triangular, not {kind:?}"),
         };
-        let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
+        let mut model = Model::new(&net, Material::from_lb(2.5e-3), dims);
         model.gamma = 0.05;
         let x = vec![0.0; model.dim()];
         let h = model.hessian(&x);
-        for ordering in [Ordering::NestedDissection, Ordering::Amd] {
+        for ordering in [
+            Ordering::NestedDissection,
+            Ordering::FineDissection,
+            Ordering::Amd,
+        ] {
             let t = Instant::now();
             let mut l = ModifiedLdlt::analyse_with(h, PivotRule::BunchKaufman, ordering)?;
             let analyse = t.elapsed().as_secs_f64();

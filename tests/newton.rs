@@ -670,44 +670,51 @@ fn modified_factorisations_flip_negative_curvature() {
     check(PivotRule::Flip, [[1.0, 2.0], [2.0, 7.0]]);
 }
 
-/// The nested-dissection ordering is a permutation that keeps node blocks together and fills
-/// less than AMD on a network sheet (measured 1.09e6 vs 1.65e6 entries of L at eta' = 20).
+/// Both nested dissections are permutations that keep node blocks together; on a triangular
+/// sheet they fill less than AMD and the fine one less than the coarse one (measured at
+/// eta' = 20: 0.76e6, 1.09e6 and 1.65e6 entries of L).
 #[test]
 fn nested_dissection_orders_nodes_with_less_fill() {
-    use wrinkling::solve::ldlt::{nested_dissection, ModifiedLdlt, Ordering, PivotRule};
+    use wrinkling::solve::ldlt::{
+        nested_dissection, Dissection, ModifiedLdlt, Ordering, PivotRule,
+    };
     let net = triangular::generate(20, 1.5, 1.5).unwrap();
     let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
     let x = vec![0.0; model.dim()];
     let h = model.hessian(&x).clone();
-    let perm = nested_dissection(&h);
-    let mut seen = vec![false; h.n];
-    for (k, &p) in perm.iter().enumerate() {
-        assert!(!seen[p]);
-        seen[p] = true;
-        assert_eq!(p % 3, k % 3, "node blocks stay together");
+    for cut in [Dissection::COARSE, Dissection::FINE] {
+        let perm = nested_dissection(&h, cut);
+        let mut seen = vec![false; h.n];
+        for (k, &p) in perm.iter().enumerate() {
+            assert!(!seen[p]);
+            seen[p] = true;
+            assert_eq!(p % 3, k % 3, "node blocks stay together");
+        }
+        assert!(seen.iter().all(|&s| s), "{cut:?}");
     }
-    assert!(seen.iter().all(|&s| s));
-    let nd = ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, Ordering::NestedDissection)
-        .unwrap();
-    let amd = ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, Ordering::Amd).unwrap();
-    assert!(
-        nd.nnz_l() < amd.nnz_l(),
-        "{} vs {}",
-        nd.nnz_l(),
-        amd.nnz_l()
+    let nnz = |o| {
+        ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, o)
+            .unwrap()
+            .nnz_l()
+    };
+    let (fine, coarse, amd) = (
+        nnz(Ordering::FineDissection),
+        nnz(Ordering::NestedDissection),
+        nnz(Ordering::Amd),
     );
+    assert!(fine < coarse && coarse < amd, "{fine}, {coarse}, {amd}");
 }
 
-/// `Ordering::Auto` keeps whichever ordering fills less: nested dissection on a triangular
-/// sheet, AMD on a random one (measured 4.69 M against 5.91 M entries of L at random
-/// `eta = 47`, 1.5 x 1.5, seed 1); `Settings::ordering` selects the solver's.
+/// `Ordering::Auto` keeps whichever of the fine dissection and AMD fills less: the dissection
+/// on a triangular sheet, AMD on a small random one (random `eta = 32` in 1 x 1); and
+/// `Settings::ordering` selects the solver's.
 #[test]
 fn the_automatic_ordering_keeps_the_one_with_less_fill() {
     use wrinkling::network::random;
     use wrinkling::solve::ldlt::Ordering;
     let tri = triangular::generate(20, 1.5, 1.5).unwrap();
     let rnd = random::generate(32.0, 1.0, 1.0, 1).unwrap();
-    for (net, expect) in [(&tri, Ordering::NestedDissection), (&rnd, Ordering::Amd)] {
+    for (net, expect) in [(&tri, Ordering::FineDissection), (&rnd, Ordering::Amd)] {
         let mut model = Model::new(net, Material::from_lb(2.5e-3), Dims::Spatial);
         model.gamma = 0.05;
         let x = vec![0.0; model.dim()];
@@ -722,7 +729,7 @@ fn the_automatic_ordering_keeps_the_one_with_less_fill() {
         assert_eq!(auto.ordering(), expect);
         assert_eq!(
             auto.nnz_l(),
-            nnz(Ordering::NestedDissection).min(nnz(Ordering::Amd))
+            nnz(Ordering::FineDissection).min(nnz(Ordering::Amd))
         );
         assert!(auto.matches(&h, PivotRule::BunchKaufman, Ordering::Auto));
         assert!(!auto.matches(&h, PivotRule::BunchKaufman, expect));
@@ -732,7 +739,12 @@ fn the_automatic_ordering_keeps_the_one_with_less_fill() {
     // minima differ: from random z on triangular eta' = 10 the two reach energies 3e-4 apart,
     // the ordering decides which pivots get modified.)
     let net = triangular::generate(10, 1.0, 1.0).unwrap();
-    for ordering in [Ordering::NestedDissection, Ordering::Amd, Ordering::Auto] {
+    for ordering in [
+        Ordering::NestedDissection,
+        Ordering::FineDissection,
+        Ordering::Amd,
+        Ordering::Auto,
+    ] {
         let mut m = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
         m.gamma = 0.05;
         let mut x = pseudo_random_z(&m);

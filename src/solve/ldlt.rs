@@ -56,13 +56,18 @@ pub enum PivotRule {
 pub enum Ordering {
     /// faer's approximate minimum degree on the scalar pattern.
     Amd,
-    /// Our nested dissection on the node graph (see [`nested_dissection`]).
+    /// Our nested dissection on the node graph (see [`nested_dissection`]), with leaves of 64
+    /// nodes and median separators ([`Dissection::COARSE`]).
     #[default]
     NestedDissection,
-    /// Whichever of the two gives `L` fewer entries (both analyses are cheap and made once per
-    /// pattern). Measured (`examples/fill.rs`, 3D, 1.5 x 1.5): nested dissection wins on
-    /// triangular networks (`eta' = 35`: 4.0 M against 13.1 M entries), AMD on random ones
-    /// (`eta = 54`: 6.5-7.4 M against 7.9-8.6 M over ten seeds).
+    /// The same dissected down to leaves of 2 nodes, separators the thinnest level within a
+    /// 20/80 balance ([`Dissection::FINE`]): 15-30% fewer entries of `L` than
+    /// `NestedDissection` (README, "Orderings"). Not the default only because every cached
+    /// result was computed with the coarse one and the ordering changes the path.
+    FineDissection,
+    /// Whichever of `FineDissection` and `Amd` gives `L` fewer entries (both analyses are
+    /// cheap and made once per pattern): AMD fills less on small random networks, the fine
+    /// dissection on large random and all triangular ones (README, "Orderings").
     Auto,
 }
 
@@ -125,9 +130,9 @@ impl ModifiedLdlt {
 
     pub fn analyse_with(h: &SymCsc, rule: PivotRule, ordering: Ordering) -> Result<Self, Error> {
         if ordering == Ordering::Auto {
-            let nd = Self::analyse_with(h, rule, Ordering::NestedDissection)?;
+            let nd = Self::analyse_with(h, rule, Ordering::FineDissection)?;
             let amd = Self::analyse_with(h, rule, Ordering::Amd)?;
-            // Ties go to nested dissection, the default.
+            // Ties go to the dissection.
             let mut best = if amd.nnz_l() < nd.nnz_l() { amd } else { nd };
             best.requested = Ordering::Auto;
             return Ok(best);
@@ -135,10 +140,15 @@ impl ModifiedLdlt {
         let n = h.n;
         validate(h)?;
         let sym = symbolic_ref(h);
-        let (fwd, inv) = match ordering {
-            Ordering::Amd | Ordering::Auto => (Vec::new(), Vec::new()),
-            Ordering::NestedDissection => {
-                let fwd = nested_dissection(h);
+        let cut = match ordering {
+            Ordering::NestedDissection => Some(Dissection::COARSE),
+            Ordering::FineDissection => Some(Dissection::FINE),
+            Ordering::Amd | Ordering::Auto => None,
+        };
+        let (fwd, inv) = match cut {
+            None => (Vec::new(), Vec::new()),
+            Some(cut) => {
+                let fwd = nested_dissection(h, cut);
                 let mut inv = vec![0; n];
                 for (new, &old) in fwd.iter().enumerate() {
                     inv[old] = new;
@@ -146,11 +156,9 @@ impl ModifiedLdlt {
                 (fwd, inv)
             }
         };
-        let order = match ordering {
-            Ordering::Amd | Ordering::Auto => SymmetricOrdering::Amd,
-            Ordering::NestedDissection => {
-                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&fwd, &inv, n))
-            }
+        let order = match cut {
+            None => SymmetricOrdering::Amd,
+            Some(_) => SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&fwd, &inv, n)),
         };
         let mut params = CholeskySymbolicParams::default();
         if rule == PivotRule::BunchKaufman {
@@ -558,8 +566,30 @@ impl ModifiedLdlt {
     }
 }
 
-/// Subgraphs at most this large are not dissected further.
-const ND_LEAF: usize = 64;
+/// How [`nested_dissection`] cuts a subgraph.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dissection {
+    /// Subgraphs of at most this many nodes are not dissected further.
+    pub leaf: usize,
+    /// The separator level: the thinnest one leaving at least this share of the nodes on
+    /// either side (the median level when none does); `None`: always the median level.
+    pub balance: Option<f64>,
+}
+
+impl Dissection {
+    /// [`Ordering::NestedDissection`], the default since issue 3 (every cached result used it).
+    pub const COARSE: Dissection = Dissection {
+        leaf: 64,
+        balance: None,
+    };
+    /// [`Ordering::FineDissection`]. Measured with `examples/fill.rs` over leaves 1-256 and
+    /// balances 0.1-0.4: small leaves matter most (leaves of 64 -> 2: random `eta = 54` 8.0 M
+    /// -> 6.2 M entries of L); the balance moves the fill by +-5% without a trend.
+    pub const FINE: Dissection = Dissection {
+        leaf: 2,
+        balance: Some(0.2),
+    };
+}
 
 /// A nested-dissection ordering (new -> old index) of the symmetric pattern `h`.
 ///
@@ -571,7 +601,7 @@ const ND_LEAF: usize = 64;
 /// `O(sqrt n)` rings and the fill stays near `n log n`, where AMD was measured to give several
 /// times more. Leaves keep their breadth-first order. Deterministic: no randomness, ties broken
 /// by index.
-pub fn nested_dissection(h: &SymCsc) -> Vec<usize> {
+pub fn nested_dissection(h: &SymCsc, cut: Dissection) -> Vec<usize> {
     let n = h.n;
     // Symmetric scalar adjacency without the diagonal.
     let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
@@ -680,7 +710,7 @@ pub fn nested_dissection(h: &SymCsc) -> Vec<usize> {
             next_label += 2;
             continue;
         }
-        if members.len() <= ND_LEAF {
+        if members.len() <= cut.leaf {
             // Leaf: breadth-first order (emitted reversed into `rev`).
             rev.extend(queue.iter().rev());
             reset(&queue, &mut level);
@@ -691,7 +721,8 @@ pub fn nested_dissection(h: &SymCsc) -> Vec<usize> {
         for &u in &queue {
             count[level[u] as usize] += 1;
         }
-        let half = members.len() / 2;
+        let total = members.len();
+        let half = total / 2;
         let mut acc = 0;
         let mut mid = 0;
         for (l, &c) in count.iter().enumerate() {
@@ -699,6 +730,18 @@ pub fn nested_dissection(h: &SymCsc) -> Vec<usize> {
             if acc >= half {
                 mid = l;
                 break;
+            }
+        }
+        if let Some(balance) = cut.balance {
+            let low = (balance * total as f64) as usize;
+            let (mut before, mut thinnest) = (0usize, usize::MAX);
+            for (l, &c) in count.iter().enumerate() {
+                let after = total - before - c;
+                if l > 0 && l < depth && before >= low && after >= low && c < thinnest {
+                    thinnest = c;
+                    mid = l;
+                }
+                before += c;
             }
         }
         if mid == 0 || mid >= depth {
