@@ -61,7 +61,7 @@ pub enum Ordering {
     #[default]
     NestedDissection,
     /// The same dissected down to leaves of 2 nodes, separators the thinnest level within a
-    /// 20/80 balance ([`Dissection::FINE`]): 15-30% fewer entries of `L` than
+    /// 20/80 balance ([`Dissection::FINE`]): 18-31% fewer entries of `L` than
     /// `NestedDissection` (README, "Orderings"). Not the default only because every cached
     /// result was computed with the coarse one and the ordering changes the path.
     FineDissection,
@@ -598,8 +598,9 @@ impl Dissection {
 /// (true for the model's node blocks). The node graph is bisected recursively by breadth-first
 /// level sets from a pseudo-peripheral node: the separator is the part of the middle level that
 /// touches the next level, ordered after both halves. Networks are sheets, so level sets are
-/// `O(sqrt n)` rings and the fill stays near `n log n`, where AMD was measured to give several
-/// times more. Leaves keep their breadth-first order. Deterministic: no randomness, ties broken
+/// `O(sqrt n)` rings and the fill stays near `n log n`: on triangular sheets AMD fills 1.5-4x
+/// more; on random networks AMD fills less than the coarse cut and more than the fine one
+/// except on the smallest (README, "Orderings"). Leaves keep their breadth-first order. Deterministic: no randomness, ties broken
 /// by index.
 pub fn nested_dissection(h: &SymCsc, cut: Dissection) -> Vec<usize> {
     let n = h.n;
