@@ -1,16 +1,18 @@
 //! Traces Newton's iterations on one strain increment of a random-kick 3D sweep (the unit of
 //! work of Figs. 2(b), 2(c), S): sweeps random `eta` (1.5 x 1.5, `l_b = 2.5e-3`, kick 1e-10,
-//! steps of `step`) up to `gamma - step`, then prints every accepted iterate of the increment
-//! to `gamma`, optionally cut into `SUB` equal sub-increments (totals per sub-increment then).
+//! steps of `step`, the paper Fig. 2(c) solver, built by the figures' own `sweep_spec`) up to
+//! `gamma - step`, then prints every accepted iterate of the increment to `gamma`, optionally
+//! cut into `SUB` equal sub-increments (totals per sub-increment then).
 //!
 //! `cargo run --release --example trace_increment -- ETA SEED GAMMA [STEP [SUB [PREDICT [NEG_FLOOR]]]]`
 use std::time::Instant;
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network;
-use wrinkling::protocol::perturb::Perturbation;
-use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
+use wrinkling::protocol::predictor::Predictor;
+use wrinkling::protocol::sweep;
+use wrinkling::scene::config::{sweep_spec, SolverConfig};
 use wrinkling::solve::newton::{NewtonOptions, NewtonSolver};
-use wrinkling::solve::{Settings, SolverKind};
+use wrinkling::solve::SolverKind;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -28,27 +30,20 @@ fn main() -> anyhow::Result<()> {
     let neg_floor = num(6, 0.0)?;
     let net = network::random::generate(eta, 1.5, 1.5, seed)?;
     let material = Material::from_lb(2.5e-3);
-    let perturb = Perturbation::Random { eps: 1e-10 };
-    let settings = Settings {
+    let solver_config = SolverConfig {
+        kind: SolverKind::Newton,
         ftol: 1e-8,
         max_iter: 1000,
-        ..Settings::default()
+        max_seconds: 36000.0,
+        tangent_predictor: false,
+        confirm_minimum: false,
+        ordering: None,
     };
     let n = ((gamma - step) / step).round() as usize;
     let path: Vec<f64> = (1..=n).map(|k| k as f64 * step).collect();
     let t = Instant::now();
-    let spec = SweepSpec {
-        dims: Dims::Spatial,
-        path,
-        stepping: Stepping::fixed(step),
-        perturb,
-        perturb_when: PerturbWhen::EveryStep,
-        seed,
-        solver: SolverKind::Newton,
-        settings: settings.clone(),
-        n_max: 8,
-        tangent_predictor: false,
-    };
+    let spec = sweep_spec(Dims::Spatial, path, "random:1e-10", seed, &solver_config, 8)?;
+    let (perturb, settings) = (spec.perturb, spec.settings.clone());
     let res = sweep::run(&net, material, &spec, None, &mut |_| {})?;
     eprintln!(
         "swept to {} in {:.1} s",
@@ -62,7 +57,7 @@ fn main() -> anyhow::Result<()> {
         ..NewtonOptions::default()
     });
     let g0 = res.end.gamma;
-    let mut predictor = wrinkling::protocol::predictor::Predictor::default();
+    let mut predictor = Predictor::default();
     model.gamma = g0;
     println!("it E fmax alpha neg step_max evals");
     for k in 1..=sub {

@@ -600,8 +600,8 @@ impl Dissection {
 /// touches the next level, ordered after both halves. Networks are sheets, so level sets are
 /// `O(sqrt n)` rings and the fill stays near `n log n`: on triangular sheets AMD fills 1.5-4x
 /// more; on random networks AMD fills less than the coarse cut and more than the fine one
-/// except on the smallest (README, "Orderings"). Leaves keep their breadth-first order. Deterministic: no randomness, ties broken
-/// by index.
+/// except on the smallest (README, "Orderings"). Leaves keep their breadth-first order.
+/// Deterministic: no randomness, ties broken by index.
 pub fn nested_dissection(h: &SymCsc, cut: Dissection) -> Vec<usize> {
     let n = h.n;
     // Symmetric scalar adjacency without the diagonal.
