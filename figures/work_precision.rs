@@ -9,8 +9,9 @@
 //! A solver named `<solver>+tangent` first takes the sweep's tangent-predictor step
 //! ([`wrinkling::protocol::predictor`], its cost included) on the increments (a) and (b), whose
 //! previous minimum it needs. `newton+split` is Newton with
-//! [`wrinkling::solve::newton::NewtonOptions::split_negative`], `newton+auto` Newton (and its
-//! predictor) with [`Ordering::Auto`] (combinable, in this order: `newton+split+auto+tangent`).
+//! [`wrinkling::solve::newton::NewtonOptions::split_negative`], `newton+nd` Newton (and its
+//! predictor) with [`Ordering::NestedDissection`], the default ordering before `wrinkling-9`
+//! (combinable, in this order: `newton+split+nd+tangent`).
 
 use clap::Parser;
 use plotters::prelude::*;
@@ -35,7 +36,7 @@ struct Args {
     #[arg(long)]
     problems: Option<String>,
     /// Solvers to run (comma-separated subset of cg,fire,lbfgs,newton, each optionally with
-    /// `+tangent`; newton also with `+split` and `+auto`).
+    /// `+tangent`; newton also with `+split` and `+nd`).
     #[arg(long)]
     solvers: Option<String>,
     /// Force tolerances (comma-separated), loosest first.
@@ -68,8 +69,9 @@ struct Method {
     tangent: bool,
     /// Newton with `split_negative`.
     split: bool,
-    /// Newton with [`Ordering::Auto`].
-    auto: bool,
+    /// Newton with [`Ordering::NestedDissection`], the default ordering before `wrinkling-9`
+    /// (now [`Ordering::Auto`]), for side-by-side comparisons.
+    coarse: bool,
 }
 
 impl Method {
@@ -78,7 +80,7 @@ impl Method {
             Some(n) => (n, true),
             None => (s, false),
         };
-        let (name, auto) = match name.strip_suffix("+auto") {
+        let (name, coarse) = match name.strip_suffix("+nd") {
             Some(n) => (n, true),
             None => (name, false),
         };
@@ -87,26 +89,26 @@ impl Method {
             None => (name, false),
         };
         let kind = SolverKind::parse(name)?;
-        if (split || auto) && kind != SolverKind::Newton {
-            anyhow::bail!("`+split` and `+auto` are Newton options, not ones of {name}");
+        if (split || coarse) && kind != SolverKind::Newton {
+            anyhow::bail!("`+split` and `+nd` are Newton options, not ones of {name}");
         }
         Ok(Method {
             kind,
             tangent,
             split,
-            auto,
+            coarse,
         })
     }
 
     fn name(&self) -> String {
         let split = if self.split { "+split" } else { "" };
-        let auto = if self.auto { "+auto" } else { "" };
+        let coarse = if self.coarse { "+nd" } else { "" };
         let tangent = if self.tangent { "+tangent" } else { "" };
-        format!("{}{split}{auto}{tangent}", self.kind.name())
+        format!("{}{split}{coarse}{tangent}", self.kind.name())
     }
 
     fn ordering(&self) -> Option<Ordering> {
-        self.auto.then_some(Ordering::Auto)
+        self.coarse.then_some(Ordering::NestedDissection)
     }
 }
 

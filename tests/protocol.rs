@@ -176,37 +176,53 @@ fn hessian_search_started_above_threshold_halves_its_start() {
     assert!(err.to_string().contains("gamma_start"), "{err}");
 }
 
-/// Random `eta = 47` seed 2 (the paper's 1.5 x 1.5 cell, `l_b = 2.5e-3`) loses out-of-plane
-/// stability far below the plate threshold, where the planar path jumps: Fig. 2(a)'s search
-/// (start one march step in, at an eighth of the plate threshold) must halve its start, and the
-/// threshold must lie in the final bracket although `lambda_min` is discontinuous there.
+/// Random `eta = 47` seed 2 (the paper's 1.5 x 1.5 cell, `l_b = 2.5e-3`) has an exact zero mode
+/// out of plane at every strain below its threshold. The inertia of `H_zz` counted it negative
+/// or not depending on the fill-reducing ordering, and the search bisected onto rounding (plate
+/// / 22 with the nested dissection, plate / 4.9 with the automatic ordering). The threshold must
+/// not depend on the ordering of any factorisation, and must lie in its bracket with a resolved
+/// stable end.
 #[test]
-fn random_hessian_threshold_below_the_first_march_step() {
+fn random_hessian_threshold_does_not_depend_on_the_ordering() {
+    use wrinkling::solve::ldlt::Ordering;
     let lb = 2.5e-3;
     let spec = NetworkSpec::random(47.0, 1.5, 1.5, 2);
     let net = spec.build().unwrap();
-    let eta = net.stats().eta;
     // The guess Fig. 2(a) uses.
     let plate = Continuum::of(&spec, lb).unwrap().gamma_c_plate;
-    let mut search = HessianSearch::around(plate);
-    search.gamma_start = search.gamma_step;
-    let t = std::time::Instant::now();
-    let h = threshold::hessian_threshold(&net, Material::from_lb(lb), &search).unwrap();
-    println!(
-        "eta {eta:.2} seed 2: gamma_c {:.6e} (bracket {:?}, lambda {:.3e} / {:.3e}), plate {plate:.4e}, {} points, {:.1} s",
-        h.gamma_c,
-        h.bracket,
-        h.lambda_below,
-        h.lambda_above,
-        h.points.len(),
-        t.elapsed().as_secs_f64()
-    );
-    assert!(h.gamma_c < plate / 8.0, "{} vs plate {plate}", h.gamma_c);
+    let mut found = Vec::new();
+    for ordering in [Ordering::Auto, Ordering::NestedDissection] {
+        let mut search = HessianSearch::around(plate);
+        search.gamma_start = search.gamma_step;
+        search.settings.ordering = Some(ordering);
+        let t = std::time::Instant::now();
+        let h = threshold::hessian_threshold(&net, Material::from_lb(lb), &search).unwrap();
+        println!(
+            "{ordering:?}: gamma_c {:.6e} (bracket {:?}, lambda {:.3e} / {:.3e}), plate {plate:.4e}, {} points, {:.1} s",
+            h.gamma_c,
+            h.bracket,
+            h.lambda_below,
+            h.lambda_above,
+            h.points.len(),
+            t.elapsed().as_secs_f64()
+        );
+        assert!(
+            h.bracket.0 <= h.gamma_c && h.gamma_c <= h.bracket.1,
+            "gamma_c {} outside its bracket {:?}",
+            h.gamma_c,
+            h.bracket
+        );
+        assert!(h.lambda_below > -threshold::MARGINAL, "{}", h.lambda_below);
+        found.push(h.gamma_c);
+    }
+    // Measured 1.8e-4: the lowest eigenvalue's rounding, 2e-16, over its slope.
+    let rel = (found[0] - found[1]).abs() / found[0];
+    assert!(rel < 1e-3, "{found:?}");
+    // Where the fig. 2(b) onset sweeps of this network wrinkle, (0.76, 1.01] plate thresholds.
     assert!(
-        h.bracket.0 <= h.gamma_c && h.gamma_c <= h.bracket.1,
-        "gamma_c {} outside its bracket {:?}",
-        h.gamma_c,
-        h.bracket
+        (0.5 * plate..1.5 * plate).contains(&found[0]),
+        "{} vs plate {plate}",
+        found[0]
     );
 }
 

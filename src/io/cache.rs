@@ -39,8 +39,10 @@ use std::sync::Mutex;
 /// `wrinkling-7` — stretching has a compression barrier below a quarter of the rest length
 /// ([`crate::model::kernels::barrier`]), so bonds no longer collapse into free hinges;
 /// `wrinkling-8` — Newton accepts a force between `ftol` and the floor-relaxed tolerance only
-/// when its step would gain less than the energy's resolution (soft modes were frozen).
-pub const MODEL_VERSION: &str = "wrinkling-8";
+/// when its step would gain less than the energy's resolution (soft modes were frozen);
+/// `wrinkling-9` — Newton's default ordering is `Auto` (fill-reducing, another path), and every
+/// figure confirms its minima (`confirm_minimum`).
+pub const MODEL_VERSION: &str = "wrinkling-9";
 
 /// Name of the manifest inside an entry.
 pub const MANIFEST: &str = "MANIFEST.json";

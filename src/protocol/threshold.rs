@@ -11,13 +11,15 @@
 //! - [`hessian_threshold`]: the exact threshold of the discrete network. The planar state is
 //!   an equilibrium of the 3D energy and, by `z -> -z` symmetry, its Hessian has no coupling
 //!   between in-plane and out-of-plane components; the out-of-plane block `H_zz` (the
-//!   components `3f + 2`) is positive definite below threshold. Along the quasi-static planar
-//!   path the strain is raised until `H_zz` has a negative pivot (Bunch-Kaufman `LBL^T`
-//!   inertia), then the lowest eigenvalue `lambda_min(gamma)` (shift-invert Lanczos on the
-//!   factorisation of `H_zz - sigma I`) is brought to zero, both on the Jacobi-scaled block
-//!   ([`jacobi_scaled`], same inertia, unit diagonal), by Illinois regula falsi inside the
-//!   bracket. Everything runs sequentially with fixed start vectors, so the bits are
-//!   reproducible.
+//!   components `3f + 2`) is positive semidefinite below threshold (random networks have exact
+//!   zero modes). Along the quasi-static planar path the strain is raised until the lowest
+//!   eigenvalue `lambda_min(gamma)` of `H_zz` (shift-invert Lanczos on the factorisation of
+//!   `H_zz - sigma I`, iterated until resolved) is below `-MARGINAL` (smaller ones are zero
+//!   modes whose sign is rounding, see [`MARGINAL`]) or the inertia of `H_zz + INERTIA_MARGIN I`
+//!   (Bunch-Kaufman `LBL^T`) is indefinite, then `lambda_min` is brought to `-MARGINAL`, both on
+//!   the Jacobi-scaled block ([`jacobi_scaled`], same inertia, unit diagonal), by Illinois
+//!   regula falsi inside the bracket. Everything runs sequentially with fixed start vectors, so
+//!   the bits are reproducible.
 
 use crate::analysis::fits::{extrapolate_gamma_c, GammaCFit, OnsetWindow};
 use crate::error::{check_finite, check_positive, Error};
@@ -25,7 +27,7 @@ use crate::model::{Dims, Material, Model};
 use crate::network::Network;
 use crate::protocol::perturb::Perturbation;
 use crate::protocol::sweep::{self, PerturbWhen, Stepping, SweepRow, SweepSpec};
-use crate::solve::ldlt::{ModifiedLdlt, PivotRule};
+use crate::solve::ldlt::{ModifiedLdlt, Ordering, PivotRule};
 use crate::solve::{Settings, SolverKind};
 use crate::sparse::SymCsc;
 use serde::{Deserialize, Serialize};
@@ -222,6 +224,19 @@ impl HessianSearch {
     }
 }
 
+/// A Lanczos eigenvalue of the Jacobi-scaled `H_zz` (unit diagonal) above `-MARGINAL` counts as
+/// marginal, not unstable: random networks have exact zero modes out of plane (mechanisms),
+/// resolved at `|lambda| < 3e-16` (eta 47 seed 2, 1.5 x 1.5, `l_b = 2.5e-3`, every strain up to
+/// its threshold), whose sign is rounding. The mode that goes unstable there crosses zero with
+/// a slope of only ~8e-9 per unit strain, so the margin moves that threshold by ~1e-6.
+pub const MARGINAL: f64 = 1e-15;
+
+/// The inertia of `H_zz` is trusted only for eigenvalues below `-INERTIA_MARGIN`: the same zero
+/// mode came out as a negative pivot or not depending on the fill-reducing ordering (so that a
+/// search driven by the inertia of `H_zz` bisected onto rounding: plate / 22 with one ordering,
+/// plate / 4.9 with another). It catches a clearly negative eigenvalue that Lanczos missed.
+pub const INERTIA_MARGIN: f64 = 1e-10;
+
 /// One evaluation of the out-of-plane block along the planar path.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HzzPoint {
@@ -231,11 +246,20 @@ pub struct HzzPoint {
     pub lambda_min: f64,
     /// Its residual bound `|beta_m s_m| / theta^2`-type estimate (see [`lowest_eigenvalue`]).
     pub lambda_error: f64,
-    /// Negative pivots of `H_zz` (its negative inertia; `usize::MAX`: numerically singular).
+    /// Eigenvalues of the scaled `H_zz` below `-INERTIA_MARGIN` (the negative inertia of
+    /// `H_zz + INERTIA_MARGIN I`; `usize::MAX`: numerically singular).
     pub negative: usize,
     /// Planar energy and the planar solve's convergence.
     pub energy: f64,
     pub converged: bool,
+}
+
+impl HzzPoint {
+    /// No eigenvalue of the scaled `H_zz` below `-MARGINAL` by Lanczos, none below
+    /// `-INERTIA_MARGIN` by inertia.
+    pub fn stable(&self) -> bool {
+        self.negative == 0 && self.lambda_min > -MARGINAL
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -315,6 +339,11 @@ pub struct LowestEigen {
 
 impl LowestEigen {
     pub fn new(a: &SymCsc, steps: usize) -> Result<Self, Error> {
+        Self::with_ordering(a, steps, Ordering::default())
+    }
+
+    /// [`Self::new`] with the fill-reducing ordering of its factorisations.
+    pub fn with_ordering(a: &SymCsc, steps: usize, ordering: Ordering) -> Result<Self, Error> {
         let mut diag_at = Vec::with_capacity(a.n);
         for c in 0..a.n {
             let end = a.col_ptr[c + 1];
@@ -326,7 +355,7 @@ impl LowestEigen {
             diag_at.push(end - 1);
         }
         Ok(LowestEigen {
-            ldlt: ModifiedLdlt::analyse(a, PivotRule::BunchKaufman)?,
+            ldlt: ModifiedLdlt::analyse_with(a, PivotRule::BunchKaufman, ordering)?,
             shifted: a.clone(),
             diag_at,
             steps: steps.max(2),
@@ -351,6 +380,12 @@ impl LowestEigen {
     /// Negative inertia of `a` (`usize::MAX`: singular to the pivot floor).
     pub fn negative_inertia(&mut self, a: &SymCsc) -> Result<usize, Error> {
         self.factor(a, 0.0)
+    }
+
+    /// Eigenvalues of `a` below `-INERTIA_MARGIN` (the inertia of `a + INERTIA_MARGIN I`;
+    /// `usize::MAX`: singular to the pivot floor).
+    pub fn unstable_modes(&mut self, a: &SymCsc) -> Result<usize, Error> {
+        self.factor(a, -INERTIA_MARGIN)
     }
 
     /// `(lambda_min, error estimate)` of `a` (same pattern as at construction).
@@ -378,7 +413,7 @@ impl LowestEigen {
                 return Err(Error::Other("no positive definite shift found".into()));
             }
         }
-        let (lam, err) = self.lanczos(n, sigma);
+        let (lam, err) = self.resolved_lanczos(n, sigma);
         // Second pass with the shift just below the first estimate (an upper bound of
         // lambda_min), where shift-invert separates the lowest eigenvalue far better.
         if lam - sigma > 1e-3 * (lam.abs() + 1e-8 * dmax) {
@@ -389,7 +424,7 @@ impl LowestEigen {
                     break;
                 }
                 if self.factor(a, s2)? == 0 {
-                    return Ok(self.lanczos(n, s2));
+                    return Ok(self.resolved_lanczos(n, s2));
                 }
                 delta *= 4.0;
             }
@@ -397,9 +432,24 @@ impl LowestEigen {
         Ok((lam, err))
     }
 
-    /// Lanczos on `(a - sigma I)^{-1}` (factor in store) from a fixed start vector.
-    fn lanczos(&mut self, n: usize, sigma: f64) -> (f64, f64) {
-        let m = self.steps.min(n);
+    /// [`Self::lanczos`] with `steps`, doubled (up to 16x) until the estimate is resolved:
+    /// its error below `MARGINAL / 10` or 1e-3 of its magnitude. Random networks have modes
+    /// within 1e-11 of zero that 40 steps leave unresolved (eta 47 seed 2, `l_b = 2.5e-3`,
+    /// gamma = 1e-4: `1.985e-12 +- 2e-11` after 40 steps; after 300, an exact zero mode,
+    /// `|lambda| < 3e-16`, at every strain up to the threshold).
+    fn resolved_lanczos(&mut self, n: usize, sigma: f64) -> (f64, f64) {
+        let mut m = self.steps.min(n);
+        loop {
+            let (lam, err) = self.lanczos(n, sigma, m);
+            if err <= (0.1 * MARGINAL).max(1e-3 * lam.abs()) || m >= n || m >= 16 * self.steps {
+                return (lam, err);
+            }
+            m = (2 * m).min(n);
+        }
+    }
+
+    /// `m` steps of Lanczos on `(a - sigma I)^{-1}` (factor in store) from a fixed start vector.
+    fn lanczos(&mut self, n: usize, sigma: f64, m: usize) -> (f64, f64) {
         let mut q: Vec<Vec<f64>> = Vec::with_capacity(m + 1);
         // Fixed start vector: smooth plus a deterministic irregular part, so it is not
         // orthogonal to the lowest mode by symmetry.
@@ -487,10 +537,14 @@ impl PlanarPath<'_> {
         let xs = Model::convert(x, Dims::Planar, Dims::Spatial);
         let hzz = jacobi_scaled(&zz_block(self.spatial.hessian(&xs)));
         if self.eigen.is_none() {
-            self.eigen = Some(LowestEigen::new(&hzz, self.search.lanczos_steps)?);
+            self.eigen = Some(LowestEigen::with_ordering(
+                &hzz,
+                self.search.lanczos_steps,
+                self.search.settings.ordering.unwrap_or_default(),
+            )?);
         }
         let eig = self.eigen.as_mut().expect("set above");
-        let negative = eig.negative_inertia(&hzz)?;
+        let negative = eig.unstable_modes(&hzz)?;
         let (lambda_min, lambda_error) = eig.lowest(&hzz)?;
         let p = HzzPoint {
             gamma,
@@ -560,16 +614,17 @@ pub fn hessian_threshold(
             }
             let mut x = x_lo.clone();
             let p = path.eval(g, &mut x)?;
-            if p.negative != 0 || p.lambda_min <= 0.0 {
+            if !p.stable() {
                 break p;
             }
             lo = p;
             x_lo = x;
         },
     };
-    // Illinois regula falsi on lambda_min(gamma), always restarting from the state below.
+    // Illinois regula falsi on lambda_min(gamma) + MARGINAL, always restarting from the state
+    // below.
     let (mut a, mut b) = (lo, hi);
-    let (mut fa, mut fb) = (a.lambda_min, b.lambda_min);
+    let (mut fa, mut fb) = (a.lambda_min + MARGINAL, b.lambda_min + MARGINAL);
     let mut side = 0i32;
     for _ in 0..100 {
         if (b.gamma - a.gamma).abs() <= search.rtol * b.gamma.abs().max(a.gamma.abs()) {
@@ -583,9 +638,9 @@ pub fn hessian_threshold(
         }
         let mut x = x_lo.clone();
         let p = path.eval(g, &mut x)?;
-        if p.negative == 0 && p.lambda_min > 0.0 {
+        if p.stable() {
             a = p;
-            fa = p.lambda_min;
+            fa = p.lambda_min + MARGINAL;
             x_lo = x;
             if side == -1 {
                 fb *= 0.5;
@@ -593,13 +648,13 @@ pub fn hessian_threshold(
             side = -1;
         } else {
             b = p;
-            fb = p.lambda_min;
+            fb = p.lambda_min + MARGINAL;
             if side == 1 {
                 fa *= 0.5;
             }
             side = 1;
         }
-        if p.lambda_min == 0.0 {
+        if p.lambda_min == -MARGINAL {
             break;
         }
     }
@@ -607,7 +662,7 @@ pub fn hessian_threshold(
     // jumps inside the bracket (a planar rearrangement: lambda_min is discontinuous there, seen
     // on random networks) the line through the ends can leave the bracket; the jump is the
     // threshold then, at the bracket's midpoint.
-    let (la, lb) = (a.lambda_min, b.lambda_min);
+    let (la, lb) = (a.lambda_min + MARGINAL, b.lambda_min + MARGINAL);
     let interpolated = a.gamma - la * (b.gamma - a.gamma) / (lb - la);
     let inside = (interpolated - a.gamma) * (interpolated - b.gamma) <= 0.0;
     let gamma_c = if lb != la && inside {
@@ -618,8 +673,8 @@ pub fn hessian_threshold(
     Ok(HessianThreshold {
         gamma_c,
         bracket: (a.gamma, b.gamma),
-        lambda_below: la,
-        lambda_above: lb,
+        lambda_below: a.lambda_min,
+        lambda_above: b.lambda_min,
         points: path.points,
         seconds: t0.elapsed().as_secs_f64(),
     })

@@ -57,17 +57,17 @@ pub enum Ordering {
     /// faer's approximate minimum degree on the scalar pattern.
     Amd,
     /// Our nested dissection on the node graph (see [`nested_dissection`]), with leaves of 64
-    /// nodes and median separators ([`Dissection::COARSE`]).
-    #[default]
+    /// nodes and median separators ([`Dissection::COARSE`]); the default up to `wrinkling-8`.
     NestedDissection,
     /// The same dissected down to leaves of 2 nodes, separators the thinnest level within a
     /// 20/80 balance ([`Dissection::FINE`]): 18-31% fewer entries of `L` than
-    /// `NestedDissection` (README, "Orderings"). Not the default only because every cached
-    /// result was computed with the coarse one and the ordering changes the path.
+    /// `NestedDissection` (README, "Orderings").
     FineDissection,
     /// Whichever of `FineDissection` and `Amd` gives `L` fewer entries (both analyses are
     /// cheap and made once per pattern): AMD fills less on small random networks, the fine
-    /// dissection on large random and all triangular ones (README, "Orderings").
+    /// dissection on large random and all triangular ones (README, "Orderings"). The default
+    /// since `wrinkling-9`: 1.2-1.7x faster paper sweeps than `NestedDissection`.
+    #[default]
     Auto,
 }
 
