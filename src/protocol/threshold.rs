@@ -225,10 +225,11 @@ impl HessianSearch {
 }
 
 /// A Lanczos eigenvalue of the Jacobi-scaled `H_zz` (unit diagonal) above `-MARGINAL` counts as
-/// marginal, not unstable: random networks have exact zero modes out of plane (mechanisms),
-/// resolved at `|lambda| < 3e-16` (eta 47 seed 2, 1.5 x 1.5, `l_b = 2.5e-3`, every strain up to
-/// its threshold), whose sign is rounding. The mode that goes unstable there crosses zero with
-/// a slope of only ~8e-9 per unit strain, so the margin moves that threshold by ~1e-6.
+/// marginal, not unstable: random networks have exact zero modes out of plane, resolved at
+/// `|lambda| < 5e-16` (eta 47 seed 2, 1.5 x 1.5, `l_b = 2.5e-3`, every strain up to its
+/// threshold), whose sign is rounding. The modes that go unstable leave zero slowly on this
+/// scale, so the margin moves a threshold by up to 3% (eta 47 seed 4: zero at 4.49e-4,
+/// `-MARGINAL` at 4.62e-4).
 pub const MARGINAL: f64 = 1e-15;
 
 /// The inertia of `H_zz` is trusted only for eigenvalues below `-INERTIA_MARGIN`: the same zero
@@ -264,7 +265,7 @@ impl HzzPoint {
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HessianThreshold {
-    /// Strain where `lambda_min(H_zz)` crosses zero.
+    /// Strain where `lambda_min(H_zz)` crosses `-MARGINAL`.
     pub gamma_c: f64,
     /// The final bracket `[below, above]` (positive definite at `below`).
     pub bracket: (f64, f64),
