@@ -261,6 +261,11 @@ impl HzzPoint {
     pub fn stable(&self) -> bool {
         self.negative == 0 && self.lambda_min > -MARGINAL
     }
+
+    /// `lambda_min + MARGINAL`: the function whose zero the search finds.
+    pub fn excess(&self) -> f64 {
+        self.lambda_min + MARGINAL
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -376,11 +381,6 @@ impl LowestEigen {
         } else {
             inertia.negative
         })
-    }
-
-    /// Negative inertia of `a` (`usize::MAX`: singular to the pivot floor).
-    pub fn negative_inertia(&mut self, a: &SymCsc) -> Result<usize, Error> {
-        self.factor(a, 0.0)
     }
 
     /// Eigenvalues of `a` below `-INERTIA_MARGIN` (the inertia of `a + INERTIA_MARGIN I`;
@@ -625,7 +625,7 @@ pub fn hessian_threshold(
     // Illinois regula falsi on lambda_min(gamma) + MARGINAL, always restarting from the state
     // below.
     let (mut a, mut b) = (lo, hi);
-    let (mut fa, mut fb) = (a.lambda_min + MARGINAL, b.lambda_min + MARGINAL);
+    let (mut fa, mut fb) = (a.excess(), b.excess());
     let mut side = 0i32;
     for _ in 0..100 {
         if (b.gamma - a.gamma).abs() <= search.rtol * b.gamma.abs().max(a.gamma.abs()) {
@@ -641,7 +641,7 @@ pub fn hessian_threshold(
         let p = path.eval(g, &mut x)?;
         if p.stable() {
             a = p;
-            fa = p.lambda_min + MARGINAL;
+            fa = p.excess();
             x_lo = x;
             if side == -1 {
                 fb *= 0.5;
@@ -649,13 +649,13 @@ pub fn hessian_threshold(
             side = -1;
         } else {
             b = p;
-            fb = p.lambda_min + MARGINAL;
+            fb = p.excess();
             if side == 1 {
                 fa *= 0.5;
             }
             side = 1;
         }
-        if p.lambda_min == -MARGINAL {
+        if p.excess() == 0.0 {
             break;
         }
     }
@@ -663,7 +663,7 @@ pub fn hessian_threshold(
     // jumps inside the bracket (a planar rearrangement: lambda_min is discontinuous there, seen
     // on random networks) the line through the ends can leave the bracket; the jump is the
     // threshold then, at the bracket's midpoint.
-    let (la, lb) = (a.lambda_min + MARGINAL, b.lambda_min + MARGINAL);
+    let (la, lb) = (a.excess(), b.excess());
     let interpolated = a.gamma - la * (b.gamma - a.gamma) / (lb - la);
     let inside = (interpolated - a.gamma) * (interpolated - b.gamma) <= 0.0;
     let gamma_c = if lb != la && inside {
@@ -720,7 +720,7 @@ mod tests {
                 (l - want).abs() < 1e-9,
                 "d = {d}: {l} vs {want} (err {err})"
             );
-            let neg = e.negative_inertia(&a).unwrap();
+            let neg = e.factor(&a, 0.0).unwrap();
             let count = (1..=n)
                 .filter(|&k| {
                     d - 2.0 * (k as f64 * std::f64::consts::PI / (n as f64 + 1.0)).cos() < 0.0
@@ -758,17 +758,11 @@ mod tests {
             }
             let s = jacobi_scaled(&bad);
             assert!((0..n).all(|c| (s.get(c, c).abs() - 1.0).abs() < 1e-15));
-            let want = LowestEigen::new(&a, 60)
-                .unwrap()
-                .negative_inertia(&a)
-                .unwrap();
-            let got = LowestEigen::new(&s, 60)
-                .unwrap()
-                .negative_inertia(&s)
-                .unwrap();
+            let want = LowestEigen::new(&a, 60).unwrap().factor(&a, 0.0).unwrap();
+            let got = LowestEigen::new(&s, 60).unwrap().factor(&s, 0.0).unwrap();
             let raw = LowestEigen::new(&bad, 60)
                 .unwrap()
-                .negative_inertia(&bad)
+                .factor(&bad, 0.0)
                 .unwrap();
             println!("d = {d}: inertia {want}, scaled {got}, unscaled {raw}");
             assert_eq!(got, want, "d = {d}");

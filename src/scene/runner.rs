@@ -1,6 +1,7 @@
 //! Runs a figure's tasks (issue 5, "How they run"): each task's result comes from the cache
 //! (`data/`) when its key is there and is computed and stored otherwise; independent tasks run
-//! in parallel with rayon, a progress bar shows tasks done, the ETA and the strains reached.
+//! in parallel, each on its own rayon pool ([`for_each_isolated`]), a progress bar shows tasks
+//! done, the ETA and the strains reached.
 //!
 //! Parents (the tasks a sweep starts from) are run first, level by level, each distinct task
 //! once: no worker ever waits for another, and a rerun after a kill finds every finished task
@@ -11,8 +12,8 @@ use super::task::{decode, encode, Output, Task};
 use crate::error::Error;
 use crate::io::cache::{Cache, Key, Outcome};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use rayon::prelude::*;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
@@ -73,22 +74,20 @@ impl Runner {
         let done: Mutex<HashMap<String, Arc<Output>>> = Mutex::new(HashMap::new());
         let work = Mutex::new(Cost::default());
         for level in &levels {
-            let results: Vec<Result<(), Error>> = level
-                .par_iter()
-                .map(|(key, task)| {
-                    let parent = match task.parent() {
-                        Some(p) => {
-                            let k = Key::of(&p)?;
-                            Some(done.lock().unwrap()[&k.hex()].clone())
-                        }
-                        None => None,
-                    };
-                    let out = self.obtain(key, task, parent.as_deref(), &bar, &work)?;
-                    done.lock().unwrap().insert(key.hex(), Arc::new(out));
-                    bar.inc(1);
-                    Ok(())
-                })
-                .collect();
+            let results = for_each_isolated(level.len(), |i| {
+                let (key, task) = &level[i];
+                let parent = match task.parent() {
+                    Some(p) => {
+                        let k = Key::of(&p)?;
+                        Some(done.lock().unwrap()[&k.hex()].clone())
+                    }
+                    None => None,
+                };
+                let out = self.obtain(key, task, parent.as_deref(), &bar, &work)?;
+                done.lock().unwrap().insert(key.hex(), Arc::new(out));
+                bar.inc(1);
+                Ok(())
+            })?;
             results.into_iter().collect::<Result<Vec<()>, Error>>()?;
         }
         bar.finish_and_clear();
@@ -200,6 +199,58 @@ impl Runner {
     }
 }
 
+/// `f(0), .., f(n - 1)` on `min(n, threads)` workers taking items in order, each worker with a
+/// rayon pool of its own (`threads / workers` threads; `threads` is the current pool's size).
+///
+/// Tasks do not share one pool: a rayon worker that waits inside a task steals other work
+/// meanwhile, a whole other task among it, runs it nested and cannot return to the first
+/// before that one ends. Every task waits so when it stores its result (polars writes the
+/// Parquet table on its own pool; our worker blocks on it), and the model's parallel loops
+/// wait on networks of more than 2 048 bonds. Seen in the paper runs with one shared pool: a
+/// worker's stack held four finished Fig. 2(c) sweeps, each stalled in its Parquet write below
+/// the next (gdb), and the Fig. 3(a) task `24c22475` (64 s alone) was not stored after 23
+/// minutes. Nothing is lost in throughput, but results reach the cache late and a killed run
+/// loses them.
+fn for_each_isolated<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Result<Vec<T>, Error> {
+    let threads = rayon::current_num_threads();
+    let workers = threads.min(n).max(1);
+    let inner = (threads / workers).max(1);
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<T>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                s.spawn(|| {
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(inner)
+                        .build()
+                        .map_err(|e| Error::Other(format!("task thread pool: {e}")))?;
+                    pool.install(|| loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        if i >= n {
+                            break;
+                        }
+                        let out = f(i);
+                        *slots[i].lock().unwrap() = Some(out);
+                    });
+                    Ok::<(), Error>(())
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .try_for_each(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+    })?;
+    Ok(slots
+        .into_iter()
+        .map(|m| {
+            m.into_inner()
+                .unwrap()
+                .expect("every item taken by a worker")
+        })
+        .collect())
+}
+
 /// The factorisations an output records (sweeps only; a Hessian threshold search records none).
 fn recorded_factorizations(out: &Output) -> u64 {
     match out {
@@ -214,5 +265,57 @@ fn recorded_seconds(out: &Output) -> f64 {
         Output::Sweep { rows, .. } => rows.iter().map(|r| r.seconds).sum(),
         Output::Hessian(t) => t.seconds,
         Output::Failed(_) => 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn isolated_tasks_each_get_a_pool_of_their_own() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            // Several tasks: one thread each, so none can steal another's work.
+            let many = for_each_isolated(5, |i| (i, rayon::current_num_threads())).unwrap();
+            assert_eq!(many, (0..5).map(|i| (i, 1)).collect::<Vec<_>>());
+            // A single task keeps both threads for its own parallel loops.
+            let one = for_each_isolated(1, |i| (i, rayon::current_num_threads())).unwrap();
+            assert_eq!(one, vec![(0, 2)]);
+            assert!(for_each_isolated(0, |i| i).unwrap().is_empty());
+        });
+    }
+
+    #[test]
+    fn a_task_storing_its_table_never_runs_another_inside_it() {
+        // Writing Parquet waits on polars' pool, where a shared pool's worker steals and nests
+        // other tasks: count the tasks on each thread's stack. (With the 16 items in one
+        // shared 2-thread pool, `par_iter`, five trials nested them 9 to 13 deep.)
+        thread_local!(static DEPTH: std::cell::Cell<usize> = const { std::cell::Cell::new(0) });
+        #[derive(serde::Serialize)]
+        struct Row {
+            i: f64,
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let depths = pool.install(|| {
+            for_each_isolated(16, |i| {
+                let depth = DEPTH.with(|d| {
+                    d.set(d.get() + 1);
+                    d.get()
+                });
+                let rows: Vec<Row> = (0..100).map(|k| Row { i: (i * k) as f64 }).collect();
+                crate::io::parquet::to_bytes(&rows, &serde_json::json!({})).unwrap();
+                DEPTH.with(|d| d.set(d.get() - 1));
+                depth
+            })
+            .unwrap()
+        });
+        assert_eq!(depths, vec![1; 16]);
     }
 }
