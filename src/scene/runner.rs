@@ -207,9 +207,9 @@ impl Runner {
 /// before that one ends. Every task waits so when it stores its result (polars writes the
 /// Parquet table on its own pool; our worker blocks on it), and the model's parallel loops
 /// wait on networks of more than 2 048 bonds. Seen in the paper runs with one shared pool: a
-/// worker's stack held four finished Fig. 2(c) sweeps, each stalled in its Parquet write below
-/// the next (gdb), and the Fig. 3(a) task `24c22475` (64 s alone) was not stored after 23
-/// minutes. Nothing is lost in throughput, but results reach the cache late and a killed run
+/// worker's stack held up to 20 finished Fig. 2(c) sweeps, each stalled in its Parquet write
+/// below the next (gdb), and the Fig. 3(a) task `24c22475` (64 s alone) was not stored after
+/// 23 minutes. Nothing is lost in throughput, but results reach the cache late and a killed run
 /// loses them.
 fn for_each_isolated<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Result<Vec<T>, Error> {
     let threads = rayon::current_num_threads();
