@@ -14,6 +14,7 @@ use wrinkling::protocol::perturb::Perturbation;
 use wrinkling::protocol::relax;
 use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
 use wrinkling::protocol::threshold::{self, HessianSearch};
+use wrinkling::solve::ldlt::Ordering;
 use wrinkling::solve::{Settings, SolverKind};
 use wrinkling::{io, Error};
 
@@ -104,6 +105,14 @@ enum Command {
         /// Wall-clock budget of the minimisation, in seconds.
         #[arg(long, default_value_t = 600.0, value_parser = positive, allow_hyphen_values = true)]
         max_seconds: f64,
+        /// Newton: count a force below --ftol only where the factorisation has no negative
+        /// pivot, so a saddle is not taken for a minimum (every figure sets it).
+        #[arg(long)]
+        confirm_minimum: bool,
+        /// Newton: fill-reducing ordering, auto | amd | nested_dissection | fine_dissection
+        /// (default auto; it changes the path, see the README, "Orderings").
+        #[arg(long, value_parser = ordering)]
+        ordering: Option<Ordering>,
         #[arg(long)]
         out: PathBuf,
     },
@@ -145,6 +154,14 @@ enum Command {
         /// Wall-clock budget of each minimisation, in seconds.
         #[arg(long, default_value_t = 600.0, value_parser = positive, allow_hyphen_values = true)]
         max_seconds: f64,
+        /// Newton: count a force below --ftol only where the factorisation has no negative
+        /// pivot, so a saddle is not taken for a minimum (every figure sets it).
+        #[arg(long)]
+        confirm_minimum: bool,
+        /// Newton: fill-reducing ordering, auto | amd | nested_dissection | fine_dissection
+        /// (default auto; it changes the path, see the README, "Orderings").
+        #[arg(long, value_parser = ordering)]
+        ordering: Option<Ordering>,
         /// Smallest increment of the adaptive stepping (default: no refinement, the increments
         /// are the gaps between the recorded strains).
         #[arg(long, value_parser = positive, allow_hyphen_values = true)]
@@ -287,6 +304,12 @@ fn solver(s: &str) -> Result<SolverKind, String> {
     SolverKind::parse(s).map_err(|e| e.to_string())
 }
 
+/// The names of a figure configuration's `ordering` (a `-` for `_` accepted).
+fn ordering(s: &str) -> Result<Ordering, String> {
+    serde_json::from_value(serde_json::Value::String(s.replace('-', "_")))
+        .map_err(|_| format!("`{s}`: must be auto, amd, nested_dissection or fine_dissection"))
+}
+
 /// A failure and the exit code it maps to.
 struct Failure {
     code: u8,
@@ -424,6 +447,8 @@ fn run(cmd: Command) -> Result<(), Failure> {
             ftol,
             max_iter,
             max_seconds,
+            confirm_minimum,
+            ordering,
             out,
         } => {
             let net = read_network(&network)?;
@@ -432,8 +457,11 @@ fn run(cmd: Command) -> Result<(), Failure> {
                 ftol,
                 max_iter: max_iter as usize,
                 max_seconds,
+                confirm_minimum,
+                ordering,
                 ..Settings::default()
             };
+            settings.check_solver(solver)?;
             let mut run = relax::affine_relax(
                 &net,
                 Material::from_lb(lb),
@@ -468,6 +496,8 @@ fn run(cmd: Command) -> Result<(), Failure> {
             ftol,
             max_iter,
             max_seconds,
+            confirm_minimum,
+            ordering,
             min_step,
             max_dz,
             n_max,
@@ -526,11 +556,14 @@ fn run(cmd: Command) -> Result<(), Failure> {
                     ftol,
                     max_iter: max_iter as usize,
                     max_seconds,
+                    confirm_minimum,
+                    ordering,
                     ..Settings::default()
                 },
                 n_max,
                 tangent_predictor: predictor,
             };
+            spec.settings.check_solver(solver)?;
             let result = sweep::run(&net, material, &spec, start.as_ref(), &mut |g| {
                 eprintln!("gamma = {g:.6e}");
             })?;

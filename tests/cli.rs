@@ -249,6 +249,18 @@ fn bad_input_is_one_line_exit_2_and_writes_nothing() {
             relax.replace("planar", "planar --max-seconds 0"),
             "--max-seconds",
         ),
+        (
+            relax.replace("planar", "planar --ordering metis"),
+            "--ordering",
+        ),
+        (
+            relax.replace("planar", "planar --solver cg --confirm-minimum"),
+            "solver",
+        ),
+        (
+            relax.replace("planar", "planar --solver lbfgs --ordering amd"),
+            "solver",
+        ),
         (relax.replace("{net}", "/nonexistent/net"), "network.json"),
         // sweep: strains, material, tolerances, stepping, solver, files.
         (sweep.replace("0:0.002:0.001", "0:0.002:0"), "--gammas"),
@@ -288,6 +300,10 @@ fn bad_input_is_one_line_exit_2_and_writes_nothing() {
         (
             sweep.replace("wrinkled", "wrinkled --perturb-when sometimes"),
             "--perturb-when",
+        ),
+        (
+            sweep.replace("wrinkled", "wrinkled --solver fire --ordering amd"),
+            "solver",
         ),
         (sweep.replace("wrinkled", "curly"), "--mode"),
         (
@@ -406,6 +422,61 @@ fn relax_is_bit_identical_with_one_and_two_threads() {
     std::fs::remove_dir_all(&net).unwrap();
 }
 
+#[test]
+fn relax_takes_newtons_ordering_and_confirm_minimum() {
+    let net = network(
+        "opts-net",
+        &["--kind", "random", "--eta", "20", "--lx", "1", "--ly", "1"],
+    );
+    let mut energies = Vec::new();
+    for (name, extra) in [
+        ("opts-default", &[][..]),
+        ("opts-amd", &["--ordering", "amd", "--confirm-minimum"][..]),
+        ("opts-nd", &["--ordering", "nested_dissection"][..]),
+    ] {
+        let out = scratch(name);
+        let mut a = vec![
+            "relax",
+            "--network",
+            net.to_str().unwrap(),
+            "--gamma",
+            "0.02",
+            "--mode",
+            "planar",
+            "--lb",
+            "5e-3",
+            "--ftol",
+            "1e-10",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        let o = run(&a, None);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s = json(&out.join("summary.json"));
+        assert!(s["converged"].as_bool().unwrap(), "{name}: {s}");
+        let settings = &s["settings"];
+        match name {
+            "opts-amd" => {
+                assert_eq!(settings["ordering"], "amd");
+                assert_eq!(settings["confirm_minimum"], true);
+            }
+            "opts-nd" => assert_eq!(settings["ordering"], "nested_dissection"),
+            _ => assert!(settings.get("ordering").is_none(), "{settings}"),
+        }
+        energies.push(s["energy"]["total"].as_f64().unwrap());
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+    // The orderings take different paths; this small planar state has one minimum.
+    for e in &energies[1..] {
+        assert!(
+            ((e - energies[0]) / energies[0]).abs() < 1e-9,
+            "{energies:?}"
+        );
+    }
+    std::fs::remove_dir_all(&net).unwrap();
+}
+
 /// `wrinkling network` into a fresh scratch directory.
 fn network(name: &str, args: &[&str]) -> PathBuf {
     let dir = scratch(name);
@@ -502,6 +573,9 @@ fn sweep_writes_parquet_with_its_parameters_and_continues_from_its_state() {
     assert_eq!(s["settings"]["ftol"], 1e-10);
     assert_eq!(s["settings"]["max_iter"], 100_000);
     assert_eq!(s["n_max"], 8);
+    // Newton's options are written only when given.
+    let keys = s["settings"].as_object().unwrap();
+    assert!(!keys.contains_key("ordering") && !keys.contains_key("confirm_minimum"));
     let end = json(&up.join("state.json"));
     assert_eq!(end["gamma"], 0.006);
 
@@ -517,6 +591,9 @@ fn sweep_writes_parquet_with_its_parameters_and_continues_from_its_state() {
             "--gammas",
             "0.004,0",
             "--down",
+            "--confirm-minimum",
+            "--ordering",
+            "fine-dissection",
             "--from",
             up.to_str().unwrap(),
         ],
@@ -529,6 +606,8 @@ fn sweep_writes_parquet_with_its_parameters_and_continues_from_its_state() {
     assert!(e[1].abs() < 1e-16, "unsheared energy {}", e[1]);
     let p = t.params().unwrap();
     assert_eq!(p["from"]["gamma"], 0.006);
+    assert_eq!(p["spec"]["settings"]["confirm_minimum"], true);
+    assert_eq!(p["spec"]["settings"]["ordering"], "fine_dissection");
     let state_bytes = std::fs::read(up.join("state.json")).unwrap();
     assert_eq!(
         p["from"]["blake3"],

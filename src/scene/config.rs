@@ -100,8 +100,8 @@ pub struct SolverConfig {
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub confirm_minimum: bool,
     /// [`Settings::ordering`]: `"nested_dissection"`, `"fine_dissection"`, `"amd"` or
-    /// `"auto"`; unset, Newton's default (nested dissection), and then absent from the written
-    /// configuration.
+    /// `"auto"`; unset, Newton's default (`auto` since `wrinkling-9`), and then absent from the
+    /// written configuration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ordering: Option<Ordering>,
 }
@@ -113,14 +113,16 @@ impl SolverConfig {
         if self.max_iter == 0 {
             return Err(Error::invalid("solver max_iter", 0, "must be >= 1"));
         }
-        Ok(Settings {
+        let settings = Settings {
             ftol: self.ftol,
             max_iter: self.max_iter,
             max_seconds: self.max_seconds,
             confirm_minimum: self.confirm_minimum,
             ordering: self.ordering,
             ..Settings::default()
-        })
+        };
+        settings.check_solver(self.kind)?;
+        Ok(settings)
     }
 }
 

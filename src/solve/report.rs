@@ -47,6 +47,19 @@ impl Settings {
     pub fn effective_tol(&self, floor: f64) -> f64 {
         self.ftol.max(self.floor_factor * floor)
     }
+
+    /// Rejects Newton's options for another solver, which would ignore them.
+    pub fn check_solver(&self, solver: super::SolverKind) -> Result<(), crate::Error> {
+        if solver != super::SolverKind::Newton && (self.confirm_minimum || self.ordering.is_some())
+        {
+            return Err(crate::Error::invalid(
+                "solver",
+                solver.name(),
+                "must be newton for confirm_minimum or ordering",
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// Why a solver stopped.
