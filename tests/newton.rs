@@ -1357,9 +1357,10 @@ fn a_soft_mode_below_the_rounding_floor_is_still_followed() {
     assert_eq!(x, vec![1.0 + 1e-6, 0.0]);
 }
 
-/// A saddle at the origin, `E = x1^2/2 - A x0^2/2 + B x0^4/4`, with minima at
+/// A saddle at the origin, `E = offset + x1^2/2 - A x0^2/2 + B x0^4/4`, with minima at
 /// `x0 = +-sqrt(A/B) = +-0.1`: a flat wrinkling mode just above its threshold.
 struct Saddle {
+    offset: f64,
     h: SymCsc,
 }
 
@@ -1367,7 +1368,12 @@ impl Saddle {
     const A: f64 = 1e-2;
     const B: f64 = 1.0;
     fn new() -> Self {
+        Self::with_offset(0.0)
+    }
+    /// With an energy offset of 1, changes below `3.5e-15` (`x0 < 8e-7`) are not resolved.
+    fn with_offset(offset: f64) -> Self {
         Saddle {
+            offset,
             h: SymCsc {
                 n: 2,
                 col_ptr: vec![0, 1, 2],
@@ -1383,7 +1389,8 @@ impl Problem for Saddle {
         2
     }
     fn energy(&mut self, x: &[f64]) -> f64 {
-        0.5 * x[1] * x[1] - 0.5 * Self::A * x[0] * x[0] + 0.25 * Self::B * x[0].powi(4)
+        self.offset + 0.5 * x[1] * x[1] - 0.5 * Self::A * x[0] * x[0]
+            + 0.25 * Self::B * x[0].powi(4)
     }
     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
         g[0] = -Self::A * x[0] + Self::B * x[0].powi(3);
@@ -1397,6 +1404,37 @@ impl Problem for Saddle {
     fn gradient_floor(&mut self, _x: &[f64]) -> f64 {
         0.0
     }
+}
+
+/// Where no change of the unstable component is resolved, the modified step doubles it once
+/// per factorisation and the run stalls; it then steps out along the negative pivot's
+/// direction (the one stagnated paper sweep, README "Saddles within rounding").
+#[test]
+fn a_saddle_within_rounding_is_left_along_negative_curvature() {
+    let mut p = Saddle::with_offset(1.0);
+    let mut x = vec![1e-20, 0.5];
+    let settings = Settings {
+        confirm_minimum: true,
+        ..tight()
+    };
+    let mut seen = Vec::new();
+    let mut solver = NewtonSolver::default();
+    let r = solver.minimize_observed(&mut p, &mut x, &settings, &mut |it| seen.push(*it));
+    assert!(r.converged, "{r:?}");
+    assert_eq!(solver.stats.escapes, 1);
+    let e_min = 1.0 - Saddle::A * Saddle::A / (4.0 * Saddle::B);
+    assert!((r.energy - e_min).abs() < 1e-15, "{r:?}");
+    assert!(
+        (x[0].abs() - 0.1).abs() < 1e-9 && x[1].abs() < 1e-12,
+        "{x:?}"
+    );
+    assert!(monotone(&seen));
+    // The stall before it: iterations on an indefinite Hessian that left the energy as it was.
+    let flat = seen
+        .windows(2)
+        .filter(|w| w[1].negative_pivots > 0 && w[1].energy == w[0].energy)
+        .count();
+    assert!(flat >= 20, "{flat} unresolved iterations");
 }
 
 /// A state a hair off a saddle has a force below `ftol` (here 1e-11 against 1e-10): taken on

@@ -503,6 +503,31 @@ impl ModifiedLdlt {
         });
     }
 
+    /// The most negative eigen-direction of the pivot blocks of `B`, in factor coordinates: `z`
+    /// is zero but along it, where it is `-sign(w)` (so `w.z <= 0`). Returns its eigenvalue
+    /// `lambda`, or `None` when no pivot is negative. With `s = backward(z)`, `g.s = w.z` and
+    /// `s^T H s = lambda`.
+    pub fn most_negative_direction(&self, w: &[f64], z: &mut [f64]) -> Option<f64> {
+        let mut lmin = 0.0f64;
+        self.map_directions(w, [&mut *z], |_, l| {
+            lmin = lmin.min(l);
+            [0.0]
+        });
+        if lmin >= 0.0 {
+            return None;
+        }
+        let mut taken = false;
+        self.map_directions(w, [z], |wi, l| {
+            if l == lmin && !taken {
+                taken = true;
+                [if wi > 0.0 { -1.0 } else { 1.0 }]
+            } else {
+                [0.0]
+            }
+        });
+        Some(lmin)
+    }
+
     /// The step in factor coordinates: per eigen-direction of each pivot block of `B`, the
     /// modified Newton component `-w / max(|b|, floor)` clipped to `[-delta, delta]`
     /// (`delta = inf`: `z = L^T P M^{-1}(-g)`, the plain modified step). Returns `w.z`,

@@ -20,6 +20,10 @@
 //!   test, which rounding cannot pass there. So accepted energies never increase by more than
 //!   `16 eps |E|`, and never at all outside that regime.
 //!
+//! - a run that stalls on an indefinite Hessian (a saddle within rounding, where the modified
+//!   step only doubles the unstable component per factorisation) steps out along the most
+//!   negative pivot's direction instead of stopping ([`escape_saddle`]).
+//!
 //! The symbolic analysis is cached in a [`NewtonSolver`] and reused while the Hessian pattern
 //! stays the same, across iterations and across calls (e.g. strain steps). The free function
 //! [`minimize`] keeps one `NewtonSolver` per thread (a `thread_local`), so the dispatcher gets
@@ -157,6 +161,8 @@ pub struct NewtonStats {
     pub chords: usize,
     /// Accepted extrapolated steps (`alpha > 1`).
     pub extrapolated: usize,
+    /// Steps out of a saddle along negative curvature (see [`escape_saddle`]).
+    pub escapes: usize,
     /// Inertia of the last factorisation.
     pub last_inertia: Inertia,
 }
@@ -320,6 +326,8 @@ impl NewtonSolver {
         let mut stalled = 0usize;
         let mut resolved = 0usize;
         let mut chords_left = 0usize;
+        // Saddle escapes of this run (a per-run budget: the solver outlives runs).
+        let mut escapes = 0usize;
         let mut tr = Trust {
             delta: f64::INFINITY,
             w: vec![0.0; n],
@@ -564,6 +572,35 @@ impl NewtonSolver {
             } else {
                 stalled += 1;
                 if stalled >= opt.stall_iterations {
+                    // Stalled on an indefinite Hessian: a saddle within rounding, which the
+                    // modified step leaves only by doubling the unstable component once per
+                    // factorisation. Step along the negative curvature instead. (Only here, so
+                    // every run that did not end stagnated takes the same path as before.)
+                    let esc = (inertia.negative > 0 && escapes < MAX_ESCAPES).then(|| {
+                        let ldlt = self.ldlt.as_mut().expect("factorised above");
+                        escape_saddle(p, ldlt, x, g, e, &mut xt, &mut gt)
+                    });
+                    if let Some((Some((alpha, et)), evals)) = esc {
+                        out.evaluations += evals;
+                        out.iterations += 1;
+                        self.stats.escapes += 1;
+                        escapes += 1;
+                        e = et;
+                        fmax = max_abs(g);
+                        observe(&Iterate {
+                            iteration: out.iterations,
+                            energy: e,
+                            max_force: fmax,
+                            alpha,
+                            negative_pivots: inertia.negative,
+                            step_max: 0.0,
+                            step_dof: 0,
+                            evaluations: evals,
+                        });
+                        best = (best.0.min(e), best.1.min(fmax));
+                        stalled = 0;
+                        continue;
+                    }
                     out.reason = StopReason::Stagnated;
                     break;
                 }
@@ -649,6 +686,71 @@ fn pcg(
 }
 
 /// Energy changes below this cannot be resolved.
+/// Saddle escapes per run before a stall is final.
+const MAX_ESCAPES: usize = 100;
+
+/// One step from a saddle along the most negative eigen-direction `d` of the last
+/// factorisation (Bunch-Kaufman only): first the length whose predicted decrease
+/// `|lambda| a^2 / 2` is 1e4 times the energy's resolution (halved while that does not lower
+/// the energy), then doubled while the energy keeps falling: energy evaluations instead of
+/// the one factorisation per doubling the modified step takes. Returns the step length and
+/// the new energy with `x`, `g` moved there, or `None` (and `x`, `g` untouched); and the
+/// evaluations made. Measured on the one stagnated paper sweep (random `eta = 32` seed 3,
+/// planar, 0.07 -> 0.08): the modified step grew the unstable component from 7e-16 to 7e-10
+/// over 21 factorisations, energy unchanged in 13 digits, and stopped as stagnated.
+fn escape_saddle(
+    p: &mut dyn Problem,
+    ldlt: &mut ModifiedLdlt,
+    x: &mut [f64],
+    g: &mut [f64],
+    e: f64,
+    xt: &mut [f64],
+    gt: &mut [f64],
+) -> (Option<(f64, f64)>, usize) {
+    if !ldlt.can_split() {
+        return (None, 0);
+    }
+    let n = x.len();
+    let (mut w, mut z, mut d) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    ldlt.forward(g, &mut w);
+    let Some(lambda) = ldlt.most_negative_direction(&w, &mut z) else {
+        return (None, 0);
+    };
+    ldlt.backward(&mut z, &mut d);
+    let mut evals = 0;
+    let mut trial = |a: f64, xt: &mut [f64]| {
+        axpy(xt, x, a, &d);
+        evals += 1;
+        p.energy(xt)
+    };
+    let mut a = (2e4 * resolution(e) / -lambda).sqrt();
+    let mut best = None;
+    for _ in 0..20 {
+        let et = trial(a, xt);
+        if et.is_finite() && et < e {
+            best = Some((a, et));
+            break;
+        }
+        a *= 0.5;
+    }
+    let Some((mut a, mut eb)) = best else {
+        return (None, evals);
+    };
+    for _ in 0..60 {
+        let et = trial(2.0 * a, xt);
+        if !(et.is_finite() && et < eb) {
+            break;
+        }
+        a *= 2.0;
+        eb = et;
+    }
+    axpy(xt, x, a, &d);
+    let et = p.gradient(xt, gt);
+    x.copy_from_slice(xt);
+    g.copy_from_slice(gt);
+    (Some((a, et)), evals + 1)
+}
+
 fn resolution(e: f64) -> f64 {
     16.0 * f64::EPSILON * e.abs().max(f64::MIN_POSITIVE)
 }

@@ -1,0 +1,114 @@
+//! Traces Newton's iterations on one strain increment of a cached sweep task of any figure:
+//! reruns the sweep its `MANIFEST.json` describes up to the recorded strain `INDEX - 1`, then
+//! prints every accepted iterate of the increment to strain `INDEX` as the sweep makes it (the
+//! same perturbation and seed, predictor and settings), so the count of iterations equals the
+//! cached row's `iterations`. Sweeps that start from the reference state, one step per
+//! recorded strain (every figure's fixed stepping).
+//!
+//! `cargo run --release --example trace_task -- data/<key> INDEX`
+//!
+//! Columns: iteration, energy, max force, step length, negative pivots of the factorisation
+//! that made the step, largest step component and its degree of freedom, energy evaluations.
+use anyhow::{bail, ensure, Context};
+use std::path::Path;
+use wrinkling::model::{Dims, Material, Model};
+use wrinkling::protocol::predictor::Predictor;
+use wrinkling::protocol::sweep::{self, PerturbWhen, SweepSpec};
+use wrinkling::scene::task::{Start, Task};
+use wrinkling::solve::newton::NewtonSolver;
+use wrinkling::solve::{Settings, SolverKind};
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let [dir, index] = &args[..] else {
+        bail!("usage: trace_task DATA/KEY INDEX");
+    };
+    let k: usize = index.parse().context("INDEX")?;
+    let file = Path::new(dir).join("MANIFEST.json");
+    let text = std::fs::read_to_string(&file).with_context(|| format!("{}", file.display()))?;
+    let manifest: serde_json::Value = serde_json::from_str(&text).context("MANIFEST.json")?;
+    let mut description = manifest["task"]["task"].clone();
+    // JSON has no infinity: an unlimited `max_dz` is written as null. Any bound above every
+    // change of max|z| acts the same.
+    if let Some(dz) = description.pointer_mut("/sweep/sweep/stepping/max_dz") {
+        if dz.is_null() {
+            *dz = serde_json::json!(f64::MAX);
+        }
+    }
+    let task: Task = serde_json::from_value(description)
+        .context("MANIFEST.json: not a task of this model version")?;
+    let Task::Sweep(t) = task else {
+        bail!("{dir} is a threshold search, not a sweep");
+    };
+    if t.start != Start::Reference {
+        bail!("{dir} starts from another task's end state (not supported)");
+    }
+    let spec = &t.sweep;
+    ensure!(
+        spec.solver == SolverKind::Newton,
+        "the sweep's solver is not Newton"
+    );
+    ensure!(
+        (1..spec.path.len()).contains(&k),
+        "INDEX must be in 1..{}",
+        spec.path.len()
+    );
+    let net = t.network.build()?;
+    let material = Material::from_lb(t.lb);
+    let head = SweepSpec {
+        path: spec.path[..k].to_vec(),
+        ..spec.clone()
+    };
+    let done = sweep::run(&net, material, &head, None, &mut |_| {})?;
+    ensure!(
+        done.rows.iter().all(|r| r.steps == 1),
+        "adaptive steps: the increment to strain {k} is not one step"
+    );
+    eprintln!(
+        "swept {} strains to gamma {} ({} iterations)",
+        k,
+        done.end.gamma,
+        done.rows.iter().map(|r| r.iterations).sum::<usize>()
+    );
+    let mut model = Model::new(&net, material, spec.dims);
+    let mut x = done.end.x.clone();
+    let gamma0 = done.end.gamma;
+    model.gamma = spec.path[k];
+    if spec.dims == Dims::Spatial && spec.perturb_when == PerturbWhen::EveryStep {
+        spec.perturb
+            .apply(&net, &model, &mut x, spec.seed.wrapping_add(k as u64))?;
+    }
+    let ordering = spec.settings.ordering.unwrap_or_default();
+    if spec.tangent_predictor {
+        Predictor::with_ordering(ordering).apply(&mut model, &mut x, gamma0);
+    }
+    let settings = Settings {
+        confirm_minimum: spec.tangent_predictor || spec.settings.confirm_minimum,
+        ..spec.settings.clone()
+    };
+    let mut solver = NewtonSolver::default();
+    println!("it E fmax alpha neg step_max step_dof evals");
+    let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| {
+        println!(
+            "{} {:.12e} {:.2e} {:.2e} {} {:.2e} {} {}",
+            it.iteration,
+            it.energy,
+            it.max_force,
+            it.alpha,
+            it.negative_pivots,
+            it.step_max,
+            it.step_dof,
+            it.evaluations
+        )
+    });
+    eprintln!(
+        "gamma {gamma0} -> {}: {}, {} iterations, {} factorisations, {:.2} s",
+        model.gamma,
+        r.stop_reason.name(),
+        r.iterations,
+        r.factorizations,
+        r.seconds
+    );
+    eprintln!("stats {:?}", solver.stats);
+    Ok(())
+}
