@@ -580,21 +580,22 @@ impl NewtonSolver {
                         let ldlt = self.ldlt.as_mut().expect("factorised above");
                         escape_saddle(p, ldlt, x, g, e, &mut xt, &mut gt)
                     });
-                    if let Some((Some((alpha, et)), evals)) = esc {
-                        out.evaluations += evals;
+                    let (esc, evals) = esc.unwrap_or((None, 0));
+                    out.evaluations += evals;
+                    if let Some(step) = esc {
                         out.iterations += 1;
                         self.stats.escapes += 1;
                         escapes += 1;
-                        e = et;
+                        e = step.energy;
                         fmax = max_abs(g);
                         observe(&Iterate {
                             iteration: out.iterations,
                             energy: e,
                             max_force: fmax,
-                            alpha,
+                            alpha: step.alpha,
                             negative_pivots: inertia.negative,
-                            step_max: 0.0,
-                            step_dof: 0,
+                            step_max: step.step_max,
+                            step_dof: step.step_dof,
                             evaluations: evals,
                         });
                         best = (best.0.min(e), best.1.min(fmax));
@@ -689,13 +690,21 @@ fn pcg(
 /// Saddle escapes per run before a stall is final.
 const MAX_ESCAPES: usize = 100;
 
+/// An accepted [`escape_saddle`] step: its length along the direction, the energy reached,
+/// and its largest component with that component's index.
+struct Escape {
+    alpha: f64,
+    energy: f64,
+    step_max: f64,
+    step_dof: usize,
+}
+
 /// One step from a saddle along the most negative eigen-direction `d` of the last
 /// factorisation (Bunch-Kaufman only): first the length whose predicted decrease
 /// `|lambda| a^2 / 2` is 1e4 times the energy's resolution (halved while that does not lower
 /// the energy), then doubled while the energy keeps falling: energy evaluations instead of
-/// the one factorisation per doubling the modified step takes. Returns the step length and
-/// the new energy with `x`, `g` moved there, or `None` (and `x`, `g` untouched); and the
-/// evaluations made. Measured on the one stagnated paper sweep (random `eta = 32` seed 3,
+/// the one factorisation per doubling the modified step takes. Returns the step, with `x`
+/// and `g` moved there, or `None` (and `x`, `g` untouched); and the evaluations made. Measured on the one stagnated paper sweep (random `eta = 32` seed 3,
 /// planar, 0.07 -> 0.08): the modified step grew the unstable component from 7e-16 to 7e-10
 /// over 21 factorisations, energy unchanged in 13 digits, and stopped as stagnated.
 fn escape_saddle(
@@ -706,7 +715,7 @@ fn escape_saddle(
     e: f64,
     xt: &mut [f64],
     gt: &mut [f64],
-) -> (Option<(f64, f64)>, usize) {
+) -> (Option<Escape>, usize) {
     if !ldlt.can_split() {
         return (None, 0);
     }
@@ -745,10 +754,17 @@ fn escape_saddle(
         eb = et;
     }
     axpy(xt, x, a, &d);
-    let et = p.gradient(xt, gt);
+    let energy = p.gradient(xt, gt);
     x.copy_from_slice(xt);
     g.copy_from_slice(gt);
-    (Some((a, et)), evals + 1)
+    let (step_max, step_dof) = largest(&d, a);
+    let step = Escape {
+        alpha: a,
+        energy,
+        step_max,
+        step_dof,
+    };
+    (Some(step), evals + 1)
 }
 
 fn resolution(e: f64) -> f64 {
