@@ -619,6 +619,91 @@ fn sweep_writes_parquet_with_its_parameters_and_continues_from_its_state() {
     }
 }
 
+/// The command line and the figures build a sweep through different code (flags and
+/// `scene::config::sweep_spec`); given a figure task's settings, `wrinkling sweep` must repeat
+/// that task's rows and end state bit for bit.
+#[test]
+fn a_cli_sweep_repeats_a_figure_task_bit_for_bit() {
+    use wrinkling::io::parquet;
+    use wrinkling::model::{Dims, Material};
+    use wrinkling::scene::config::{sweep_spec, SolverConfig};
+    use wrinkling::scene::task::NetworkSpec;
+    use wrinkling::solve::SolverKind;
+    let solver = SolverConfig {
+        kind: SolverKind::Newton,
+        ftol: 1e-9,
+        max_iter: 5000,
+        max_seconds: 36000.0,
+        tangent_predictor: false,
+        confirm_minimum: true,
+        ordering: None,
+    };
+    let path = vec![0.002, 0.004, 0.006];
+    let spec = sweep_spec(Dims::Spatial, path, "sine:1e-5:1", 4, &solver, 8).unwrap();
+    let net = NetworkSpec::triangular(8, 1.0, 1.0).build().unwrap();
+    let lib =
+        wrinkling::protocol::sweep::run(&net, Material::from_lb(2e-3), &spec, None, &mut |_| {})
+            .unwrap();
+    assert!(
+        lib.rows.iter().any(|r| r.amplitude > 1e-4),
+        "nothing wrinkled"
+    );
+
+    let dir = network(
+        "figtask-net",
+        &[
+            "--kind",
+            "triangular",
+            "--eta",
+            "8",
+            "--lx",
+            "1",
+            "--ly",
+            "1",
+        ],
+    );
+    let out = scratch("figtask-sweep");
+    let args = [
+        "--lb",
+        "2e-3",
+        "--mode",
+        "wrinkled",
+        "--gammas",
+        "0.002,0.004,0.006",
+        "--perturb",
+        "sine:1e-5:1",
+        "--seed",
+        "4",
+        "--ftol",
+        "1e-9",
+        "--max-iter",
+        "5000",
+        "--max-seconds",
+        "36000",
+        "--confirm-minimum",
+    ];
+    sweep(&dir, &args, &out, None);
+    let t = parquet::read(&out.join("rows.parquet")).unwrap();
+    for (name, lib_col) in [
+        (
+            "e_total",
+            lib.rows.iter().map(|r| r.e_total).collect::<Vec<_>>(),
+        ),
+        ("amplitude", lib.rows.iter().map(|r| r.amplitude).collect()),
+        ("max_z", lib.rows.iter().map(|r| r.max_z).collect()),
+    ] {
+        let cli: Vec<u64> = f64_column(&t, name).iter().map(|v| v.to_bits()).collect();
+        let lib: Vec<u64> = lib_col.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(cli, lib, "{name}");
+    }
+    let end = json(&out.join("state.json"));
+    let x: Vec<f64> = serde_json::from_value(end["x"].clone()).unwrap();
+    assert_eq!(x, lib.end.x);
+    for d in [&dir, &out] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
 #[test]
 fn sweep_is_bit_identical_with_one_and_two_threads_and_on_repeat() {
     use wrinkling::io::parquet;
