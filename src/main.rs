@@ -105,14 +105,8 @@ enum Command {
         /// Wall-clock budget of the minimisation, in seconds.
         #[arg(long, default_value_t = 600.0, value_parser = positive, allow_hyphen_values = true)]
         max_seconds: f64,
-        /// Newton: count a force below --ftol only where the factorisation has no negative
-        /// pivot, so a saddle is not taken for a minimum (every figure sets it).
-        #[arg(long)]
-        confirm_minimum: bool,
-        /// Newton: fill-reducing ordering, auto | amd | nested_dissection | fine_dissection
-        /// (default auto; it changes the path, see the README, "Orderings").
-        #[arg(long, value_parser = ordering)]
-        ordering: Option<Ordering>,
+        #[command(flatten)]
+        newton: NewtonFlags,
         #[arg(long)]
         out: PathBuf,
     },
@@ -154,14 +148,8 @@ enum Command {
         /// Wall-clock budget of each minimisation, in seconds.
         #[arg(long, default_value_t = 600.0, value_parser = positive, allow_hyphen_values = true)]
         max_seconds: f64,
-        /// Newton: count a force below --ftol only where the factorisation has no negative
-        /// pivot, so a saddle is not taken for a minimum (every figure sets it).
-        #[arg(long)]
-        confirm_minimum: bool,
-        /// Newton: fill-reducing ordering, auto | amd | nested_dissection | fine_dissection
-        /// (default auto; it changes the path, see the README, "Orderings").
-        #[arg(long, value_parser = ordering)]
-        ordering: Option<Ordering>,
+        #[command(flatten)]
+        newton: NewtonFlags,
         /// Smallest increment of the adaptive stepping (default: no refinement, the increments
         /// are the gaps between the recorded strains).
         #[arg(long, value_parser = positive, allow_hyphen_values = true)]
@@ -224,6 +212,19 @@ enum Command {
         #[arg(long, default_value_t = 1e-10, value_parser = positive, allow_hyphen_values = true)]
         ftol: f64,
     },
+}
+
+/// Newton's path options, as a figure's `solver` table names them.
+#[derive(Clone, Copy, clap::Args)]
+struct NewtonFlags {
+    /// Newton: count a force below --ftol only where the factorisation has no negative
+    /// pivot, so a saddle is not taken for a minimum (every figure sets it).
+    #[arg(long)]
+    confirm_minimum: bool,
+    /// Newton: fill-reducing ordering, auto | amd | nested_dissection | fine_dissection
+    /// (default auto; it changes the path, see the README, "Orderings").
+    #[arg(long, value_parser = ordering)]
+    ordering: Option<Ordering>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -447,8 +448,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
             ftol,
             max_iter,
             max_seconds,
-            confirm_minimum,
-            ordering,
+            newton,
             out,
         } => {
             let net = read_network(&network)?;
@@ -457,11 +457,10 @@ fn run(cmd: Command) -> Result<(), Failure> {
                 ftol,
                 max_iter: max_iter as usize,
                 max_seconds,
-                confirm_minimum,
-                ordering,
+                confirm_minimum: newton.confirm_minimum,
+                ordering: newton.ordering,
                 ..Settings::default()
             };
-            settings.check_solver(solver)?;
             let mut run = relax::affine_relax(
                 &net,
                 Material::from_lb(lb),
@@ -496,8 +495,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
             ftol,
             max_iter,
             max_seconds,
-            confirm_minimum,
-            ordering,
+            newton,
             min_step,
             max_dz,
             n_max,
@@ -556,14 +554,13 @@ fn run(cmd: Command) -> Result<(), Failure> {
                     ftol,
                     max_iter: max_iter as usize,
                     max_seconds,
-                    confirm_minimum,
-                    ordering,
+                    confirm_minimum: newton.confirm_minimum,
+                    ordering: newton.ordering,
                     ..Settings::default()
                 },
                 n_max,
                 tangent_predictor: predictor,
             };
-            spec.settings.check_solver(solver)?;
             let result = sweep::run(&net, material, &spec, start.as_ref(), &mut |g| {
                 eprintln!("gamma = {g:.6e}");
             })?;

@@ -203,6 +203,7 @@ pub fn affine_relax(
     settings: &Settings,
 ) -> Result<Relaxed, Error> {
     crate::error::check_finite("gamma", gamma)?;
+    settings.check_solver(solver)?;
     let mut model = Model::new(net, material, dims);
     model.gamma = gamma;
     let mut x = vec![0.0; model.dim()];

@@ -147,6 +147,7 @@ pub fn run(
     progress: &mut dyn FnMut(f64),
 ) -> Result<SweepResult, Error> {
     spec.stepping.validate()?;
+    spec.settings.check_solver(spec.solver)?;
     if spec.dims == Dims::Planar && spec.perturb != Perturbation::None {
         return Err(Error::invalid(
             "perturb",

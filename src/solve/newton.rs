@@ -686,7 +686,6 @@ fn pcg(
     false
 }
 
-/// Energy changes below this cannot be resolved.
 /// Saddle escapes per run before a stall is final.
 const MAX_ESCAPES: usize = 100;
 
@@ -704,9 +703,10 @@ struct Escape {
 /// `|lambda| a^2 / 2` is 1e4 times the energy's resolution (halved while that does not lower
 /// the energy), then doubled while the energy keeps falling: energy evaluations instead of
 /// the one factorisation per doubling the modified step takes. Returns the step, with `x`
-/// and `g` moved there, or `None` (and `x`, `g` untouched); and the evaluations made. Measured on the one stagnated paper sweep (random `eta = 32` seed 3,
-/// planar, 0.07 -> 0.08): the modified step grew the unstable component from 7e-16 to 7e-10
-/// over 21 factorisations, energy unchanged in 13 digits, and stopped as stagnated.
+/// and `g` moved there, or `None` (and `x`, `g` untouched); and the evaluations made.
+/// Measured on the one stagnated paper sweep (random `eta = 32` seed 3, planar,
+/// 0.07 -> 0.08): the modified step grew the unstable component from 7e-16 to 7e-10 over 21
+/// factorisations, energy unchanged in 13 digits, and stopped as stagnated.
 fn escape_saddle(
     p: &mut dyn Problem,
     ldlt: &mut ModifiedLdlt,
@@ -767,6 +767,7 @@ fn escape_saddle(
     (Some(step), evals + 1)
 }
 
+/// Energy changes below this cannot be resolved.
 fn resolution(e: f64) -> f64 {
     16.0 * f64::EPSILON * e.abs().max(f64::MIN_POSITIVE)
 }
