@@ -94,19 +94,8 @@ enum Command {
         /// Bending length l_b = sqrt(kappa/mu), in units of L.
         #[arg(long, value_parser = positive, allow_hyphen_values = true)]
         lb: f64,
-        /// cg | fire | lbfgs | newton | default (= newton).
-        #[arg(long, default_value = "default", value_parser = solver)]
-        solver: SolverKind,
-        /// Converged when max force <= max(ftol, 10 x gradient round-off floor).
-        #[arg(long, default_value_t = 1e-8, value_parser = positive, allow_hyphen_values = true)]
-        ftol: f64,
-        #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1..))]
-        max_iter: u64,
-        /// Wall-clock budget of the minimisation, in seconds.
-        #[arg(long, default_value_t = 600.0, value_parser = positive, allow_hyphen_values = true)]
-        max_seconds: f64,
         #[command(flatten)]
-        newton: NewtonFlags,
+        minimiser: MinimiserFlags,
         #[arg(long)]
         out: PathBuf,
     },
@@ -138,18 +127,8 @@ enum Command {
         /// Seed of the random perturbation (step k uses seed + k).
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// cg | fire | lbfgs | newton | default (= newton).
-        #[arg(long, default_value = "default", value_parser = solver)]
-        solver: SolverKind,
-        #[arg(long, default_value_t = 1e-8, value_parser = positive, allow_hyphen_values = true)]
-        ftol: f64,
-        #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1..))]
-        max_iter: u64,
-        /// Wall-clock budget of each minimisation, in seconds.
-        #[arg(long, default_value_t = 600.0, value_parser = positive, allow_hyphen_values = true)]
-        max_seconds: f64,
         #[command(flatten)]
-        newton: NewtonFlags,
+        minimiser: MinimiserFlags,
         /// Smallest increment of the adaptive stepping (default: no refinement, the increments
         /// are the gaps between the recorded strains).
         #[arg(long, value_parser = positive, allow_hyphen_values = true)]
@@ -214,9 +193,20 @@ enum Command {
     },
 }
 
-/// Newton's path options, as a figure's `solver` table names them.
+/// The minimiser and its settings, as a figure's `solver` table names them (`relax`, `sweep`).
 #[derive(Clone, Copy, clap::Args)]
-struct NewtonFlags {
+struct MinimiserFlags {
+    /// cg | fire | lbfgs | newton | default (= newton).
+    #[arg(long, default_value = "default", value_parser = solver)]
+    solver: SolverKind,
+    /// Converged when max force <= max(ftol, 10 x gradient round-off floor).
+    #[arg(long, default_value_t = 1e-8, value_parser = positive, allow_hyphen_values = true)]
+    ftol: f64,
+    #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1..))]
+    max_iter: u64,
+    /// Wall-clock budget of each minimisation, in seconds.
+    #[arg(long, default_value_t = 600.0, value_parser = positive, allow_hyphen_values = true)]
+    max_seconds: f64,
     /// Newton: count a force below --ftol only where the factorisation has no negative
     /// pivot, so a saddle is not taken for a minimum (every figure sets it).
     #[arg(long)]
@@ -225,6 +215,19 @@ struct NewtonFlags {
     /// (default auto; it changes the path, see the README, "Orderings").
     #[arg(long, value_parser = ordering)]
     ordering: Option<Ordering>,
+}
+
+impl MinimiserFlags {
+    fn settings(&self) -> Settings {
+        Settings {
+            ftol: self.ftol,
+            max_iter: self.max_iter as usize,
+            max_seconds: self.max_seconds,
+            confirm_minimum: self.confirm_minimum,
+            ordering: self.ordering,
+            ..Settings::default()
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -444,23 +447,12 @@ fn run(cmd: Command) -> Result<(), Failure> {
             perturb,
             seed,
             lb,
-            solver,
-            ftol,
-            max_iter,
-            max_seconds,
-            newton,
+            minimiser,
             out,
         } => {
             let net = read_network(&network)?;
             let dims = dims_of(mode, perturb)?;
-            let settings = Settings {
-                ftol,
-                max_iter: max_iter as usize,
-                max_seconds,
-                confirm_minimum: newton.confirm_minimum,
-                ordering: newton.ordering,
-                ..Settings::default()
-            };
+            let settings = minimiser.settings();
             let mut run = relax::affine_relax(
                 &net,
                 Material::from_lb(lb),
@@ -468,7 +460,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
                 gamma,
                 perturb,
                 seed,
-                solver,
+                minimiser.solver,
                 &settings,
             )?;
             create_dir(&out)?;
@@ -491,11 +483,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
             perturb,
             perturb_when,
             seed,
-            solver,
-            ftol,
-            max_iter,
-            max_seconds,
-            newton,
+            minimiser,
             min_step,
             max_dz,
             n_max,
@@ -549,15 +537,8 @@ fn run(cmd: Command) -> Result<(), Failure> {
                     When::Once => PerturbWhen::Once,
                 },
                 seed,
-                solver,
-                settings: Settings {
-                    ftol,
-                    max_iter: max_iter as usize,
-                    max_seconds,
-                    confirm_minimum: newton.confirm_minimum,
-                    ordering: newton.ordering,
-                    ..Settings::default()
-                },
+                solver: minimiser.solver,
+                settings: minimiser.settings(),
                 n_max,
                 tangent_predictor: predictor,
             };
