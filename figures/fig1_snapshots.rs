@@ -4,7 +4,6 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 use std::sync::Arc;
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::scene::continuum::Continuum;
@@ -135,7 +134,7 @@ impl Figure for Fig {
         cfg: &Config,
         tasks: &[Task],
         outputs: &[Arc<Output>],
-        stem: &Path,
+        canvas: &plot::Canvas,
     ) -> Result<serde_json::Value, Error> {
         let spec = tasks[0].network();
         let net = spec.build()?;
@@ -196,7 +195,7 @@ impl Figure for Fig {
             .iter()
             .map(|h| h["amplitude"].as_f64().unwrap_or(0.0))
             .collect();
-        plot::save(&plot::Row(&panels), stem, (1500, 700))?;
+        plot::save(&plot::Row(&panels), canvas, (1500, 700))?;
         Ok(serde_json::json!({
             "eta_realised": net.stats().eta,
             "snapshots": heads,

@@ -3,7 +3,6 @@
 //! the discrete network (lowest eigenvalue of `H_zz`), with power-law fits and eq. (1).
 
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 use std::sync::Arc;
 use wrinkling::analysis::fits::{extrapolate_gamma_c, power_law_fit, OnsetWindow};
 use wrinkling::model::Dims;
@@ -123,7 +122,7 @@ impl Figure for Fig {
         cfg: &Config,
         _tasks: &[Task],
         outputs: &[Arc<Output>],
-        stem: &Path,
+        canvas: &plot::Canvas,
     ) -> Result<serde_json::Value, Error> {
         let window = OnsetWindow::relative_to_perturbation(
             cfg.sine_eps,
@@ -261,7 +260,7 @@ impl Figure for Fig {
                 "failed_extrapolations": failures,
             }));
         }
-        plot::save(&chart, stem, plot::SIZE)?;
+        plot::save(&chart, canvas, plot::SIZE)?;
         Ok(serde_json::json!({ "families": families }))
     }
 }

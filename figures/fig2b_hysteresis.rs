@@ -4,7 +4,6 @@
 //! `gamma_c,r` of wrinkling under random kicks of several sizes, on a fine strain grid.
 
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 use std::sync::Arc;
 use wrinkling::model::Dims;
 use wrinkling::protocol::perturb::Perturbation;
@@ -97,7 +96,7 @@ impl Figure for Fig {
         cfg: &Config,
         _tasks: &[Task],
         outputs: &[Arc<Output>],
-        stem: &Path,
+        canvas: &plot::Canvas,
     ) -> Result<serde_json::Value, Error> {
         let n = per_seed(cfg);
         let (mut up, mut down) = (Vec::new(), Vec::new());
@@ -190,7 +189,7 @@ impl Figure for Fig {
                 "lower_at_highest_strain": diffs.last().map(|d| *d < 0.0),
             }));
         }
-        plot::save(&chart, stem, plot::SIZE)?;
+        plot::save(&chart, canvas, plot::SIZE)?;
         Ok(serde_json::json!({
             "eta": cfg.eta,
             "realisations": up.len(),

@@ -1,7 +1,6 @@
 //! Fig. 2(c): `E_wr/E_pl` against `gamma` for random networks of several densities, mean and
 //! spread over realisations (wrinkled and planar up-sweeps of the same networks).
 
-use std::path::Path;
 use std::sync::Arc;
 use wrinkling::scene::continuum::Continuum;
 use wrinkling::scene::figure::{self, Figure};
@@ -24,7 +23,7 @@ impl Figure for Fig {
         cfg: &Ensemble,
         _tasks: &[Task],
         outputs: &[Arc<Output>],
-        stem: &Path,
+        canvas: &plot::Canvas,
     ) -> Result<serde_json::Value, Error> {
         let mut chart = Chart {
             title: format!("energy gain by wrinkling, l_b/L = {}", cfg.sweep.lb),
@@ -95,7 +94,7 @@ impl Figure for Fig {
             .map(|d| d["max_gain"].as_f64().unwrap_or(f64::NAN))
             .collect();
         let denser_gain_more = gains.windows(2).all(|w| w[1] > w[0]);
-        plot::save(&chart, stem, plot::SIZE)?;
+        plot::save(&chart, canvas, plot::SIZE)?;
         Ok(serde_json::json!({
             "densities": per_density,
             "denser_gain_more": denser_gain_more,

@@ -3,7 +3,6 @@
 //! eq. (3); also the selected wavelength against eq. (2).
 
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 use std::sync::Arc;
 use wrinkling::analysis::collapse::{collapse, collapse_maximum};
 use wrinkling::model::Dims;
@@ -73,7 +72,7 @@ impl Figure for Fig {
         cfg: &Config,
         tasks: &[Task],
         outputs: &[Arc<Output>],
-        stem: &Path,
+        canvas: &plot::Canvas,
     ) -> Result<serde_json::Value, Error> {
         let eps = wrinkling::protocol::perturb::Perturbation::parse(&cfg.perturb)?.eps();
         let mut chart = Chart {
@@ -164,7 +163,7 @@ impl Figure for Fig {
             Style::Dashed,
             6,
         ));
-        plot::save(&chart, stem, plot::SIZE)?;
+        plot::save(&chart, canvas, plot::SIZE)?;
         let (m, s) = mean_std(&maxima);
         Ok(serde_json::json!({
             "curves": curves,

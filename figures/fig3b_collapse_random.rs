@@ -2,7 +2,6 @@
 //! several strains `gamma_0` (the wrinkled field of a matched regular network transferred).
 
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 use std::sync::Arc;
 use wrinkling::analysis::collapse::collapse;
 use wrinkling::scene::continuum::Continuum;
@@ -37,7 +36,7 @@ impl Figure for Fig {
         cfg: &Config,
         tasks: &[Task],
         outputs: &[Arc<Output>],
-        stem: &Path,
+        canvas: &plot::Canvas,
     ) -> Result<serde_json::Value, Error> {
         let c = Continuum::of(tasks[0].network(), cfg.sweep.lb)?;
         let mut chart = Chart {
@@ -101,7 +100,7 @@ impl Figure for Fig {
                 }
             }
         }
-        plot::save(&chart, stem, plot::SIZE)?;
+        plot::save(&chart, canvas, plot::SIZE)?;
         Ok(serde_json::json!({
             "eta": cfg.eta,
             "eta_realised": c.eta,

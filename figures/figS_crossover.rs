@@ -1,7 +1,6 @@
 //! Supplement figure: the bending-to-stretching ratio `E_b/E_s` against `gamma`, planar and
 //! wrinkled, for random networks of several densities (the same sweeps as Fig. 2(c)).
 
-use std::path::Path;
 use std::sync::Arc;
 use wrinkling::protocol::sweep::SweepRow;
 use wrinkling::scene::figure::{self, Figure};
@@ -30,7 +29,7 @@ impl Figure for Fig {
         cfg: &Ensemble,
         _tasks: &[Task],
         outputs: &[Arc<Output>],
-        stem: &Path,
+        canvas: &plot::Canvas,
     ) -> Result<serde_json::Value, Error> {
         let mut chart = Chart {
             title: format!("bending vs stretching, l_b/L = {}", cfg.sweep.lb),
@@ -85,7 +84,7 @@ impl Figure for Fig {
                 "fraction_wrinkled_less_bending": lower.len() as f64 / mw.len().max(1) as f64,
             }));
         }
-        plot::save(&chart, stem, plot::SIZE)?;
+        plot::save(&chart, canvas, plot::SIZE)?;
         Ok(serde_json::json!({ "densities": per_density }))
     }
 }

@@ -273,8 +273,18 @@ fn quick_preset_headlines_and_invariants() {
             "{name}: {}",
             String::from_utf8_lossy(&o.stderr)
         );
+        assert!(out.join(format!("{name}.png")).exists());
+        // The image says what its data cost: the JSON's factorisation count, in the footer.
+        let svg = std::fs::read_to_string(out.join(format!("{name}.svg"))).unwrap();
+        let factorizations = cost(&out, name)["data_factorizations"].as_u64().unwrap();
+        assert!(factorizations > 0, "{name}");
         assert!(
-            out.join(format!("{name}.svg")).exists() && out.join(format!("{name}.png")).exists()
+            svg.contains(&format!(
+                "{name}, quick preset, {}: data from {} tasks, {factorizations} sparse factorisations",
+                wrinkling::io::cache::MODEL_VERSION,
+                cost(&out, name)["tasks"]
+            )),
+            "{name}: no cost footer"
         );
         insta::assert_json_snapshot!(name, round(&headline(&out, name), 3));
     }

@@ -6,6 +6,7 @@
 //! task into the cache, so the same tasks can be handed to a cluster scheduler unchanged (one
 //! array job per key) before the figure is drawn from the cache.
 
+use super::plot::Canvas;
 use super::runner::{Cost, Runner};
 use super::task::{Output, Task};
 use crate::error::Error;
@@ -13,7 +14,7 @@ use crate::io::cache::Key;
 use clap::Parser;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 
@@ -49,13 +50,13 @@ pub trait Figure {
     type Config: DeserializeOwned + Serialize;
     /// Every task the figure draws from.
     fn tasks(cfg: &Self::Config) -> Result<Vec<Task>, Error>;
-    /// Draws the figure to `stem.{svg,png}` from the outputs (`outputs[i]` of `tasks[i]`) and
-    /// returns its headline numbers.
+    /// Draws the figure on `canvas` (with [`super::plot::save`]) from the outputs (`outputs[i]` of
+    /// `tasks[i]`) and returns its headline numbers.
     fn render(
         cfg: &Self::Config,
         tasks: &[Task],
         outputs: &[Arc<Output>],
-        stem: &Path,
+        canvas: &Canvas,
     ) -> Result<serde_json::Value, Error>;
 }
 
@@ -126,7 +127,11 @@ pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<Record>, Error> {
     std::fs::create_dir_all(&out).map_err(|e| Error::write(&out, e))?;
     let (outputs, cost) = runner.run(&tasks)?;
     let stem = out.join(F::NAME);
-    let headline = F::render(&cfg, &tasks, &outputs, &stem)?;
+    let canvas = Canvas {
+        stem: stem.clone(),
+        footer: footer(F::NAME, &args.preset, &cost),
+    };
+    let headline = F::render(&cfg, &tasks, &outputs, &canvas)?;
     let record = Record {
         figure: F::NAME.into(),
         preset: args.preset.clone(),
@@ -141,6 +146,18 @@ pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<Record>, Error> {
     };
     crate::io::write_json_atomic(&stem.with_extension("json"), &record)?;
     Ok(Some(record))
+}
+
+/// The figure's footer: what its data cost, cached or not (so a rerun from the cache draws the
+/// same image).
+fn footer(name: &str, preset: &str, cost: &Cost) -> String {
+    format!(
+        "{name}, {preset} preset, {}: data from {} tasks, {} sparse factorisations, {:.0} s in minimisers",
+        crate::io::cache::MODEL_VERSION,
+        cost.tasks,
+        cost.data_factorizations,
+        cost.data_solver_seconds
+    )
 }
 
 /// `main` of a figure binary: one line per error, exit code 2 for bad input.

@@ -8,7 +8,7 @@
 use crate::error::Error;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::OnceLock;
 
 pub const SIZE: (u32, u32) = (900, 640);
@@ -296,18 +296,43 @@ impl<D: Drawing> Drawing for Row<'_, D> {
     }
 }
 
-/// Writes `stem.svg` and `stem.png` (each atomically); returns their paths.
-pub fn save<D: Drawing>(d: &D, stem: &Path, size: (u32, u32)) -> Result<Vec<PathBuf>, Error> {
+/// Where a figure is drawn: `stem.svg` and `stem.png`, with `footer` written in a strip under
+/// the drawing, so that the image itself says what its data cost.
+pub struct Canvas {
+    pub stem: PathBuf,
+    pub footer: String,
+}
+
+/// Height of the footer strip, in pixels.
+const FOOTER: u32 = 24;
+
+fn paint<DB: DrawingBackend, D: Drawing>(
+    root: &DrawingArea<DB, Shift>,
+    d: &D,
+    footer: &str,
+) -> Result<(), Error> {
+    root.fill(&WHITE).map_err(plot_err)?;
+    let height = root.dim_in_pixel().1;
+    let (body, strip) = root.split_vertically(height.saturating_sub(FOOTER));
+    d.draw_on(&body)?;
+    let style = ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90));
+    strip.draw_text(footer, &style, (10, 4)).map_err(plot_err)?;
+    root.present().map_err(plot_err)
+}
+
+/// Writes `canvas.stem` `.svg` and `.png` (each atomically, `size` in pixels including the
+/// footer); returns their paths.
+pub fn save<D: Drawing>(d: &D, canvas: &Canvas, size: (u32, u32)) -> Result<Vec<PathBuf>, Error> {
     ensure_font()?;
+    let stem = canvas.stem.as_path();
     let svg_path = stem.with_extension("svg");
     let png_path = stem.with_extension("png");
     let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        d.draw_on(&root)?;
-        root.present().map_err(plot_err)?;
-    }
+    paint(
+        &SVGBackend::with_string(&mut svg, size).into_drawing_area(),
+        d,
+        &canvas.footer,
+    )?;
     crate::io::write_atomic(&svg_path, svg.as_bytes())?;
     // The bitmap backend encodes by file extension and writes in place: draw to a temporary
     // `.png` beside the target, then rename it over (atomic, like every other write).
@@ -317,12 +342,11 @@ pub fn save<D: Drawing>(d: &D, stem: &Path, size: (u32, u32)) -> Result<Vec<Path
             .map_or("plot".into(), |s| s.to_string_lossy()),
         std::process::id()
     ));
-    {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        d.draw_on(&root)?;
-        root.present().map_err(plot_err)?;
-    }
+    paint(
+        &BitMapBackend::new(&tmp, size).into_drawing_area(),
+        d,
+        &canvas.footer,
+    )?;
     std::fs::rename(&tmp, &png_path).map_err(|e| Error::write(&png_path, e))?;
     Ok(vec![svg_path, png_path])
 }
