@@ -14,6 +14,7 @@ use wrinkling::protocol::perturb::Perturbation;
 use wrinkling::protocol::relax;
 use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
 use wrinkling::protocol::threshold::{self, HessianSearch};
+use wrinkling::scene::config::SolverConfig;
 use wrinkling::solve::ldlt::Ordering;
 use wrinkling::solve::{Settings, SolverKind};
 use wrinkling::{io, Error};
@@ -218,15 +219,18 @@ struct MinimiserFlags {
 }
 
 impl MinimiserFlags {
-    fn settings(&self) -> Settings {
-        Settings {
+    /// The settings, made the way a figure's `solver` table makes them.
+    fn settings(&self) -> Result<Settings, Error> {
+        SolverConfig {
+            kind: self.solver,
             ftol: self.ftol,
             max_iter: self.max_iter as usize,
             max_seconds: self.max_seconds,
+            tangent_predictor: false,
             confirm_minimum: self.confirm_minimum,
             ordering: self.ordering,
-            ..Settings::default()
         }
+        .settings()
     }
 }
 
@@ -452,7 +456,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
         } => {
             let net = read_network(&network)?;
             let dims = dims_of(mode, perturb)?;
-            let settings = minimiser.settings();
+            let settings = minimiser.settings()?;
             let mut run = relax::affine_relax(
                 &net,
                 Material::from_lb(lb),
@@ -538,7 +542,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
                 },
                 seed,
                 solver: minimiser.solver,
-                settings: minimiser.settings(),
+                settings: minimiser.settings()?,
                 n_max,
                 tangent_predictor: predictor,
             };

@@ -488,6 +488,23 @@ fn network(name: &str, args: &[&str]) -> PathBuf {
     dir
 }
 
+/// The small triangular network (`eta' = 8`, 1 x 1 cell) that the sweep tests shear.
+fn lattice(name: &str) -> PathBuf {
+    network(
+        name,
+        &[
+            "--kind",
+            "triangular",
+            "--eta",
+            "8",
+            "--lx",
+            "1",
+            "--ly",
+            "1",
+        ],
+    )
+}
+
 /// `wrinkling sweep --network NET ARGS --out OUT` with `threads` threads.
 fn sweep(net: &Path, args: &[&str], out: &Path, threads: Option<usize>) {
     let mut a = vec!["sweep", "--network", net.to_str().unwrap()];
@@ -505,19 +522,7 @@ fn f64_column(t: &wrinkling::io::parquet::Table, name: &str) -> Vec<f64> {
 #[test]
 fn sweep_writes_parquet_with_its_parameters_and_continues_from_its_state() {
     use wrinkling::io::parquet;
-    let net = network(
-        "sweep-net",
-        &[
-            "--kind",
-            "triangular",
-            "--eta",
-            "8",
-            "--lx",
-            "1",
-            "--ly",
-            "1",
-        ],
-    );
+    let net = lattice("sweep-net");
     let up = scratch("sweep-up");
     let args = [
         "--lb",
@@ -649,19 +654,7 @@ fn a_cli_sweep_repeats_a_figure_task_bit_for_bit() {
         "nothing wrinkled"
     );
 
-    let dir = network(
-        "figtask-net",
-        &[
-            "--kind",
-            "triangular",
-            "--eta",
-            "8",
-            "--lx",
-            "1",
-            "--ly",
-            "1",
-        ],
-    );
+    let dir = lattice("figtask-net");
     let out = scratch("figtask-sweep");
     let args = [
         "--lb",

@@ -126,9 +126,8 @@ pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<Record>, Error> {
         .unwrap_or_else(|| PathBuf::from(format!("figures/{}", args.preset)));
     std::fs::create_dir_all(&out).map_err(|e| Error::write(&out, e))?;
     let (outputs, cost) = runner.run(&tasks)?;
-    let stem = out.join(F::NAME);
     let canvas = Canvas {
-        stem: stem.clone(),
+        stem: out.join(F::NAME),
         footer: footer(F::NAME, &args.preset, &cost),
     };
     let headline = F::render(&cfg, &tasks, &outputs, &canvas)?;
@@ -144,7 +143,7 @@ pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<Record>, Error> {
             .collect(),
         model_version: crate::io::cache::MODEL_VERSION.into(),
     };
-    crate::io::write_json_atomic(&stem.with_extension("json"), &record)?;
+    crate::io::write_json_atomic(&canvas.stem.with_extension("json"), &record)?;
     Ok(Some(record))
 }
 
