@@ -4,7 +4,8 @@
 //! `gamma - step`, then prints every accepted iterate of the increment to `gamma`, optionally
 //! cut into `SUB` equal sub-increments (totals per sub-increment then).
 //!
-//! `cargo run --release --example trace_increment -- ETA SEED GAMMA [STEP [SUB [PREDICT [NEG_FLOOR]]]]`
+//! `cargo run --release --example trace_increment -- ETA SEED GAMMA [STEP [SUB [PREDICT [SOLVER]]]]`
+//! with `SOLVER` `newton` (default) or `newton-ldlt`, for the sweep and the traced increment.
 use std::time::Instant;
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network;
@@ -27,11 +28,11 @@ fn main() -> anyhow::Result<()> {
     );
     let sub = num(4, 1.0)? as usize;
     let predict = num(5, 0.0)? != 0.0;
-    let neg_floor = num(6, 0.0)?;
+    let kind = SolverKind::parse(args.get(6).map_or("newton", |s| s.as_str()))?;
     let net = network::random::generate(eta, 1.5, 1.5, seed)?;
     let material = Material::from_lb(2.5e-3);
     let solver_config = SolverConfig {
-        kind: SolverKind::Newton,
+        kind,
         ftol: 1e-8,
         max_iter: 1000,
         max_seconds: 36000.0,
@@ -52,14 +53,14 @@ fn main() -> anyhow::Result<()> {
     );
     let mut model = Model::new(&net, material, Dims::Spatial);
     let mut x = res.end.x.clone();
-    let mut solver = NewtonSolver::new(NewtonOptions {
-        neg_pivot_floor: neg_floor,
-        ..NewtonOptions::default()
+    let mut solver = NewtonSolver::new(match kind {
+        SolverKind::NewtonLdlt => NewtonOptions::modified(),
+        _ => NewtonOptions::default(),
     });
     let g0 = res.end.gamma;
     let mut predictor = Predictor::default();
     model.gamma = g0;
-    println!("it E fmax alpha neg step_max evals");
+    println!("it E fmax alpha kind neg step_max evals");
     for k in 1..=sub {
         let prev = model.gamma;
         model.gamma = g0 + (gamma - g0) * k as f64 / sub as f64;
@@ -70,11 +71,12 @@ fn main() -> anyhow::Result<()> {
         let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| {
             if sub == 1 {
                 println!(
-                    "{} {:.12e} {:.2e} {:.2e} {} {:.2e} {}",
+                    "{} {:.12e} {:.2e} {:.2e} {:?} {} {:.2e} {}",
                     it.iteration,
                     it.energy,
                     it.max_force,
                     it.alpha,
+                    it.kind,
                     it.negative_pivots,
                     it.step_max,
                     it.evaluations

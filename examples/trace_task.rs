@@ -15,7 +15,7 @@ use wrinkling::model::{Dims, Material, Model};
 use wrinkling::protocol::predictor::Predictor;
 use wrinkling::protocol::sweep::{self, PerturbWhen, SweepSpec};
 use wrinkling::scene::task::{Start, Task};
-use wrinkling::solve::newton::NewtonSolver;
+use wrinkling::solve::newton::{NewtonOptions, NewtonSolver};
 use wrinkling::solve::{Settings, SolverKind};
 
 fn main() -> anyhow::Result<()> {
@@ -45,8 +45,8 @@ fn main() -> anyhow::Result<()> {
     }
     let spec = &t.sweep;
     ensure!(
-        spec.solver == SolverKind::Newton,
-        "the sweep's solver is not Newton"
+        spec.solver.is_newton(),
+        "the sweep's solver is not a Newton method"
     );
     ensure!(
         (1..spec.path.len()).contains(&k),
@@ -75,8 +75,12 @@ fn main() -> anyhow::Result<()> {
     let gamma0 = done.end.gamma;
     model.gamma = spec.path[k];
     if spec.dims == Dims::Spatial && spec.perturb_when == PerturbWhen::EveryStep {
-        spec.perturb
-            .apply(&net, &model, &mut x, spec.seed.wrapping_add(k as u64))?;
+        spec.perturb.apply(
+            &net,
+            &model,
+            &mut x,
+            sweep::perturbation_stream(spec.seed, spec.path[0], k as u64),
+        )?;
     }
     let ordering = spec.settings.ordering.unwrap_or_default();
     if spec.tangent_predictor {
@@ -86,15 +90,19 @@ fn main() -> anyhow::Result<()> {
         confirm_minimum: spec.tangent_predictor || spec.settings.confirm_minimum,
         ..spec.settings.clone()
     };
-    let mut solver = NewtonSolver::default();
-    println!("it E fmax alpha neg step_max step_dof evals");
+    let mut solver = NewtonSolver::new(match spec.solver {
+        SolverKind::NewtonLdlt => NewtonOptions::modified(),
+        _ => NewtonOptions::default(),
+    });
+    println!("it E fmax alpha kind neg step_max step_dof evals");
     let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| {
         println!(
-            "{} {:.12e} {:.2e} {:.2e} {} {:.2e} {} {}",
+            "{} {:.12e} {:.2e} {:.2e} {:?} {} {:.2e} {} {}",
             it.iteration,
             it.energy,
             it.max_force,
             it.alpha,
+            it.kind,
             it.negative_pivots,
             it.step_max,
             it.step_dof,

@@ -1,6 +1,6 @@
-//! Work-precision benchmark of the minimisers (issue 3, items 5 and 6).
+//! Work-precision benchmark of the minimisers.
 //!
-//! Reference problems (a)-(f) of issue 3; every solver over a ladder of force tolerances, each
+//! Reference problems (a)-(g); every solver over a ladder of force tolerances, each
 //! run from the same start; `E*` is the energy of the tightest converged run (Newton preferred
 //! on ties); wall time is plotted against `|E - E*| / |E*|` and, for 3D problems, against the
 //! relative error of the fitted wrinkle amplitude. Writes `<out>/work_precision.{md,json}` and
@@ -8,10 +8,10 @@
 //! is not run at tighter ones (it would only burn the budget again); the table says so.
 //! A solver named `<solver>+tangent` first takes the sweep's tangent-predictor step
 //! ([`wrinkling::protocol::predictor`], its cost included) on the increments (a) and (b), whose
-//! previous minimum it needs. `newton+split` is Newton with
-//! [`wrinkling::solve::newton::NewtonOptions::split_negative`], `newton+nd` Newton (and its
-//! predictor) with [`Ordering::NestedDissection`], the default ordering before `wrinkling-9`
-//! (combinable, in this order: `newton+split+nd+tangent`).
+//! previous minimum it needs; `<newton method>+nd` uses [`Ordering::NestedDissection`] (the
+//! default ordering before `wrinkling-9`) instead of the automatic one (combinable, in this
+//! order: `newton+nd+tangent`). Problems (a), (b) and (d) start from minima prepared by the
+//! default solver, so their starts change when it does.
 
 use clap::Parser;
 use plotters::prelude::*;
@@ -23,20 +23,19 @@ use wrinkling::network::{self, Network};
 use wrinkling::protocol::perturb::Perturbation;
 use wrinkling::protocol::predictor::Predictor;
 use wrinkling::solve::ldlt::Ordering;
-use wrinkling::solve::newton::{NewtonOptions, NewtonSolver};
 use wrinkling::solve::{Settings, SolverKind};
 
 #[derive(Parser)]
-#[command(about = "Work-precision benchmark of the minimisers (issue 3)")]
+#[command(about = "Work-precision benchmark of the minimisers")]
 struct Args {
     /// Quick mode: problems a,c,e, three tolerances, 20 s budget.
     #[arg(long)]
     quick: bool,
-    /// Problems to run (comma-separated subset of a,b,c,d,e,f).
+    /// Problems to run (comma-separated subset of a,b,c,d,e,f,g).
     #[arg(long)]
     problems: Option<String>,
-    /// Solvers to run (comma-separated subset of cg,fire,lbfgs,newton, each optionally with
-    /// `+tangent`; newton also with `+split` and `+nd`).
+    /// Solvers to run (comma-separated subset of cg,fire,lbfgs,newton,newton-ldlt, each
+    /// optionally with `+tangent`; the Newton methods also with `+nd`).
     #[arg(long)]
     solvers: Option<String>,
     /// Force tolerances (comma-separated), loosest first.
@@ -67,8 +66,6 @@ struct Case {
 struct Method {
     kind: SolverKind,
     tangent: bool,
-    /// Newton with `split_negative`.
-    split: bool,
     /// Newton with [`Ordering::NestedDissection`], the default ordering before `wrinkling-9`
     /// (now [`Ordering::Auto`]), for side-by-side comparisons.
     coarse: bool,
@@ -84,27 +81,21 @@ impl Method {
             Some(n) => (n, true),
             None => (name, false),
         };
-        let (name, split) = match name.strip_suffix("+split") {
-            Some(n) => (n, true),
-            None => (name, false),
-        };
         let kind = SolverKind::parse(name)?;
-        if (split || coarse) && kind != SolverKind::Newton {
-            anyhow::bail!("`+split` and `+nd` are Newton options, not ones of {name}");
+        if coarse && !kind.is_newton() {
+            anyhow::bail!("`+nd` is a Newton option, not one of {name}");
         }
         Ok(Method {
             kind,
             tangent,
-            split,
             coarse,
         })
     }
 
     fn name(&self) -> String {
-        let split = if self.split { "+split" } else { "" };
         let coarse = if self.coarse { "+nd" } else { "" };
         let tangent = if self.tangent { "+tangent" } else { "" };
-        format!("{}{split}{coarse}{tangent}", self.kind.name())
+        format!("{}{coarse}{tangent}", self.kind.name())
     }
 
     fn ordering(&self) -> Option<Ordering> {
@@ -142,16 +133,12 @@ struct ProblemSummary {
     e_star: Option<f64>,
     amplitude_star: Option<f64>,
     reference: Option<String>,
-    /// Default solver: least time of a run with `|E - E*|/|E*| <= 1e-10`.
-    default_seconds_1e10: Option<f64>,
-    /// The same with the tangent predictor first (how a sweep runs an increment).
-    default_tangent_seconds_1e10: Option<f64>,
-    cg_seconds_1e10: Option<f64>,
-    cg_note: String,
-    /// Per solver, its converged run at the tightest tolerance it converged at: time and
-    /// `|E - E*|/|E*|`. On random networks 1e-10 can lie below what the gradient's round-off
-    /// floor resolves, so this is the comparison that always exists.
-    converged: Vec<(String, f64, Option<f64>)>,
+    /// Per solver, its cheapest run with `|E - E*|/|E*| <= 1e-10`: seconds and factorisations.
+    to_1e10: Vec<(String, Option<(f64, usize)>)>,
+    /// Per solver, its converged run at the tightest tolerance it converged at: time,
+    /// factorisations and `|E - E*|/|E*|`. On random networks 1e-10 can lie below what the
+    /// gradient's round-off floor resolves, so this is the comparison that always exists.
+    converged: Vec<(String, f64, usize, Option<f64>)>,
 }
 
 const LB: f64 = 2.5e-3;
@@ -262,6 +249,24 @@ fn build(id: char) -> anyhow::Result<Case> {
                 x,
             )
         }
+        'g' => {
+            // A kick 74 times the shortest half-bond: short segments start folded.
+            let net = network::random::generate(41.0, 1.5, 1.5, 1)?;
+            let mut m = Model::new(&net, Material::from_lb(2e-3), Dims::Spatial);
+            m.gamma = 0.07;
+            let mut x = vec![0.0; m.dim()];
+            let kick = Perturbation::Random { eps: 1e-4 };
+            if let Some(w) = kick.fold_warning(&net) {
+                eprintln!("  (g) warning: {w}");
+            }
+            kick.apply(&net, &m, &mut x, 1)?;
+            (
+                "random eta=41, l_b=2e-3, 3D, affine jump to 0.07, random z 1e-4".to_string(),
+                net,
+                m,
+                x,
+            )
+        }
         'f' => {
             let net = random_net(54.0)?;
             let mut m = Model::new(&net, Material::from_lb(1.4e-4), Dims::Planar);
@@ -301,35 +306,13 @@ fn list<T>(s: &str, f: impl Fn(&str) -> anyhow::Result<T>) -> anyhow::Result<Vec
     s.split(',').map(|t| f(t.trim())).collect()
 }
 
-/// plotters' `ab_glyph` text backend has no built-in fonts: register DejaVu Sans (Debian's
-/// `fonts-dejavu-core`) as "sans-serif".
-fn register_font() -> anyhow::Result<()> {
-    let paths = [
-        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-        "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    ];
-    let bytes = paths
-        .iter()
-        .find_map(|p| std::fs::read(p).ok())
-        .ok_or_else(|| {
-            anyhow::anyhow!("no DejaVuSans.ttf in {paths:?} (install fonts-dejavu-core)")
-        })?;
-    plotters::style::register_font(
-        "sans-serif",
-        FontStyle::Normal,
-        Box::leak(bytes.into_boxed_slice()),
-    )
-    .map_err(|_| anyhow::anyhow!("DejaVuSans.ttf is not a usable font"))?;
-    Ok(())
-}
-
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    register_font()?;
+    wrinkling::scene::plot::ensure_font()?;
     let problems: Vec<char> = list(
         args.problems
             .as_deref()
-            .unwrap_or(if args.quick { "a,c,e" } else { "a,b,c,d,e,f" }),
+            .unwrap_or(if args.quick { "a,c,e" } else { "a,b,c,d,e,f,g" }),
         |t| {
             t.chars()
                 .next()
@@ -337,9 +320,7 @@ fn main() -> anyhow::Result<()> {
         },
     )?;
     let solvers: Vec<Method> = list(
-        args.solvers
-            .as_deref()
-            .unwrap_or("newton,newton+split,newton+tangent,lbfgs,fire,cg"),
+        args.solvers.as_deref().unwrap_or("newton,newton-ldlt,cg"),
         Method::parse,
     )?;
     let tols: Vec<f64> = list(
@@ -357,11 +338,6 @@ fn main() -> anyhow::Result<()> {
 
     let mut runs: Vec<Run> = Vec::new();
     let mut summaries = Vec::new();
-    // Like the default's thread-local solver, it keeps its symbolic analysis between runs.
-    let mut split_newton = NewtonSolver::new(NewtonOptions {
-        split_negative: true,
-        ..NewtonOptions::default()
-    });
     for &id in &problems {
         eprintln!("problem ({id})");
         let mut case = build(id)?;
@@ -387,11 +363,7 @@ fn main() -> anyhow::Result<()> {
                     .apply(&mut case.model, &mut x, g),
                     _ => Default::default(),
                 };
-                let mut r = if solver.split {
-                    split_newton.minimize(&mut case.model, &mut x, &settings)
-                } else {
-                    solver.kind.minimize(&mut case.model, &mut x, &settings)
-                };
+                let mut r = solver.kind.minimize(&mut case.model, &mut x, &settings);
                 r.evaluations += predicted.evaluations;
                 r.factorizations += predicted.factorizations;
                 r.seconds += predicted.seconds;
@@ -451,24 +423,19 @@ fn main() -> anyhow::Result<()> {
                 r.rel_amplitude_error = Some(((a - a0) / a0).abs());
             }
         }
-        let time_to = |name: &str| {
-            runs[first..]
-                .iter()
-                .filter(|r| r.solver == name && r.rel_energy_error.is_some_and(|e| e <= 1e-10))
-                .map(|r| r.seconds)
-                .min_by(f64::total_cmp)
-        };
-        let cg_runs: Vec<&Run> = runs[first..].iter().filter(|r| r.solver == "cg").collect();
-        let cg_1e10 = time_to("cg");
-        let cg_note = if cg_runs.is_empty() {
-            "CG not run".to_string()
-        } else if cg_1e10.is_some() {
-            String::new()
-        } else if cg_runs.iter().any(|r| !r.converged) {
-            format!("CG did not converge in {budget} s")
-        } else {
-            "CG converged but not to 1e-10 (loosen the ladder?)".into()
-        };
+        let to_1e10 = solvers
+            .iter()
+            .map(|m| {
+                let best = runs[first..]
+                    .iter()
+                    .filter(|r| {
+                        r.solver == m.name() && r.rel_energy_error.is_some_and(|e| e <= 1e-10)
+                    })
+                    .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
+                    .map(|r| (r.seconds, r.factorizations));
+                (m.name(), best)
+            })
+            .collect();
         let converged = solvers
             .iter()
             .filter_map(|m| {
@@ -476,7 +443,14 @@ fn main() -> anyhow::Result<()> {
                     .iter()
                     .filter(|r| r.solver == m.name() && r.converged)
                     .min_by(|a, b| a.ftol.total_cmp(&b.ftol))
-                    .map(|r| (r.solver.clone(), r.seconds, r.rel_energy_error))
+                    .map(|r| {
+                        (
+                            r.solver.clone(),
+                            r.seconds,
+                            r.factorizations,
+                            r.rel_energy_error,
+                        )
+                    })
             })
             .collect();
         summaries.push(ProblemSummary {
@@ -487,13 +461,7 @@ fn main() -> anyhow::Result<()> {
             e_star,
             amplitude_star: a_star,
             reference: reference.map(|r| format!("{} ftol {:.0e}", r.solver, r.ftol)),
-            default_seconds_1e10: time_to(SolverKind::DEFAULT.name()),
-            default_tangent_seconds_1e10: time_to(&format!(
-                "{}+tangent",
-                SolverKind::DEFAULT.name()
-            )),
-            cg_seconds_1e10: cg_1e10,
-            cg_note,
+            to_1e10,
             converged,
         });
         write_outputs(&args, budget, &runs, &summaries, &solvers)?;
@@ -521,43 +489,48 @@ fn write_outputs(
          Generated with `{}`.\n\n",
         std::env::args().collect::<Vec<_>>().join(" ")
     ));
-    md.push_str("## Default solver to |E - E*|/|E*| <= 1e-10\n\n");
     md.push_str(
-        "| problem | DOF | E* | default (newton) | newton + tangent predictor | CG | speed-up |\n|---|---|---|---|---|---|---|\n",
+        "## To |E - E*|/|E*| <= 1e-10: factorisations and seconds of the cheapest such run \
+         (`-`: none within the budget)\n\n| problem | DOF | E* |",
     );
+    for m in solvers {
+        md.push_str(&format!(" {} |", m.name()));
+    }
+    md.push_str(&format!(
+        "\n|---|---|---|{}\n",
+        "---|".repeat(solvers.len())
+    ));
     for s in summaries {
-        let fmt = |t: Option<f64>| t.map_or("-".to_string(), |t| format!("{t:.2} s"));
-        let speed = match (s.default_seconds_1e10, s.cg_seconds_1e10) {
-            (Some(a), Some(b)) => format!("{:.0}x", b / a),
-            _ => s.cg_note.clone(),
-        };
         md.push_str(&format!(
-            "| ({}) {} | {} | {} | {} | {} | {} | {} |\n",
+            "| ({}) {} | {} | {} |",
             s.problem,
             s.title,
             s.dof,
             s.e_star.map_or("-".into(), |e| format!("{e:.10}")),
-            fmt(s.default_seconds_1e10),
-            fmt(s.default_tangent_seconds_1e10),
-            fmt(s.cg_seconds_1e10),
-            speed
         ));
+        for (_, best) in &s.to_1e10 {
+            md.push_str(&match best {
+                Some((secs, f)) => format!(" {f} / {secs:.2} s |"),
+                None => " - |".into(),
+            });
+        }
+        md.push('\n');
     }
     md.push_str(
         "\n## Converged runs (tightest tolerance each solver met; max force at the round-off \
-         floor where the floor is above ftol)\n\n| problem | solver | seconds | rel. E error |\n\
-         |---|---|---|---|\n",
+         floor where the floor is above ftol)\n\n| problem | solver | factorisations | seconds | \
+         rel. E error |\n|---|---|---|---|---|\n",
     );
     for s in summaries {
-        for (name, secs, err) in &s.converged {
+        for (name, secs, f, err) in &s.converged {
             md.push_str(&format!(
-                "| ({}) | {name} | {secs:.2} | {} |\n",
+                "| ({}) | {name} | {f} | {secs:.2} | {} |\n",
                 s.problem,
                 err.map_or("-".to_string(), |e| format!("{e:.1e}"))
             ));
         }
     }
-    md.push_str("\n## All runs\n\n| problem | solver | ftol | result | iterations | seconds | E | max force | floor | rel. E error | rel. amplitude error |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("\n## All runs\n\n| problem | solver | ftol | result | iterations | factorisations | seconds | E | max force | floor | rel. E error | rel. amplitude error |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let sci = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1e}"));
     for r in runs {
         let result = if r.converged {
@@ -568,12 +541,13 @@ fn write_outputs(
             format!("did not converge ({})", r.stop_reason)
         };
         md.push_str(&format!(
-            "| ({}) | {} | {:.0e} | {} | {} | {:.2} | {:.12} | {:.1e} | {:.1e} | {} | {} |\n",
+            "| ({}) | {} | {:.0e} | {} | {} | {} | {:.2} | {:.12} | {:.1e} | {:.1e} | {} | {} |\n",
             r.problem,
             r.solver,
             r.ftol,
             result,
             r.iterations,
+            r.factorizations,
             r.seconds,
             r.energy,
             r.max_force,

@@ -17,6 +17,18 @@ pub fn sum(values: impl IntoIterator<Item = f64>) -> f64 {
     s + c
 }
 
+/// `a.b`, summed with compensation in index order.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    sum(a.iter().zip(b).map(|(x, y)| x * y))
+}
+
+/// `out = x + a s`.
+pub fn axpy(out: &mut [f64], x: &[f64], a: f64, s: &[f64]) {
+    for ((o, xi), si) in out.iter_mut().zip(x).zip(s) {
+        *o = xi + a * si;
+    }
+}
+
 /// `max |v_i|`, NaN-propagating (a NaN force must never look converged).
 pub fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, &x| {

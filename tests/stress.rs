@@ -527,13 +527,11 @@ impl wrinkling::solve::Problem for Coarse {
     }
 }
 
+/// On an energy resolved only to `1e-6 E`, every solver reaches the minimum on the exact
+/// gradient: the line searches judge steps whose energy did not change by the force.
 #[test]
-#[ignore = "fails (measured): Newton keeps accepting steps in its noisy-energy regime and runs \
-            to the time limit (59 346 iterations in 60 s, 7 465 in 10 s, max force ~9.5e-5), \
-            where CG, L-BFGS and FIRE converge on the exact gradient in 254-495 iterations; \
-            the stall detection is in src/solve/newton.rs"]
-fn solvers_on_an_unresolvable_energy_converge_or_say_so() {
-    use wrinkling::solve::{Settings, SolverKind, StopReason};
+fn solvers_on_an_unresolvable_energy_converge() {
+    use wrinkling::solve::{Settings, SolverKind};
     let net = wrinkling::network::triangular::generate(6, 1.0, 1.0).unwrap();
     let settings = Settings {
         ftol: 1e-13,
@@ -545,6 +543,7 @@ fn solvers_on_an_unresolvable_energy_converge_or_say_so() {
         SolverKind::Lbfgs,
         SolverKind::Fire,
         SolverKind::Newton,
+        SolverKind::NewtonLdlt,
     ] {
         let mut model = Model::new(&net, Material::from_lb(1e-2), Dims::Planar);
         model.gamma = 0.05;
@@ -563,21 +562,15 @@ fn solvers_on_an_unresolvable_energy_converge_or_say_so() {
             r.seconds,
             r.max_force
         );
-        if r.converged {
-            let mut g = vec![0.0; x.len()];
-            p.model.gradient(&x, &mut g);
-            assert!(wrinkling::numerics::max_abs(&g) <= r.effective_tol);
-        } else {
-            assert!(
-                matches!(
-                    r.stop_reason,
-                    StopReason::Stagnated | StopReason::LineSearchFailed
-                ),
-                "{}: {:?} after {} iterations",
-                solver.name(),
-                r.stop_reason,
-                r.iterations
-            );
-        }
+        assert!(
+            r.converged,
+            "{}: {:?} after {} iterations",
+            solver.name(),
+            r.stop_reason,
+            r.iterations
+        );
+        let mut g = vec![0.0; x.len()];
+        p.model.gradient(&x, &mut g);
+        assert!(wrinkling::numerics::max_abs(&g) <= r.effective_tol);
     }
 }

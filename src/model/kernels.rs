@@ -83,6 +83,18 @@ pub fn stretch_hessian(mu: f64, kappa: f64, l: f64, b: &V3, ext: f64) -> M3 {
     tt * (mu / l + d2b) + (M3::identity() - tt) * ((mu * ext / l + db) / r)
 }
 
+/// [`stretch_hessian`] with negative curvatures set to zero: `max(E'', 0) t t^T +
+/// max(E'/|b|, 0) (I - t t^T)`. A compressed bond (`E' < 0`) keeps its axial stiffness and loses
+/// the transverse softening that makes it buckle; the block is positive semidefinite.
+#[inline]
+pub fn stretch_hessian_projected(mu: f64, kappa: f64, l: f64, b: &V3, ext: f64) -> M3 {
+    let r = b.norm();
+    let t = b / r;
+    let tt = t * t.transpose();
+    let (_, db, d2b) = barrier(mu, kappa, l, r);
+    tt * (mu / l + d2b).max(0.0) + (M3::identity() - tt) * ((mu * ext / l + db) / r).max(0.0)
+}
+
 /// Angle between two bond vectors, with the factors needed for smooth derivatives of theta^2.
 struct Angle {
     theta: f64,
@@ -169,6 +181,119 @@ pub fn bend_hessian(kappa: f64, la: f64, lb: f64, b1: &V3, b2: &V3) -> (M3, M3, 
     (h11, h12, h22)
 }
 
+/// [`bend_hessian`] with its negative eigenvalues set to zero: the nearest positive
+/// semidefinite matrix (in the Frobenius norm of the bond-vector space), blocks as there.
+///
+/// In the orthonormal frames `(t1, e1, n)` of `b1` and `(t2, e2, n)` of `b2`, with `n` the
+/// normal of the bending plane and `e_i = n x t_i`, the Hessian splits into an in-plane 4x4
+/// block and an out-of-plane 2x2 block (the energy is even in the out-of-plane components).
+/// In-plane it is `2k (grad theta grad theta^T + theta hess theta)` with
+/// `grad theta = (0, -1/r1, 0, 1/r2)` in `(t1, e1, t2, e2)`, and `hess theta` coupling each
+/// radial direction to its own transverse one by `+1/r1^2` and `-1/r2^2`; out of plane it is
+/// `2k (theta/sin theta) [[c/r1^2, -1/(r1 r2)], [-1/(r1 r2), c/r2^2]]`. Both blocks are
+/// indefinite at every bend `theta > 0` (a radial direction has zero curvature but couples to
+/// a transverse one), so every bent triplet is projected: the 4x4 block numerically, the 2x2
+/// block in closed form.
+#[inline]
+pub fn bend_hessian_projected(kappa: f64, la: f64, lb: f64, b1: &V3, b2: &V3) -> (M3, M3, M3) {
+    bend_hessian_in_frames(kappa, la, lb, b1, b2, true)
+}
+
+/// The bending Hessian assembled from its in-plane and out-of-plane blocks (see
+/// [`bend_hessian_projected`]), each projected onto the positive semidefinite cone if
+/// `project`. Unprojected it equals [`bend_hessian`] (tested).
+fn bend_hessian_in_frames(
+    kappa: f64,
+    la: f64,
+    lb: f64,
+    b1: &V3,
+    b2: &V3,
+    project: bool,
+) -> (M3, M3, M3) {
+    use nalgebra::{Matrix2, Matrix3x2, Matrix4};
+    let k2 = 2.0 * kappa / (la + lb);
+    let a = angle(b1, b2);
+    let (t1, t2, r1, r2, c, th) = (a.t1, a.t2, a.r1, a.r2, a.c, a.theta);
+    let cross = t1.cross(&t2);
+    let sn = cross.norm();
+    // Straight: every plane through t1 is a bending plane.
+    let n = if sn > 1e-150 {
+        cross / sn
+    } else {
+        perpendicular(&t1)
+    };
+    let (e1, e2) = (n.cross(&t1), n.cross(&t2));
+    // theta / sin(theta), smooth when straight and capped near a fold as in `bend_hessian`.
+    let f = if th < 1e-4 {
+        1.0 + th * th / 6.0
+    } else {
+        const S_MIN: f64 = 1e-8;
+        th / sn.max(S_MIN)
+    };
+    let (q1, q2) = (1.0 / (r1 * r1), 1.0 / (r2 * r2));
+    let q12 = 1.0 / (r1 * r2);
+    #[rustfmt::skip]
+    let inplane = Matrix4::new(
+        0.0,     th * q1, 0.0,      0.0,
+        th * q1, q1,      0.0,      -q12,
+        0.0,     0.0,     0.0,      -th * q2,
+        0.0,     -q12,    -th * q2, q2,
+    ) * k2;
+    let outplane = Matrix2::new(c * q1, -q12, -q12, c * q2) * (k2 * f);
+    let (inplane, outplane) = if project {
+        (psd_part4(inplane), psd_part2(outplane))
+    } else {
+        (inplane, outplane)
+    };
+    let f1 = Matrix3x2::from_columns(&[t1, e1]);
+    let f2 = Matrix3x2::from_columns(&[t2, e2]);
+    let nn = n * n.transpose();
+    let h11 = f1 * inplane.fixed_view::<2, 2>(0, 0) * f1.transpose() + nn * outplane[(0, 0)];
+    let h12 = f1 * inplane.fixed_view::<2, 2>(0, 2) * f2.transpose() + nn * outplane[(0, 1)];
+    let h22 = f2 * inplane.fixed_view::<2, 2>(2, 2) * f2.transpose() + nn * outplane[(1, 1)];
+    (h11, h12, h22)
+}
+
+/// A unit vector perpendicular to the unit vector `t`.
+fn perpendicular(t: &V3) -> V3 {
+    let axis = if t.x.abs() <= t.y.abs() && t.x.abs() <= t.z.abs() {
+        V3::x()
+    } else if t.y.abs() <= t.z.abs() {
+        V3::y()
+    } else {
+        V3::z()
+    };
+    t.cross(&axis).normalize()
+}
+
+/// The positive semidefinite part `V max(Lambda, 0) V^T` of a symmetric 4x4 matrix.
+fn psd_part4(m: nalgebra::Matrix4<f64>) -> nalgebra::Matrix4<f64> {
+    let eig = nalgebra::SymmetricEigen::new(m);
+    if eig.eigenvalues.iter().all(|&l| l >= 0.0) {
+        return m;
+    }
+    let v = &eig.eigenvectors;
+    v * nalgebra::Matrix4::from_diagonal(&eig.eigenvalues.map(|l| l.max(0.0))) * v.transpose()
+}
+
+/// The positive semidefinite part of the symmetric 2x2 matrix `m`, in closed form.
+fn psd_part2(m: nalgebra::Matrix2<f64>) -> nalgebra::Matrix2<f64> {
+    let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(1, 1)]);
+    let mid = 0.5 * (a + c);
+    let rad = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    let (l1, l2) = (mid + rad, mid - rad);
+    if l2 >= 0.0 {
+        return m;
+    }
+    if l1 <= 0.0 {
+        return nalgebra::Matrix2::zeros();
+    }
+    // The eigenvector of l1 is (cos t, sin t) with tan 2t = 2b / (a - c).
+    let t = 0.5 * (2.0 * b).atan2(a - c);
+    let u = nalgebra::Vector2::new(t.cos(), t.sin());
+    u * u.transpose() * l1
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -241,6 +366,115 @@ mod tests {
                         nh[i]
                     );
                 }
+            }
+        }
+    }
+
+    fn six(h11: &M3, h12: &M3, h22: &M3) -> nalgebra::Matrix6<f64> {
+        let mut m = nalgebra::Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(h11);
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(h12);
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&h12.transpose());
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(h22);
+        m
+    }
+
+    /// Bond-vector pairs from straight to nearly folded, planar and not, short and long.
+    fn bend_cases() -> Vec<(V3, V3)> {
+        let mut cases = vec![
+            (V3::new(0.3, 0.0, 0.0), V3::new(0.3, 1e-7, 0.0)),
+            (V3::new(0.2, 0.1, 0.0), V3::new(0.4, 0.2, 0.0)),
+            (V3::new(1.0, 0.1, 0.2), V3::new(0.7, -0.3, 0.4)),
+            (V3::new(1.0, 0.0, 0.0), V3::new(-1.0, 0.3, 0.1)),
+            (V3::new(1.0, 0.0, 0.0), V3::new(-1.0, 1e-5, 0.0)),
+            (V3::new(1e-6, 2e-7, 0.0), V3::new(0.02, 0.0, 1e-3)),
+        ];
+        // Angles 1e-6 .. 3 rad in a tilted plane.
+        for k in 0..12 {
+            let th = 1e-6 * 4f64.powi(k);
+            let th = th.min(3.0);
+            let b1 = V3::new(0.3, 0.1, -0.2);
+            let axis = V3::new(0.2, -0.5, 0.7).normalize();
+            let rot =
+                nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), th);
+            cases.push((b1, rot * b1 * 1.7));
+        }
+        cases
+    }
+
+    /// Relative agreement two formulas of the bending Hessian can reach: 1e-9, worse near a
+    /// fold and near straight, where the frames' axes and `theta / sin(theta)` amplify rounding
+    /// by `1 / sin(theta)^2`.
+    fn fold_tolerance(b1: &V3, b2: &V3) -> f64 {
+        let s = b1.angle(b2).sin();
+        1e-9 + 1e-15 / (s * s)
+    }
+
+    #[test]
+    fn the_bending_hessian_in_frames_is_the_bending_hessian() {
+        for (b1, b2) in bend_cases() {
+            let (a11, a12, a22) = bend_hessian(2.0, 0.3, 0.5, &b1, &b2);
+            let (f11, f12, f22) = bend_hessian_in_frames(2.0, 0.3, 0.5, &b1, &b2, false);
+            let (a, f) = (six(&a11, &a12, &a22), six(&f11, &f12, &f22));
+            assert!(
+                (a - f).amax() <= fold_tolerance(&b1, &b2) * a.amax(),
+                "{b1:?} {b2:?}: {:e} of {:e}",
+                (a - f).amax(),
+                a.amax()
+            );
+        }
+    }
+
+    #[test]
+    fn the_projected_bending_hessian_is_the_psd_part_of_the_bending_hessian() {
+        for (b1, b2) in bend_cases() {
+            let (a11, a12, a22) = bend_hessian(2.0, 0.3, 0.5, &b1, &b2);
+            let eig = nalgebra::SymmetricEigen::new(six(&a11, &a12, &a22));
+            let lam = eig.eigenvalues.map(|l| l.max(0.0));
+            let v = &eig.eigenvectors;
+            let want = v * nalgebra::Matrix6::from_diagonal(&lam) * v.transpose();
+            let (p11, p12, p22) = bend_hessian_projected(2.0, 0.3, 0.5, &b1, &b2);
+            let got = six(&p11, &p12, &p22);
+            let scale = eig.eigenvalues.amax();
+            assert!(
+                (got - want).amax() <= fold_tolerance(&b1, &b2) * scale,
+                "{b1:?} {b2:?}: {:e} of {scale:e}",
+                (got - want).amax()
+            );
+            let lmin = nalgebra::SymmetricEigen::new(got).eigenvalues.min();
+            assert!(lmin >= -1e-12 * scale, "{lmin:e}");
+            // Bent triplets are indefinite, so the projection changed something.
+            if b1.cross(&b2).norm() > 1e-3 * b1.norm() * b2.norm() {
+                assert!(eig.eigenvalues.min() < 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn the_projected_stretching_hessian_drops_only_negative_curvature() {
+        let b0 = [0.3, 0.4];
+        let l = 0.5;
+        // Stretched; compressed (negative transverse curvature); compressed into the barrier
+        // (whose push adds to the transverse softening and stiffens the axis).
+        for (d, compressed, buckling) in [
+            (V3::new(0.01, -0.02, 0.03), false, false),
+            (V3::new(-0.1, -0.05, 0.0), true, true),
+            (V3::new(-0.25, -0.34, 0.01), true, true),
+        ] {
+            let (b, ext) = deformed_bond(b0, l, 0.05, d);
+            let h = stretch_hessian(1.0, 1e-4, l, &b, ext);
+            let p = stretch_hessian_projected(1.0, 1e-4, l, &b, ext);
+            assert_eq!(compressed, ext < 0.0);
+            let lh = nalgebra::SymmetricEigen::new(h).eigenvalues;
+            let lp = nalgebra::SymmetricEigen::new(p).eigenvalues;
+            assert_eq!(buckling, lh.min() < 0.0, "{lh:?}");
+            if buckling {
+                assert!(lp.min() >= -1e-12 * lp.amax(), "{lp:?}");
+                // The axial stiffness is kept.
+                let t = b.normalize();
+                assert!(((t.transpose() * p * t)[0] - (t.transpose() * h * t)[0]).abs() < 1e-12);
+            } else {
+                assert!((h - p).amax() <= 1e-12 * h.amax());
             }
         }
     }

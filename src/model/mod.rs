@@ -96,6 +96,18 @@ struct Scratch {
     bend_h: Vec<[M3; 3]>,
 }
 
+/// Which Hessian [`Model::hessian_of`] assembles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Curvature {
+    /// The exact second derivative.
+    Exact,
+    /// Every term's block (a bond's 3x3 block in its bond vector, a triplet's 6x6 block in its
+    /// two bond vectors) replaced by its positive semidefinite part
+    /// ([`kernels::stretch_hessian_projected`], [`kernels::bend_hessian_projected`]): a sum of
+    /// positive semidefinite terms, so positive semidefinite itself.
+    Projected,
+}
+
 /// The energy of one network with one material, as a function of `(w, gamma)`.
 pub struct Model {
     pub dims: Dims,
@@ -326,12 +338,28 @@ impl Model {
     /// Sparse Hessian (upper triangle) at `x`. The sparsity pattern is fixed by the topology,
     /// so a factorisation's symbolic analysis can be reused across calls.
     pub fn hessian(&mut self, x: &[f64]) -> &SymCsc {
+        self.hessian_of(x, Curvature::Exact)
+    }
+
+    /// The exact or the projected Hessian at `x` (see [`Curvature`]), with the pattern of
+    /// [`Model::hessian`].
+    pub fn hessian_of(&mut self, x: &[f64], curvature: Curvature) -> &SymCsc {
         self.evaluate(x, false);
         let (mu, kappa) = (self.material.mu, self.material.kappa);
         let bonds = &self.bonds;
         let s = &mut self.scratch;
         s.bond_h.resize(bonds.len(), M3::zeros());
         s.bend_h.resize(self.bends.len(), [M3::zeros(); 3]);
+        let (stretch, bend) = match curvature {
+            Curvature::Exact => (
+                kernels::stretch_hessian as fn(f64, f64, f64, &V3, f64) -> M3,
+                kernels::bend_hessian as fn(f64, f64, f64, &V3, &V3) -> (M3, M3, M3),
+            ),
+            Curvature::Projected => (
+                kernels::stretch_hessian_projected as fn(f64, f64, f64, &V3, f64) -> M3,
+                kernels::bend_hessian_projected as fn(f64, f64, f64, &V3, &V3) -> (M3, M3, M3),
+            ),
+        };
         let (bond_vec, bond_ext) = (&s.bond_vec, &s.bond_ext);
         s.bond_h
             .par_chunks_mut(CHUNK)
@@ -339,8 +367,7 @@ impl Model {
             .for_each(|(c, h)| {
                 for (k, hk) in h.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    *hk =
-                        kernels::stretch_hessian(mu, kappa, bonds[i].l0, &bond_vec[i], bond_ext[i]);
+                    *hk = stretch(mu, kappa, bonds[i].l0, &bond_vec[i], bond_ext[i]);
                 }
             });
         let bends = &self.bends;
@@ -351,19 +378,37 @@ impl Model {
                 for k in 0..h.len() {
                     let t = &bends[c * CHUNK + k];
                     let (a, b) = (t.a as usize, t.b as usize);
-                    let (h11, h12, h22) = kernels::bend_hessian(
-                        kappa,
-                        bonds[a].l0,
-                        bonds[b].l0,
-                        &bond_vec[a],
-                        &bond_vec[b],
-                    );
+                    let (h11, h12, h22) =
+                        bend(kappa, bonds[a].l0, bonds[b].l0, &bond_vec[a], &bond_vec[b]);
                     h[k] = [h11, h12, h22];
                 }
             });
         self.hess
             .assemble(&self.scratch.bond_h, &self.scratch.bend_h);
         &self.hess.matrix
+    }
+
+    /// The largest `alpha` for which the step `alpha s` from `x` changes no bond vector by more
+    /// than `fraction` of its length at `x` (infinite for a step that moves no bond): a step
+    /// within it cannot fold a segment, however short, through zero length.
+    pub fn step_limit(&self, x: &[f64], s: &[f64], fraction: f64) -> f64 {
+        let dims = self.dims;
+        let limit = |b: &BondTerm| {
+            let d = node_w(dims, x, b.j) - node_w(dims, x, b.i);
+            let (v, _) = kernels::deformed_bond(b.b0, b.l0, self.gamma, d);
+            let ds = (node_w(dims, s, b.j) - node_w(dims, s, b.i)).norm();
+            if ds > 0.0 {
+                fraction * v.norm() / ds
+            } else {
+                f64::INFINITY
+            }
+        };
+        self.bonds
+            .par_chunks(CHUNK)
+            .map(|c| c.iter().map(limit).fold(f64::INFINITY, f64::min))
+            .collect::<Vec<f64>>()
+            .into_iter()
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Absolute 3D positions of all network nodes at state `x` (x wrapped into the cell), for
@@ -391,6 +436,19 @@ impl Model {
             .zip(&self.bonds)
             .map(|(v, b)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() / b.l0)
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The largest bending angle `theta` (radians) over all triplets of state `x`.
+    pub fn max_bend_angle(&self, x: &[f64]) -> f64 {
+        let b = self.bond_vectors(x);
+        let v = |k: u32| V3::from(b[k as usize]);
+        self.bends
+            .iter()
+            .map(|t| {
+                let (b1, b2) = (v(t.a), v(t.b));
+                b1.cross(&b2).norm().atan2(b1.dot(&b2))
+            })
+            .fold(0.0, f64::max)
     }
 
     /// Deformed bond vectors `A(gamma) b0 + w_j - w_i` of every bond, in network bond order.

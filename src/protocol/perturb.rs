@@ -97,6 +97,24 @@ impl Perturbation {
         Ok(())
     }
 
+    /// A warning when this perturbation will fold segments: a random kick moves neighbouring
+    /// nodes independently, so one above the shortest half-bond of `net` turns short segments
+    /// out of plane (a kick of 1e-3 on random `eta = 47` starts 4000 times above the planar
+    /// energy). A sine kick moves neighbours together and never does.
+    pub fn fold_warning(&self, net: &Network) -> Option<String> {
+        let Perturbation::Random { eps } = *self else {
+            return None;
+        };
+        let shortest = net.bonds.iter().map(|b| b.l0).fold(f64::INFINITY, f64::min);
+        (eps > shortest).then(|| {
+            format!(
+                "the random kick {eps:e} exceeds the shortest half-bond ({shortest:.2e}) {:.0}-fold: \
+                 short segments will be folded out of plane before the minimiser starts",
+                eps / shortest
+            )
+        })
+    }
+
     /// The amplitude `eps` (0 for none).
     pub fn eps(&self) -> f64 {
         match *self {
@@ -117,6 +135,23 @@ impl Perturbation {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_random_kick_above_the_shortest_half_bond_is_warned_about() {
+        let net = crate::network::random::generate(20.0, 1.0, 1.0, 3).unwrap();
+        let shortest = net.bonds.iter().map(|b| b.l0).fold(f64::INFINITY, f64::min);
+        let warn = Perturbation::Random {
+            eps: 10.0 * shortest,
+        }
+        .fold_warning(&net);
+        assert!(warn.is_some_and(|w| w.contains("10-fold")));
+        let below = Perturbation::Random {
+            eps: 0.5 * shortest,
+        };
+        assert_eq!(below.fold_warning(&net), None);
+        let sine = Perturbation::Sine { eps: 1.0, n: 1 };
+        assert_eq!(sine.fold_warning(&net), None);
+    }
 
     #[test]
     fn parses_and_rejects() {

@@ -1,6 +1,6 @@
 //! One relaxation: a [`Model`] at fixed strain as a [`Problem`] for the minimisers.
 
-use crate::model::Model;
+use crate::model::{Curvature, Model};
 use crate::solve::problem::next_float;
 use crate::solve::Problem;
 use crate::sparse::SymCsc;
@@ -17,6 +17,12 @@ impl Problem for Model {
     }
     fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
         Some(Model::hessian(self, x))
+    }
+    fn projected_hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
+        Some(Model::hessian_of(self, x, Curvature::Projected))
+    }
+    fn step_limit(&mut self, x: &[f64], s: &[f64], fraction: f64) -> f64 {
+        Model::step_limit(self, x, s, fraction)
     }
     fn gradient_floor(&mut self, x: &[f64]) -> f64 {
         gradient_floor(self, x, false)

@@ -25,13 +25,37 @@ use serde::{Deserialize, Serialize};
 /// Fig. 2(b) sweeps and one Fig. 2(c) realisation stopped at one.
 pub const COLLAPSED_LENGTH_RATIO: f64 = 1e-3;
 
+/// A bending angle above this (135 degrees) is a segment folded back on itself: sheared
+/// networks bend by a fraction of a radian, and only a kick or step larger than a short
+/// segment turns one around.
+pub const FOLDED_ANGLE: f64 = 0.75 * std::f64::consts::PI;
+
 /// Marks a minimised state with a collapsed bond as [`StopReason::Collapsed`], not converged:
-/// it is not a minimum of the model, whatever the force says.
+/// it is not a minimum of the model, whatever the force says; and a run that did not converge
+/// with a folded segment as [`StopReason::Folded`], so that the stop says why.
 pub fn flag_collapse(model: &Model, x: &[f64], report: &mut Report) {
     if model.min_length_ratio(x) < COLLAPSED_LENGTH_RATIO {
         report.converged = false;
         report.stop_reason = StopReason::Collapsed;
+    } else if !report.converged && model.max_bend_angle(x) > FOLDED_ANGLE {
+        report.stop_reason = StopReason::Folded;
     }
+}
+
+/// The seed of the random perturbation at step `step` of a sweep of the realisation seeded
+/// `seed` that starts towards strain `first` (the first strain of its path): a hash of the
+/// three, so that no two realisations, directions or steps share a stream (with `seed + step`,
+/// realisation `k`'s second kick was realisation `k + 1`'s first). Independent of the solver
+/// and of where the path ends, so sweeps run with other minimisers, or a prefix of a sweep
+/// replayed, get the same kicks.
+pub fn perturbation_stream(seed: u64, first: f64, step: u64) -> u64 {
+    let mut h = blake3::Hasher::new();
+    h.update(b"wrinkling perturbation stream");
+    h.update(&seed.to_le_bytes());
+    h.update(&first.to_bits().to_le_bytes());
+    h.update(&step.to_le_bytes());
+    let bytes = h.finalize();
+    u64::from_le_bytes(bytes.as_bytes()[..8].try_into().expect("8 bytes"))
 }
 
 /// How increments between recorded strains are chosen.
@@ -92,7 +116,8 @@ pub struct SweepSpec {
     pub stepping: Stepping,
     pub perturb: Perturbation,
     pub perturb_when: PerturbWhen,
-    /// Seed of the random perturbation; step `k` uses `seed + k`.
+    /// Seed of the random perturbation (the realisation's); step `k` draws from
+    /// [`perturbation_stream`]`(seed, path[0], k)`.
     pub seed: u64,
     pub solver: SolverKind,
     pub settings: Settings,
@@ -202,8 +227,9 @@ pub fn run(
                 PerturbWhen::Once => first,
             };
             if perturb_now && spec.dims == Dims::Spatial {
-                spec.perturb
-                    .apply(net, &model, &mut x, spec.seed.wrapping_add(step_index))?;
+                let first = spec.path.first().copied().unwrap_or(0.0);
+                let stream = perturbation_stream(spec.seed, first, step_index);
+                spec.perturb.apply(net, &model, &mut x, stream)?;
             }
             let predicted = spec.tangent_predictor && model.gamma != gamma0;
             if predicted {

@@ -11,9 +11,9 @@
 //! A run with no energy decrease and no new lowest max force for
 //! [`super::linesearch::STALL_STEPS`] steps stops as [`StopReason::Stagnated`].
 
-use super::linesearch::{dot, LineSearch, Run, WolfeParams};
+use super::linesearch::{LineSearch, Run, WolfeParams};
 use super::{Problem, Report, Settings, StopReason};
-use crate::numerics::max_abs;
+use crate::numerics::{dot, max_abs};
 
 pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Report {
     let n = x.len();

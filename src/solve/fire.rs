@@ -14,10 +14,10 @@
 //! differences of the gradient at the start (half the stability limit `2 / sqrt(lambda)` of the
 //! integrator); `dt_start = dt_max / 10` and `dt_min = dt_start / 50`, the paper's ratios.
 
-use super::linesearch::{dot, Run};
+use super::linesearch::Run;
 use super::{Problem, Report, Settings, StopReason};
 use crate::error::{check_positive, Error};
-use crate::numerics::max_abs;
+use crate::numerics::{dot, max_abs};
 
 /// FIRE 2.0 parameters; the defaults are those of Guénin-Chaumont et al. (2020).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -9,10 +9,10 @@
 //! the energy's round-off, [`super::linesearch::ENERGY_NOISE`]) and stall detection are as in
 //! [`super::cg`].
 
-use super::linesearch::{dot, LineSearch, Run, WolfeParams};
+use super::linesearch::{LineSearch, Run, WolfeParams};
 use super::{Problem, Report, Settings, StopReason};
 use crate::error::Error;
-use crate::numerics::max_abs;
+use crate::numerics::{dot, max_abs};
 
 /// Default number of stored pairs.
 pub const DEFAULT_MEMORY: usize = 10;

@@ -1,8 +1,8 @@
 //! A sparse **modified** `LDL^T` / `LBL^T` factorisation for Newton steps on indefinite
 //! Hessians (MODEL.md leaves the minimiser open; issue 3 fixes the method).
 //!
-//! faer factorises `H = P^T L B L^T P` (fill-reducing `P` from our [`nested_dissection`] or
-//! faer's AMD, see [`Ordering`]; `Par::Seq` so the bits do not depend on the thread count). Then every pivot of `B` is replaced by `max(|d|, floor)`, giving the
+//! faer factorises `H = P^T L B L^T P` (fill-reducing `P` from [`super::ordering`], see
+//! [`Ordering`]; `Par::Seq` so the bits do not depend on the thread count). Then every pivot of `B` is replaced by `max(|d|, floor)`, giving the
 //! positive definite `M`; `M^{-1} g` is a descent direction that along negative curvature moves
 //! *away* from a saddle by as far as the Newton step of the mirrored quadratic would (issue 3:
 //! this escaped saddles where a Levenberg shift `H + lambda I` crawled). Two ways of getting `B`
@@ -30,12 +30,13 @@ use faer::linalg::triangular_solve::{
 };
 use faer::sparse::linalg::cholesky::supernodal::SupernodalIntranodeLbltRef;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, IntranodeLbltRef, LdltRef,
-    SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    IntranodeLbltRef, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw,
 };
-use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::sparse::SparseColMatRef;
 use faer::{Accum, Conj, MatMut, MatRef, Par, Side, Spec};
+
+pub use super::ordering::Ordering;
+use super::ordering::{pivot_positions, symbolic_ref, Analysis};
 
 /// How the indefinite factorisation is made and modified.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -48,27 +49,6 @@ pub enum PivotRule {
     /// `max(|lambda|, floor)` (a modified Bunch-Kaufman factorisation).
     #[default]
     BunchKaufman,
-}
-
-/// The fill-reducing ordering of the symbolic analysis.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Ordering {
-    /// faer's approximate minimum degree on the scalar pattern.
-    Amd,
-    /// Our nested dissection on the node graph (see [`nested_dissection`]), with leaves of 64
-    /// nodes and median separators ([`Dissection::COARSE`]); the default up to `wrinkling-8`.
-    NestedDissection,
-    /// The same dissected down to leaves of 2 nodes, separators the thinnest level within a
-    /// 20/80 balance ([`Dissection::FINE`]): 18-31% fewer entries of `L` than
-    /// `NestedDissection` (README, "Orderings").
-    FineDissection,
-    /// Whichever of `FineDissection` and `Amd` gives `L` fewer entries (both analyses are
-    /// cheap and made once per pattern): AMD fills less on small random networks, the fine
-    /// dissection on large random and all triangular ones (README, "Orderings"). The default
-    /// since `wrinkling-9`: 1.2-1.7x faster paper sweeps than `NestedDissection`.
-    #[default]
-    Auto,
 }
 
 /// What one numeric factorisation found.
@@ -106,19 +86,11 @@ pub struct ModifiedLdlt {
     mem: MemBuffer,
     /// Relative pivot floor: `floor = rel_floor * max |diag H|`.
     pub rel_floor: f64,
-    /// Floor of the magnitude of a negative pivot, relative like `rel_floor` (the larger of
-    /// the two applies): a nearly singular negative direction gets a step of at most
-    /// `|g| / (neg_rel_floor * max |diag H|)` instead of a huge one the line search must cut.
-    pub neg_rel_floor: f64,
-    /// [`ModifiedLdlt::box_step`] takes negative-curvature directions to the boundary of a
-    /// finite box (the exact minimiser of the model there) instead of clipping the flip.
-    pub neg_to_boundary: bool,
     factored: bool,
     /// `L B L^T` only: the pivots and subdiagonal of `B` before modification (for
-    /// [`ModifiedLdlt::box_step`]), and the floors applied.
+    /// [`ModifiedLdlt::most_negative_direction`]).
     orig_diag: Vec<f64>,
     orig_sub: Vec<f64>,
-    floors: (f64, f64),
     work: Vec<f64>,
 }
 
@@ -129,63 +101,11 @@ impl ModifiedLdlt {
     }
 
     pub fn analyse_with(h: &SymCsc, rule: PivotRule, ordering: Ordering) -> Result<Self, Error> {
-        if ordering == Ordering::Auto {
-            let nd = Self::analyse_with(h, rule, Ordering::FineDissection)?;
-            let amd = Self::analyse_with(h, rule, Ordering::Amd)?;
-            // Ties go to the dissection.
-            let mut best = if amd.nnz_l() < nd.nnz_l() { amd } else { nd };
-            best.requested = Ordering::Auto;
-            return Ok(best);
-        }
+        // faer's simplicial path has no pivoting.
+        let analysis = Analysis::new(h, ordering, rule == PivotRule::BunchKaufman)?;
         let n = h.n;
-        validate(h)?;
-        let sym = symbolic_ref(h);
-        let cut = match ordering {
-            Ordering::NestedDissection => Some(Dissection::COARSE),
-            Ordering::FineDissection => Some(Dissection::FINE),
-            Ordering::Amd | Ordering::Auto => None,
-        };
-        let (fwd, inv) = match cut {
-            None => (Vec::new(), Vec::new()),
-            Some(cut) => {
-                let fwd = nested_dissection(h, cut);
-                let mut inv = vec![0; n];
-                for (new, &old) in fwd.iter().enumerate() {
-                    inv[old] = new;
-                }
-                (fwd, inv)
-            }
-        };
-        let order = match cut {
-            None => SymmetricOrdering::Amd,
-            Some(_) => SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&fwd, &inv, n)),
-        };
-        let mut params = CholeskySymbolicParams::default();
-        if rule == PivotRule::BunchKaufman {
-            // faer's simplicial path has no pivoting.
-            params.supernodal_flop_ratio_threshold = SupernodalThreshold::FORCE_SUPERNODAL;
-        }
-        let symbolic = factorize_symbolic_cholesky(sym, Side::Upper, order, params)
-            .map_err(|e| Error::Other(format!("symbolic LDL^T analysis failed: {e:?}")))?;
-        let pivot_at = match symbolic.raw() {
-            SymbolicCholeskyRaw::Simplicial(s) => {
-                // The diagonal is the first entry of each (sorted) column of L.
-                (0..n).map(|j| s.col_ptr()[j]).collect()
-            }
-            SymbolicCholeskyRaw::Supernodal(s) => {
-                let mut at = vec![0; n];
-                for k in 0..s.n_supernodes() {
-                    let begin = s.supernode_begin()[k];
-                    let ncols = s.supernode_end()[k] - begin;
-                    let nrows = ncols + s.supernode(k).pattern().len();
-                    let base = s.col_ptr_for_val()[k];
-                    for c in 0..ncols {
-                        at[begin + c] = base + c * nrows + c;
-                    }
-                }
-                at
-            }
-        };
+        let symbolic = analysis.symbolic;
+        let pivot_at = pivot_positions(&symbolic);
         let par = Par::Seq;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_ldlt_scratch::<f64>(par, Spec::<LdltParams, f64>::default()),
@@ -209,16 +129,13 @@ impl ModifiedLdlt {
             piv_fwd: (0..n).collect(),
             piv_inv: (0..n).collect(),
             rule,
-            requested: ordering,
-            ordering,
+            requested: analysis.requested,
+            ordering: analysis.used,
             mem,
             rel_floor: 1e-18,
-            neg_rel_floor: 0.0,
-            neg_to_boundary: false,
             factored: false,
             orig_diag: vec![0.0; n],
             orig_sub: vec![0.0; n],
-            floors: (0.0, 0.0),
             work: vec![0.0; n],
         })
     }
@@ -284,10 +201,6 @@ impl ModifiedLdlt {
         } else {
             f64::MIN_POSITIVE
         };
-        let neg_floor = floor.max(self.neg_rel_floor * dmax);
-        let modify = |d: f64, floor: f64, inertia: &mut Inertia| {
-            modify(d, if d < 0.0 { neg_floor } else { floor }, inertia)
-        };
         let a = SparseColMatRef::new(symbolic_ref(h), &h.values);
         let mut inertia = Inertia {
             min_pivot: f64::INFINITY,
@@ -329,7 +242,6 @@ impl ModifiedLdlt {
                     MemStack::new(&mut self.mem),
                     Spec::<LbltParams, f64>::default(),
                 );
-                self.floors = (floor, neg_floor);
                 for j in 0..self.n {
                     self.orig_diag[j] = self.values[self.pivot_at[j]];
                 }
@@ -380,10 +292,7 @@ impl ModifiedLdlt {
                 stack,
             ),
             PivotRule::BunchKaufman => {
-                // SAFETY: the arrays are the permutation and its inverse faer just wrote.
-                let perm = unsafe {
-                    faer::perm::PermRef::new_unchecked(&self.piv_fwd, &self.piv_inv, self.n)
-                };
+                let perm = faer::perm::PermRef::new_checked(&self.piv_fwd, &self.piv_inv, self.n);
                 IntranodeLbltRef::new(&self.symbolic, &self.values, &self.subdiag, perm)
                     .solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack)
             }
@@ -391,10 +300,10 @@ impl ModifiedLdlt {
     }
 }
 
-/// The split solve behind [`ModifiedLdlt::box_step`] (`L B L^T` only): with
-/// `H = P^T L B L^T P`, a step `s = P^T L^{-T} z` has `g.s = w.z` and `s^T H s = z^T B z`
-/// where `w = L^{-1} P g`, so in the coordinates `z` the quadratic model is block diagonal and
-/// its minimiser over a box `|z_j| <= delta` is found block by block.
+/// The split solve (`L B L^T` only): with `H = P^T L B L^T P`, a step `s = P^T L^{-T} z` has
+/// `g.s = w.z` and `s^T H s = z^T B z` where `w = L^{-1} P g`, so in the coordinates `z` the
+/// quadratic model is block diagonal: each eigen-direction of a pivot block of `B` is one
+/// direction of `H`'s curvature.
 impl ModifiedLdlt {
     /// Whether [`ModifiedLdlt::forward`] and [`ModifiedLdlt::backward`] are available.
     pub fn can_split(&self) -> bool {
@@ -415,8 +324,7 @@ impl ModifiedLdlt {
         let SymbolicCholeskyRaw::Supernodal(sym) = self.symbolic.raw() else {
             unreachable!("checked by can_split")
         };
-        // SAFETY: the arrays are the permutation and its inverse faer wrote.
-        let perm = unsafe { faer::perm::PermRef::new_unchecked(&self.piv_fwd, &self.piv_inv, n) };
+        let perm = faer::perm::PermRef::new_checked(&self.piv_fwd, &self.piv_inv, n);
         let lref = SupernodalIntranodeLbltRef::new(sym, &self.values, &self.subdiag, perm);
         for k in 0..sym.n_supernodes() {
             let sn = lref.supernode(k);
@@ -453,8 +361,7 @@ impl ModifiedLdlt {
         let SymbolicCholeskyRaw::Supernodal(sym) = self.symbolic.raw() else {
             unreachable!("checked by can_split")
         };
-        // SAFETY: as in `forward`.
-        let perm = unsafe { faer::perm::PermRef::new_unchecked(&self.piv_fwd, &self.piv_inv, n) };
+        let perm = faer::perm::PermRef::new_checked(&self.piv_fwd, &self.piv_inv, n);
         let lref = SupernodalIntranodeLbltRef::new(sym, &self.values, &self.subdiag, perm);
         for k in (0..sym.n_supernodes()).rev() {
             let sn = lref.supernode(k);
@@ -488,21 +395,6 @@ impl ModifiedLdlt {
         }
     }
 
-    /// The modified step in factor coordinates split by curvature: `z_pos` holds the components
-    /// along the eigen-directions of `B` with positive (or floored) pivots, `z_neg` those along
-    /// negative ones (flipped), so `z_pos + z_neg` is [`ModifiedLdlt::box_step`]'s unclipped `z`.
-    pub fn split_step(&self, w: &[f64], z_pos: &mut [f64], z_neg: &mut [f64]) {
-        let (floor, neg_floor) = self.floors;
-        self.map_directions(w, [z_pos, z_neg], |wi, l| {
-            let u = -wi / l.abs().max(if l < 0.0 { neg_floor } else { floor });
-            if l < 0.0 {
-                [0.0, u]
-            } else {
-                [u, 0.0]
-            }
-        });
-    }
-
     /// The most negative eigen-direction of the pivot blocks of `B`, in factor coordinates: `z`
     /// is zero but along it, where it is `-sign(w)` (so `w.z <= 0`). Returns its eigenvalue
     /// `lambda`, or `None` when no pivot is negative. With `s = backward(z)`, `g.s = w.z` and
@@ -526,36 +418,6 @@ impl ModifiedLdlt {
             }
         });
         Some(lmin)
-    }
-
-    /// The step in factor coordinates: per eigen-direction of each pivot block of `B`, the
-    /// modified Newton component `-w / max(|b|, floor)` clipped to `[-delta, delta]`
-    /// (`delta = inf`: `z = L^T P M^{-1}(-g)`, the plain modified step). Returns `w.z`,
-    /// `z^T B z` with the unmodified pivots (so `w.z + z^T B z / 2` is the quadratic model of
-    /// `H` itself), and the largest unclipped `|z_j|`.
-    pub fn box_step(&self, w: &[f64], delta: f64, z: &mut [f64]) -> (f64, f64, f64) {
-        let (floor, neg_floor) = self.floors;
-        let mag = |l: f64| l.abs().max(if l < 0.0 { neg_floor } else { floor });
-        let (mut wz, mut zbz, mut umax) = (0.0, 0.0, 0.0f64);
-        let mut clip = |wi: f64, l: f64| {
-            let u = -wi / mag(l);
-            umax = umax.max(u.abs());
-            // Negative curvature: the model falls all the way to the boundary.
-            let u = if l < 0.0 && delta.is_finite() && self.neg_to_boundary {
-                if wi > 0.0 {
-                    -delta
-                } else {
-                    delta
-                }
-            } else {
-                u.clamp(-delta, delta)
-            };
-            wz += wi * u;
-            zbz += l * u * u;
-            u
-        };
-        self.map_directions(w, [z], |wi, l| [clip(wi, l)]);
-        (wz, zbz, umax)
     }
 
     /// Walks the eigen-directions of the unmodified pivot blocks of `B`: `f(w_i, l)` gets the
@@ -591,234 +453,6 @@ impl ModifiedLdlt {
     }
 }
 
-/// How [`nested_dissection`] cuts a subgraph.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Dissection {
-    /// Subgraphs of at most this many nodes are not dissected further.
-    pub leaf: usize,
-    /// The separator level: the thinnest one leaving at least this share of the nodes on
-    /// either side (the median level when none does); `None`: always the median level.
-    pub balance: Option<f64>,
-}
-
-impl Dissection {
-    /// [`Ordering::NestedDissection`], the default since issue 3 (every cached result used it).
-    pub const COARSE: Dissection = Dissection {
-        leaf: 64,
-        balance: None,
-    };
-    /// [`Ordering::FineDissection`]. Measured with `examples/fill.rs` over leaves 1-256 and
-    /// balances 0.1-0.4: small leaves matter most (leaves of 64 -> 2: random `eta = 54` 8.0 M
-    /// -> 6.2 M entries of L); the balance moves the fill by +-5% without a trend.
-    pub const FINE: Dissection = Dissection {
-        leaf: 2,
-        balance: Some(0.2),
-    };
-}
-
-/// A nested-dissection ordering (new -> old index) of the symmetric pattern `h`.
-///
-/// The degrees of freedom are first grouped into nodes: the largest block size `b` in
-/// `{3, 2}` for which every aligned group of `b` unknowns has one and the same neighbourhood
-/// (true for the model's node blocks). The node graph is bisected recursively by breadth-first
-/// level sets from a pseudo-peripheral node: the separator is the part of the middle level that
-/// touches the next level, ordered after both halves. Networks are sheets, so level sets are
-/// `O(sqrt n)` rings and the fill stays near `n log n`: on triangular sheets AMD fills 1.5-4x
-/// more; on random networks AMD fills less than the coarse cut and more than the fine one
-/// except on the smallest (README, "Orderings"). Leaves keep their breadth-first order.
-/// Deterministic: no randomness, ties broken by index.
-pub fn nested_dissection(h: &SymCsc, cut: Dissection) -> Vec<usize> {
-    let n = h.n;
-    // Symmetric scalar adjacency without the diagonal.
-    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for c in 0..n {
-        for &r in &h.row_idx[h.col_ptr[c]..h.col_ptr[c + 1]] {
-            if r != c {
-                adj[r].push(c);
-                adj[c].push(r);
-            }
-        }
-    }
-    for a in adj.iter_mut() {
-        a.sort_unstable();
-        a.dedup();
-    }
-    let closed = |i: usize| {
-        let mut v = adj[i].clone();
-        v.push(i);
-        v.sort_unstable();
-        v
-    };
-    let b = [3usize, 2]
-        .into_iter()
-        .find(|&b| {
-            n.is_multiple_of(b)
-                && (0..n / b).all(|k| {
-                    let first = closed(k * b);
-                    (1..b).all(|j| closed(k * b + j) == first)
-                })
-        })
-        .unwrap_or(1);
-    let nodes = n / b;
-    let mut nadj: Vec<Vec<usize>> = vec![Vec::new(); nodes];
-    for (k, na) in nadj.iter_mut().enumerate() {
-        for &r in &adj[k * b] {
-            if r / b != k {
-                na.push(r / b);
-            }
-        }
-        na.dedup();
-    }
-    drop(adj);
-    let mut order: Vec<usize> = Vec::with_capacity(nodes);
-    let mut part = vec![0u32; nodes];
-    let mut level = vec![u32::MAX; nodes];
-    let mut next_label = 1u32;
-    // Explicit stack of (label, members) to dissect.
-    let mut stack: Vec<(u32, Vec<usize>, Vec<usize>)> = vec![(0, (0..nodes).collect(), vec![])];
-    // Each entry: members to dissect, and a separator to emit after them. Emission order is
-    // children first, so we build the order in reverse and flip it at the end.
-    let mut rev: Vec<usize> = Vec::with_capacity(nodes);
-    while let Some((label, members, sep)) = stack.pop() {
-        // Reverse order: the separator goes last, so push it first into `rev`.
-        rev.extend(sep.iter().rev());
-        if members.is_empty() {
-            continue;
-        }
-        let bfs = |start: usize, level: &mut [u32], part: &[u32]| -> Vec<usize> {
-            let mut queue = vec![start];
-            level[start] = 0;
-            let mut head = 0;
-            while head < queue.len() {
-                let u = queue[head];
-                head += 1;
-                for &v in &nadj[u] {
-                    if part[v] == label && level[v] == u32::MAX {
-                        level[v] = level[u] + 1;
-                        queue.push(v);
-                    }
-                }
-            }
-            queue
-        };
-        let reset = |queue: &[usize], level: &mut [u32]| {
-            for &u in queue {
-                level[u] = u32::MAX;
-            }
-        };
-        // Pseudo-peripheral start: repeat BFS from the last node reached while depth grows.
-        let mut start = members[0];
-        let mut queue = bfs(start, &mut level, &part);
-        for _ in 0..4 {
-            let far = *queue.last().expect("non-empty");
-            let depth = level[far];
-            reset(&queue, &mut level);
-            let q2 = bfs(far, &mut level, &part);
-            if level[*q2.last().expect("non-empty")] <= depth {
-                reset(&q2, &mut level);
-                queue = bfs(start, &mut level, &part);
-                break;
-            }
-            start = far;
-            queue = q2;
-        }
-        if queue.len() < members.len() {
-            // Disconnected: the reached component and the rest are independent.
-            let (a, rest): (Vec<usize>, Vec<usize>) =
-                members.iter().partition(|&&u| level[u] != u32::MAX);
-            reset(&queue, &mut level);
-            for (m, l) in [(a, next_label), (rest, next_label + 1)] {
-                for &u in &m {
-                    part[u] = l;
-                }
-                stack.push((l, m, vec![]));
-            }
-            next_label += 2;
-            continue;
-        }
-        if members.len() <= cut.leaf {
-            // Leaf: breadth-first order (emitted reversed into `rev`).
-            rev.extend(queue.iter().rev());
-            reset(&queue, &mut level);
-            continue;
-        }
-        let depth = level[*queue.last().expect("non-empty")] as usize;
-        let mut count = vec![0usize; depth + 1];
-        for &u in &queue {
-            count[level[u] as usize] += 1;
-        }
-        let total = members.len();
-        let half = total / 2;
-        let mut acc = 0;
-        let mut mid = 0;
-        for (l, &c) in count.iter().enumerate() {
-            acc += c;
-            if acc >= half {
-                mid = l;
-                break;
-            }
-        }
-        if let Some(balance) = cut.balance {
-            let low = (balance * total as f64) as usize;
-            let (mut before, mut thinnest) = (0usize, usize::MAX);
-            for (l, &c) in count.iter().enumerate() {
-                let after = total - before - c;
-                if l > 0 && l < depth && before >= low && after >= low && c < thinnest {
-                    thinnest = c;
-                    mid = l;
-                }
-                before += c;
-            }
-        }
-        if mid == 0 || mid >= depth {
-            rev.extend(queue.iter().rev());
-            reset(&queue, &mut level);
-            continue;
-        }
-        let mid = mid as u32;
-        let (mut a, mut bpart, mut sepv) = (Vec::new(), Vec::new(), Vec::new());
-        for &u in &queue {
-            let l = level[u];
-            if l < mid {
-                a.push(u);
-            } else if l > mid {
-                bpart.push(u);
-            } else if nadj[u]
-                .iter()
-                .any(|&v| part[v] == label && level[v] == mid + 1)
-            {
-                sepv.push(u);
-            } else {
-                a.push(u);
-            }
-        }
-        reset(&queue, &mut level);
-        a.sort_unstable();
-        bpart.sort_unstable();
-        let (la, lb) = (next_label, next_label + 1);
-        next_label += 2;
-        for &u in &a {
-            part[u] = la;
-        }
-        for &u in &bpart {
-            part[u] = lb;
-        }
-        for &u in &sepv {
-            part[u] = u32::MAX;
-        }
-        // Popped (and emitted into `rev`) first: the separator, then `b`'s subtree, then
-        // `a`'s; reversed, that is a, b, separator.
-        stack.push((la, a, vec![]));
-        stack.push((lb, bpart, sepv));
-    }
-    order.extend(rev.iter().rev());
-    debug_assert_eq!(order.len(), nodes);
-    order
-        .iter()
-        .flat_map(|&k| (0..b).map(move |j| k * b + j))
-        .collect()
-}
-
 /// The modified pivot `max(|d|, floor)`, counted into `inertia`.
 /// Eigen-decomposition of the symmetric block `[[a, b], [b, c]] = V diag(l1, l2) V^T`:
 /// `(l1, l2, cos t, sin t)` with `(cos t, sin t)` the unit eigenvector of `l1`,
@@ -844,32 +478,4 @@ fn modify(d: f64, floor: f64, inertia: &mut Inertia) -> Result<f64, Error> {
         inertia.floored += 1;
     }
     Ok(d.abs().max(floor))
-}
-
-/// Checks the invariants faer would panic on: monotone column pointers, sorted in-range row
-/// indices in the upper triangle.
-fn validate(h: &SymCsc) -> Result<(), Error> {
-    let bad = |why: &str| Err(Error::Other(format!("malformed Hessian pattern: {why}")));
-    if h.col_ptr.len() != h.n + 1 || h.col_ptr[0] != 0 {
-        return bad("column pointers");
-    }
-    if h.row_idx.len() != h.values.len() || h.col_ptr[h.n] != h.row_idx.len() {
-        return bad("lengths");
-    }
-    for c in 0..h.n {
-        let (a, b) = (h.col_ptr[c], h.col_ptr[c + 1]);
-        if b < a {
-            return bad("column pointers decrease");
-        }
-        let rows = &h.row_idx[a..b];
-        if rows.windows(2).any(|w| w[0] >= w[1]) || rows.last().is_some_and(|&r| r > c) {
-            return bad("rows unsorted or below the diagonal");
-        }
-    }
-    Ok(())
-}
-
-/// faer's view of the pattern (validated at analysis; later calls only for the same pattern).
-fn symbolic_ref(h: &SymCsc) -> SymbolicSparseColMatRef<'_, usize> {
-    SymbolicSparseColMatRef::new_checked(h.n, h.n, &h.col_ptr, None, &h.row_idx)
 }

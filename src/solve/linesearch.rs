@@ -17,6 +17,7 @@
 //! floor are not counted in [`Report::evaluations`]; every other energy or gradient call is.
 
 use super::{Problem, Report, Settings, StopReason};
+use crate::numerics::dot;
 use std::time::Instant;
 
 /// Parameters of the strong Wolfe conditions
@@ -363,11 +364,6 @@ fn quad_min(a: &Trial, b: &Trial) -> Option<f64> {
     }
     let t = a.a - a.d * h * h / (2.0 * curv);
     t.is_finite().then_some(t)
-}
-
-/// Plain dot product in index order (deterministic).
-pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Counts evaluations, watches the budgets and assembles the [`Report`] the same way for

@@ -12,6 +12,7 @@ pub mod lbfgs;
 pub mod ldlt;
 pub mod linesearch;
 pub mod newton;
+pub mod ordering;
 pub mod problem;
 pub mod report;
 
@@ -28,8 +29,12 @@ pub enum SolverKind {
     Cg,
     Fire,
     Lbfgs,
-    /// Sparse Newton with a modified LDL^T: the default.
+    /// Sparse projected Newton with exact steps near minima: the default
+    /// ([`newton::projected`]).
     Newton,
+    /// Sparse Newton with a modified `LBL^T` ([`newton::modified`]).
+    #[serde(rename = "newton-ldlt")]
+    NewtonLdlt,
 }
 
 impl SolverKind {
@@ -41,22 +46,29 @@ impl SolverKind {
             SolverKind::Fire => "fire",
             SolverKind::Lbfgs => "lbfgs",
             SolverKind::Newton => "newton",
+            SolverKind::NewtonLdlt => "newton-ldlt",
         }
     }
 
-    /// Parses `cg|fire|lbfgs|newton|default`.
+    /// Whether the solver is one of the Newton methods (which take Newton's settings).
+    pub fn is_newton(self) -> bool {
+        matches!(self, SolverKind::Newton | SolverKind::NewtonLdlt)
+    }
+
+    /// Parses `cg|fire|lbfgs|newton|newton-ldlt|default`.
     pub fn parse(s: &str) -> Result<Self, crate::Error> {
         Ok(match s {
             "cg" => SolverKind::Cg,
             "fire" => SolverKind::Fire,
             "lbfgs" => SolverKind::Lbfgs,
             "newton" => SolverKind::Newton,
+            "newton-ldlt" => SolverKind::NewtonLdlt,
             "default" => Self::DEFAULT,
             _ => {
                 return Err(crate::Error::invalid(
                     "solver",
                     s,
-                    "must be one of cg, fire, lbfgs, newton, default",
+                    "must be one of cg, fire, lbfgs, newton, newton-ldlt, default",
                 ))
             }
         })
@@ -68,7 +80,10 @@ impl SolverKind {
             SolverKind::Cg => cg::minimize(p, x, settings),
             SolverKind::Fire => fire::minimize(p, x, settings),
             SolverKind::Lbfgs => lbfgs::minimize(p, x, settings),
-            SolverKind::Newton => newton::minimize(p, x, settings),
+            SolverKind::Newton => newton::minimize(p, x, settings, newton::Method::Projected),
+            SolverKind::NewtonLdlt => {
+                newton::minimize(p, x, settings, newton::Method::ModifiedLdlt)
+            }
         }
     }
 }

@@ -18,6 +18,20 @@ pub trait Problem {
         None
     }
 
+    /// A positive semidefinite approximation of the Hessian at `x` with its pattern: the sum
+    /// of every energy term's Hessian block with the block's negative eigenvalues set to zero.
+    /// It equals the Hessian wherever every term is convex. `None` if not available.
+    fn projected_hessian(&mut self, _x: &[f64]) -> Option<&SymCsc> {
+        None
+    }
+
+    /// The largest step length `alpha` for which `x + alpha s` moves no part of the problem by
+    /// more than `fraction` of its own size (for a network: no bond vector by more than that
+    /// fraction of its length). Infinite where the problem has no such scale.
+    fn step_limit(&mut self, _x: &[f64], _s: &[f64], _fraction: f64) -> f64 {
+        f64::INFINITY
+    }
+
     /// The round-off floor of the gradient at `x` in the max norm: how much the computed
     /// gradient changes under perturbations of `x` by one unit in the last place. A max force
     /// below a small multiple of it cannot be resolved.

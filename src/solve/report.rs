@@ -50,12 +50,11 @@ impl Settings {
 
     /// Rejects Newton's options for another solver, which would ignore them.
     pub fn check_solver(&self, solver: super::SolverKind) -> Result<(), crate::Error> {
-        if solver != super::SolverKind::Newton && (self.confirm_minimum || self.ordering.is_some())
-        {
+        if !solver.is_newton() && (self.confirm_minimum || self.ordering.is_some()) {
             return Err(crate::Error::invalid(
                 "solver",
                 solver.name(),
-                "must be newton for confirm_minimum or ordering",
+                "must be newton or newton-ldlt for confirm_minimum or ordering",
             ));
         }
         Ok(())
@@ -83,10 +82,14 @@ pub enum StopReason {
     NonFinite,
     /// The linear algebra failed (e.g. a factorisation).
     LinearAlgebra,
-    /// Set by the shear protocol, not a solver: the state has a bond shorter than half its
-    /// rest length, a folded segment (bending gradients grow like `1/|b|`, so the force and
-    /// its round-off floor explode), not a state these strains can reach physically.
+    /// Set by the shear protocol, not a solver: the state has a bond shorter than a thousandth
+    /// of its rest length (bending gradients grow like `1/|b|`, so the force and its round-off
+    /// floor explode), not a state these strains can reach physically.
     Collapsed,
+    /// Set by the shear protocol on a run that did not converge: a segment is folded back on
+    /// itself (a bending angle above 135 degrees), where `theta^2` has its kink and the forces
+    /// of the short segment dwarf the rest. A kick larger than the shortest segments does it.
+    Folded,
 }
 
 impl StopReason {
@@ -106,6 +109,7 @@ impl StopReason {
             StopReason::NonFinite => "non_finite",
             StopReason::LinearAlgebra => "linear_algebra",
             StopReason::Collapsed => "collapsed",
+            StopReason::Folded => "folded",
         }
     }
 }
