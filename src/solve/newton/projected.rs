@@ -30,8 +30,9 @@
 //! length by one step. Projected and modified steps accepted at full length are doubled while
 //! the energy falls ([`search::expand`]): along an unstable mode the energy is concave. A run
 //! that makes no progress for [`NewtonOptions::stall_iterations`] iterations takes a modified
-//! step, and if that stalls too, steps out of the saddle along its most negative curvature.
-//! Problems without a projected Hessian get modified steps in its place.
+//! step, and if that stalls too, steps out of the saddle along its most negative curvature;
+//! so does one where neither a projected nor a modified step finds an acceptable length on an
+//! indefinite Hessian (a saddle within rounding). Problems without a projected Hessian get modified steps in its place.
 //!
 //! [`NewtonOptions::few_negative`]: super::NewtonOptions::few_negative
 //! [`NewtonOptions::chord_gain`]: super::NewtonOptions::chord_gain
