@@ -11,6 +11,7 @@
 
 pub mod analysis;
 pub mod error;
+pub mod figures;
 pub mod io;
 pub mod model;
 pub mod network;

@@ -14,7 +14,7 @@ use crate::io::cache::Key;
 use clap::Parser;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 
@@ -72,14 +72,57 @@ pub struct Record {
     pub model_version: String,
 }
 
+/// The configuration file of figure `name` when none is given: `figures/<name>.toml`.
+pub fn default_config(name: &str) -> PathBuf {
+    PathBuf::from(format!("figures/{name}.toml"))
+}
+
+/// The tasks figure `F` draws from, with its configuration read from `config` (`preset`).
+pub fn tasks<F: Figure>(config: &Path, preset: &str) -> Result<Vec<Task>, Error> {
+    let cfg: F::Config = super::config::load(config, preset)?;
+    F::tasks(&cfg)
+}
+
+/// Draws figure `F` into `out` from the outputs of its tasks (`outputs[i]` of
+/// `tasks::<F>(config, preset)[i]`) and writes its JSON record; returns the record.
+pub fn draw<F: Figure>(
+    config: &Path,
+    preset: &str,
+    outputs: &[Arc<Output>],
+    cost: &Cost,
+    out: &Path,
+) -> Result<Record, Error> {
+    let cfg: F::Config = super::config::load(config, preset)?;
+    let tasks = F::tasks(&cfg)?;
+    std::fs::create_dir_all(out).map_err(|e| Error::write(out, e))?;
+    let canvas = Canvas {
+        stem: out.join(F::NAME),
+        footer: footer(F::NAME, preset, cost),
+    };
+    let headline = F::render(&cfg, &tasks, outputs, &canvas)?;
+    let record = Record {
+        figure: F::NAME.into(),
+        preset: preset.into(),
+        config: serde_json::to_value(&cfg).map_err(|e| Error::Other(e.to_string()))?,
+        headline,
+        cost: cost.clone(),
+        files: ["svg", "png"]
+            .iter()
+            .map(|e| format!("{}.{e}", F::NAME))
+            .collect(),
+        model_version: crate::io::cache::MODEL_VERSION.into(),
+    };
+    crate::io::write_json_atomic(&canvas.stem.with_extension("json"), &record)?;
+    Ok(record)
+}
+
 /// Runs figure `F` with `args`; returns the record written.
 pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<Record>, Error> {
     let config_path = args
         .config
         .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("figures/{}.toml", F::NAME)));
-    let cfg: F::Config = super::config::load(&config_path, &args.preset)?;
-    let tasks = F::tasks(&cfg)?;
+        .unwrap_or_else(|| default_config(F::NAME));
+    let tasks = tasks::<F>(&config_path, &args.preset)?;
     if args.list_tasks {
         use std::io::Write;
         let mut out = std::io::stdout().lock();
@@ -124,27 +167,8 @@ pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<Record>, Error> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("figures/{}", args.preset)));
-    std::fs::create_dir_all(&out).map_err(|e| Error::write(&out, e))?;
     let (outputs, cost) = runner.run(&tasks)?;
-    let canvas = Canvas {
-        stem: out.join(F::NAME),
-        footer: footer(F::NAME, &args.preset, &cost),
-    };
-    let headline = F::render(&cfg, &tasks, &outputs, &canvas)?;
-    let record = Record {
-        figure: F::NAME.into(),
-        preset: args.preset.clone(),
-        config: serde_json::to_value(&cfg).map_err(|e| Error::Other(e.to_string()))?,
-        headline,
-        cost,
-        files: ["svg", "png"]
-            .iter()
-            .map(|e| format!("{}.{e}", F::NAME))
-            .collect(),
-        model_version: crate::io::cache::MODEL_VERSION.into(),
-    };
-    crate::io::write_json_atomic(&canvas.stem.with_extension("json"), &record)?;
-    Ok(Some(record))
+    draw::<F>(&config_path, &args.preset, &outputs, &cost, &out).map(Some)
 }
 
 /// The figure's footer: what its data cost, cached or not (so a rerun from the cache draws the

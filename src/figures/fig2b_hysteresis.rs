@@ -1,0 +1,267 @@
+//! Fig. 2(b): `E_wr/E_pl` of random networks swept up with a random perturbation and back
+//! down from the wrinkled end state (hysteresis), and of the same networks preconditioned with
+//! the wrinkled field of a regular network of matched moduli at `gamma_0`; and the onset
+//! `gamma_c,r` of wrinkling under random kicks of several sizes, on a fine strain grid.
+
+use crate::model::Dims;
+use crate::protocol::perturb::Perturbation;
+use crate::protocol::sweep::SweepRow;
+use crate::protocol::threshold::WrinkleCriterion;
+use crate::scene::continuum::Continuum;
+use crate::scene::figure::Figure;
+use crate::scene::plot::{self, Chart, Series, Style};
+use crate::scene::stats::{check_converged, energy_ratio, mean_curve};
+use crate::scene::task::{NetworkSpec, Output, Precondition, Start, SweepConfig, Task};
+use crate::Error;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    eta: f64,
+    seeds: Vec<u64>,
+    lx: f64,
+    ly: f64,
+    sweep: SweepConfig,
+    precondition: Precondition,
+    onset: Onset,
+}
+
+/// Up-sweeps from the flat state on a strain grid fine enough to bracket `gamma_c,r`, one per
+/// random kick `perturb` (in increasing size) and seed of `seeds`, with their own `solver`;
+/// otherwise as `sweep`.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Onset {
+    seeds: Vec<u64>,
+    gammas: crate::scene::config::Range,
+    perturb: Vec<String>,
+    solver: crate::scene::config::SolverConfig,
+}
+
+pub struct Fig;
+
+/// Per seed: wrinkled up, planar, down, then one preconditioned sweep per `gamma0`.
+fn per_seed(cfg: &Config) -> usize {
+    3 + cfg.precondition.gamma0.len()
+}
+
+impl Figure for Fig {
+    const NAME: &'static str = "fig2b_hysteresis";
+    type Config = Config;
+
+    fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
+        let path = cfg.sweep.gammas.values()?;
+        let mut v = Vec::new();
+        for &seed in &cfg.seeds {
+            let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed);
+            let [up, planar] = cfg.sweep.pair(&net)?;
+            let Task::Sweep(up_t) = &up else {
+                unreachable!()
+            };
+            let mut down_path: Vec<f64> = path.iter().rev().skip(1).copied().collect();
+            if down_path.is_empty() {
+                down_path.push(path[0]);
+            }
+            let down = cfg.sweep.task(
+                &net,
+                Dims::Spatial,
+                down_path,
+                Start::Continue(Box::new(up_t.clone())),
+            )?;
+            v.extend([up, planar, Task::Sweep(down)]);
+            v.extend(cfg.precondition.tasks(&net, &cfg.sweep)?);
+        }
+        // After every seed's block, so that the blocks keep their places (and cache keys).
+        let fine = cfg.onset.gammas.values()?;
+        for &seed in &cfg.onset.seeds {
+            let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed);
+            for p in &cfg.onset.perturb {
+                let mut sweep = cfg.sweep.clone();
+                sweep.perturb = p.clone();
+                sweep.solver = cfg.onset.solver.clone();
+                v.push(Task::Sweep(sweep.task(
+                    &net,
+                    Dims::Spatial,
+                    fine.clone(),
+                    Start::Reference,
+                )?));
+            }
+        }
+        Ok(v)
+    }
+
+    fn render(
+        cfg: &Config,
+        _tasks: &[Task],
+        outputs: &[Arc<Output>],
+        canvas: &plot::Canvas,
+    ) -> Result<serde_json::Value, Error> {
+        let n = per_seed(cfg);
+        let (mut up, mut down) = (Vec::new(), Vec::new());
+        let mut pre: Vec<Vec<Vec<(f64, f64)>>> = vec![Vec::new(); cfg.precondition.gamma0.len()];
+        let mut failed = Vec::new();
+        for (s, &seed) in cfg.seeds.iter().enumerate() {
+            let o = &outputs[s * n..(s + 1) * n];
+            let planar = match converged_rows(&o[1]) {
+                Ok(p) => p,
+                Err(e) => {
+                    failed.push(format!("seed {seed} planar: {e}"));
+                    continue;
+                }
+            };
+            let ud = o[0]
+                .rows()
+                .and_then(|u| Ok((u, o[2].rows()?)))
+                .map_err(|e| e.to_string());
+            match ud.and_then(|(u, d)| {
+                check_converged(u).map_err(|e| format!("up {e}"))?;
+                check_converged(d).map_err(|e| format!("down {e}"))?;
+                Ok((u, d))
+            }) {
+                Ok((u, d)) => {
+                    up.push(energy_ratio(u, planar)?);
+                    let mut d = energy_ratio(d, planar)?;
+                    d.reverse();
+                    down.push(d);
+                }
+                Err(e) => failed.push(format!("seed {seed}: {e}")),
+            }
+            for (k, out) in o[3..].iter().enumerate() {
+                match converged_rows(out) {
+                    Ok(r) => pre[k].push(energy_ratio(r, planar)?),
+                    Err(e) => failed.push(format!("seed {seed} preconditioned: {e}")),
+                }
+            }
+        }
+        let onset = onset_brackets(cfg, &outputs[cfg.seeds.len() * n..], &mut failed)?;
+        let (mu, md) = (mean_curve(&up), mean_curve(&down));
+        let pts = |m: &[(f64, f64, f64)]| m.iter().map(|&(g, v, _)| (g, v)).collect::<Vec<_>>();
+        let errs = |m: &[(f64, f64, f64)]| m.iter().map(|&(_, v, s)| (v - s, v + s)).collect();
+        let mut chart = Chart {
+            title: format!("hysteresis and preconditioning, random η = {}", cfg.eta),
+            x_label: "γ".into(),
+            y_label: "E_wr / E_pl".into(),
+            ..Chart::default()
+        };
+        chart.series.push(
+            Series::new("up (random perturbation) →", pts(&mu), Style::LinePoints, 1)
+                .with_err(errs(&mu)),
+        );
+        chart.series.push(
+            Series::new("down from the wrinkled state ←", pts(&md), Style::Dashed, 1)
+                .with_err(errs(&md)),
+        );
+        // Hysteresis: strains where the down sweep lies below the up sweep.
+        let mut loop_strains = Vec::new();
+        let mut max_gap = 0.0f64;
+        for (u, d) in mu.iter().zip(&md) {
+            if u.0 == d.0 {
+                let gap = u.1 - d.1;
+                max_gap = max_gap.max(gap);
+                if gap > 1e-3 {
+                    loop_strains.push(u.0);
+                }
+            }
+        }
+        let mut pre_json = Vec::new();
+        for (k, &g0) in cfg.precondition.gamma0.iter().enumerate() {
+            let mp = mean_curve(&pre[k]);
+            chart.series.push(
+                Series::new(
+                    format!("preconditioned at γ_0 = {g0}"),
+                    pts(&mp),
+                    Style::LinePoints,
+                    2 + k,
+                )
+                .with_err(errs(&mp)),
+            );
+            let diffs: Vec<f64> = mp
+                .iter()
+                .filter_map(|p| mu.iter().find(|u| u.0 == p.0).map(|u| p.1 - u.1))
+                .collect();
+            pre_json.push(serde_json::json!({
+                "gamma0": g0,
+                "curve": mp,
+                "mean_ratio_minus_up": crate::scene::stats::mean_std(&diffs).0,
+                "fraction_lower_than_up": diffs.iter().filter(|d| **d < 0.0).count() as f64 / diffs.len().max(1) as f64,
+                "lower_at_highest_strain": diffs.last().map(|d| *d < 0.0),
+            }));
+        }
+        plot::save(&chart, canvas, plot::SIZE)?;
+        Ok(serde_json::json!({
+            "eta": cfg.eta,
+            "realisations": up.len(),
+            "failed": failed,
+            "onset": onset,
+            "up": mu,
+            "down": md,
+            "hysteresis_max_gap": max_gap,
+            "hysteresis_strains": loop_strains,
+            "hysteresis_width": match (loop_strains.first(), loop_strains.last()) {
+                (Some(a), Some(b)) => b - a + cfg.sweep.gammas.step,
+                _ => 0.0,
+            },
+            "preconditioned": pre_json,
+        }))
+    }
+}
+
+/// Per kick size: each realisation's bracket (last flat, first wrinkled strain] of
+/// `gamma_c,r` over its continuum plate threshold.
+fn onset_brackets(
+    cfg: &Config,
+    outputs: &[Arc<Output>],
+    failed: &mut Vec<String>,
+) -> Result<Vec<serde_json::Value>, Error> {
+    let criterion = WrinkleCriterion::default();
+    let kinds = cfg.onset.perturb.len();
+    let plates = cfg
+        .onset
+        .seeds
+        .iter()
+        .map(|&seed| {
+            let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, seed);
+            Ok(Continuum::of(&net, cfg.sweep.lb)?.gamma_c_plate)
+        })
+        .collect::<Result<Vec<f64>, Error>>()?;
+    let mut v = Vec::new();
+    for (k, p) in cfg.onset.perturb.iter().enumerate() {
+        let eps = Perturbation::parse(p)?.eps();
+        let mut brackets = Vec::new();
+        for (s, &seed) in cfg.onset.seeds.iter().enumerate() {
+            let rows = match converged_rows(&outputs[s * kinds + k]) {
+                Ok(r) => r,
+                Err(e) => {
+                    failed.push(format!("seed {seed} onset {p}: {e}"));
+                    continue;
+                }
+            };
+            let plate = plates[s];
+            // Flat over the whole grid: only a lower bound (null upper end).
+            brackets.push(
+                match rows.iter().position(|r| criterion.is_wrinkled(r, eps)) {
+                    Some(i) => {
+                        let flat = if i > 0 { rows[i - 1].gamma } else { 0.0 };
+                        [Some(flat / plate), Some(rows[i].gamma / plate)]
+                    }
+                    None => [rows.last().map(|r| r.gamma / plate), None],
+                },
+            );
+        }
+        v.push(serde_json::json!({
+            "perturb": p,
+            "eps": eps,
+            "brackets_over_plate": brackets,
+        }));
+    }
+    Ok(v)
+}
+
+/// The rows of a sweep that converged at every strain, or why not.
+fn converged_rows(out: &Output) -> Result<&[SweepRow], String> {
+    let rows = out.rows().map_err(|e| e.to_string())?;
+    check_converged(rows)?;
+    Ok(rows)
+}

@@ -1,0 +1,60 @@
+//! The paper's figures: each module says which tasks its figure needs and how to draw their
+//! results ([`crate::scene::figure::Figure`]); the binaries `figures/<name>.rs` run one each, and
+//! [`ALL`] lists them for running every figure's tasks together.
+
+pub mod fig1_snapshots;
+pub mod fig2a_critical_shear;
+pub mod fig2b_hysteresis;
+pub mod fig2c_energy_ratio;
+pub mod fig3a_collapse_regular;
+pub mod fig3b_collapse_random;
+// Named after its file stem and binary, as the paper's supplement figure.
+#[allow(non_snake_case)]
+pub mod figS_crossover;
+
+use crate::error::Error;
+use crate::scene::figure::{self, Figure, Record};
+use crate::scene::runner::Cost;
+use crate::scene::task::{Output, Task};
+use std::path::Path;
+use std::sync::Arc;
+
+/// One figure, its type erased: its name, its task list and its drawing.
+pub struct Entry {
+    /// File stem, also the name of its binary and of its configuration `figures/<name>.toml`.
+    pub name: &'static str,
+    /// The tasks of the figure from its configuration file and preset ([`figure::tasks`]).
+    pub tasks: fn(config: &Path, preset: &str) -> Result<Vec<Task>, Error>,
+    /// Draws the figure from its tasks' outputs into a directory ([`figure::draw`]).
+    pub draw: fn(
+        config: &Path,
+        preset: &str,
+        outputs: &[Arc<Output>],
+        cost: &Cost,
+        out: &Path,
+    ) -> Result<Record, Error>,
+}
+
+const fn entry<F: Figure>() -> Entry {
+    Entry {
+        name: F::NAME,
+        tasks: figure::tasks::<F>,
+        draw: figure::draw::<F>,
+    }
+}
+
+/// Every figure of the paper, in the paper's order.
+pub const ALL: &[Entry] = &[
+    entry::<fig1_snapshots::Fig>(),
+    entry::<fig2a_critical_shear::Fig>(),
+    entry::<fig2b_hysteresis::Fig>(),
+    entry::<fig2c_energy_ratio::Fig>(),
+    entry::<fig3a_collapse_regular::Fig>(),
+    entry::<fig3b_collapse_random::Fig>(),
+    entry::<figS_crossover::Fig>(),
+];
+
+/// The figure named `name`.
+pub fn find(name: &str) -> Option<&'static Entry> {
+    ALL.iter().find(|e| e.name == name)
+}
