@@ -11,6 +11,7 @@
 
 pub mod analysis;
 pub mod error;
+pub mod headlines;
 pub mod io;
 pub mod model;
 pub mod network;

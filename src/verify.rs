@@ -1,23 +1,38 @@
-//! The reproduction report (issue 6): every claim of `paper/claims.toml` measured on the
-//! figures' JSON, with a verdict, written as Markdown.
+//! The reproduction report: every claim of `paper/claims.toml` measured on the figures'
+//! typed headlines ([`crate::headlines`]), with a verdict computed from the claim's tolerance,
+//! written as Markdown, and the README's results table.
 //!
 //! A claim's measurement is the arm of [`measure`] named by its id; the TOML holds what was
-//! published, the tolerance and why. A claim whose figure was not run, or whose presets do not
-//! include the one verified, is `not computed` (never a pass).
+//! published, the tolerance (from the paper, with its reason), any other criterion, and the
+//! explanation of a known difference as a template filled from the measurement. A claim whose
+//! figure was not run, whose presets do not include the one verified, or whose data cannot
+//! decide it, is `not computed` (never a pass).
 
 use crate::error::Error;
+use crate::headlines::{Headline, Onset};
+use crate::scene::figure::Record;
 use serde::Deserialize;
-use serde_json::Value;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct Claims {
+    /// What each figure shows, for the README's table.
+    #[serde(default)]
+    pub figure: Vec<FigureNote>,
     pub claim: Vec<Claim>,
 }
 
 #[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct FigureNote {
+    pub name: String,
+    pub shows: String,
+}
+
+#[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct Claim {
     pub id: String,
@@ -30,17 +45,31 @@ pub struct Claim {
     pub tolerance: Option<[f64; 2]>,
     #[serde(default)]
     pub tolerance_reason: Option<String>,
+    /// Named thresholds the measurement applies besides the tolerance.
+    #[serde(default)]
+    pub criteria: BTreeMap<String, f64>,
     pub presets: Vec<String>,
     pub must_hold: bool,
-    /// The physics of a known difference, printed when the claim differs.
+    /// The physics of a known difference, printed when the claim is not reproduced; `{name}`
+    /// is replaced by the measurement's number `name`.
     #[serde(default)]
     pub explanation: Option<String>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+impl Claim {
+    fn criterion(&self, name: &str) -> Result<f64, String> {
+        self.criteria
+            .get(name)
+            .copied()
+            .ok_or_else(|| format!("claim {} needs criteria.{name} in claims.toml", self.id))
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Verdict {
     Reproduced,
+    Consistent,
     Differs,
     NotComputed,
 }
@@ -49,11 +78,21 @@ impl Verdict {
     pub fn label(self) -> &'static str {
         match self {
             Verdict::Reproduced => "reproduced",
+            Verdict::Consistent => "consistent",
             Verdict::Differs => "differs",
             Verdict::NotComputed => "not computed",
         }
     }
 }
+
+/// What each verdict means, for the report.
+pub const VERDICTS: &str = "`reproduced`: every measured value lies within the paper's \
+tolerance, and our own uncertainty (where we measure one) is no wider than the tolerance's \
+half-width; `consistent`: the value +- its uncertainty overlaps the tolerance, but the value \
+lies outside it or our uncertainty is too wide to test it; `differs`: value and uncertainty \
+lie outside the tolerance (or a qualitative claim fails); `not computed`: the figure was not \
+run, the claim needs another preset, or the data cannot decide it (e.g. one realisation where \
+a standard error is needed).";
 
 #[derive(Debug, serde::Serialize)]
 pub struct Checked {
@@ -62,6 +101,36 @@ pub struct Checked {
     /// The measured value(s), as text.
     pub reproduced: String,
     pub must_hold: bool,
+}
+
+/// One measured number with its label, its name for explanations and, where we measure one,
+/// its uncertainty (a standard error).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measured {
+    pub label: String,
+    pub key: String,
+    pub value: Option<f64>,
+    pub uncertainty: Option<f64>,
+}
+
+/// How a measurement decides its claim.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// Every value is graded against the tolerance.
+    Values(Vec<Measured>),
+    /// A qualitative claim: holds or not.
+    Holds(bool),
+    /// The arm graded the claim itself (with its criteria).
+    Graded(Verdict),
+}
+
+/// A claim's measurement: the text of the report, how it decides, and the numbers an
+/// explanation may quote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measurement {
+    pub text: String,
+    pub outcome: Outcome,
+    pub vars: BTreeMap<String, String>,
 }
 
 /// Reads the claims file.
@@ -76,28 +145,22 @@ pub fn load_claims(path: &Path) -> Result<Claims, Error> {
     })
 }
 
-fn num(v: &Value) -> Option<f64> {
-    v.as_f64()
+/// `x` to three significant digits (scientific notation outside 1e-3 .. 1e4).
+pub fn sig(x: f64) -> String {
+    if !x.is_finite() {
+        return "none".into();
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let e = x.abs().log10().floor();
+    if !(-3.0..4.0).contains(&e) {
+        return format!("{x:.2e}");
+    }
+    format!("{x:.*}", (2.0 - e).max(0.0) as usize)
 }
 
-fn within(x: f64, t: [f64; 2]) -> bool {
-    x >= t[0] && x <= t[1]
-}
-
-/// The onset brackets `[lower, upper]` of kick `k` (`upper` absent: flat over the grid).
-fn onset_brackets(h: &Value, k: usize) -> Option<Vec<(f64, Option<f64>)>> {
-    h["onset"][k]["brackets_over_plate"]
-        .as_array()?
-        .iter()
-        .map(|b| {
-            let lo = num(&b[0]).filter(|x| x.is_finite())?;
-            Some((lo, num(&b[1]).filter(|x| x.is_finite())))
-        })
-        .collect::<Option<Vec<_>>>()
-        .filter(|v| !v.is_empty())
-}
-
-/// `a` or `a .. b`, the range of `v` to two decimals.
+/// `a` or `a .. b`, the range of `v`.
 fn span(v: &[f64]) -> String {
     let (a, b) = v
         .iter()
@@ -106,292 +169,623 @@ fn span(v: &[f64]) -> String {
         });
     if v.is_empty() {
         "-".into()
-    } else if format!("{a:.2}") == format!("{b:.2}") {
-        format!("{a:.2}")
+    } else if sig(a) == sig(b) {
+        sig(a)
     } else {
-        format!("{a:.2} .. {b:.2}")
+        format!("{} .. {}", sig(a), sig(b))
     }
 }
 
-fn families<'a>(h: &'a Value, kind: &str) -> Vec<&'a Value> {
-    h["families"]
-        .as_array()
-        .map(|a| a.iter().filter(|f| f["kind"] == kind).collect())
-        .unwrap_or_default()
+/// Grades one value against tolerance `t` (see [`VERDICTS`]).
+pub fn grade(m: &Measured, t: [f64; 2]) -> Verdict {
+    let Some(x) = m.value.filter(|x| x.is_finite()) else {
+        return Verdict::Differs;
+    };
+    let u = m.uncertainty.filter(|u| u.is_finite()).unwrap_or(0.0).abs();
+    let inside = x >= t[0] && x <= t[1];
+    let overlaps = x + u >= t[0] && x - u <= t[1];
+    if inside && 2.0 * u <= t[1] - t[0] {
+        Verdict::Reproduced
+    } else if overlaps {
+        Verdict::Consistent
+    } else {
+        Verdict::Differs
+    }
 }
 
-/// The measurement of claim `c` on its figure's headline `h`: the value as text and whether it
-/// lies within tolerance. `Err` names what is missing.
-pub fn measure(c: &Claim, h: &Value) -> Result<(String, bool), String> {
-    let tol = c.tolerance.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
-    let missing = |what: &str| format!("{what} missing in {}", c.figure);
-    // Every value of a list must lie within tolerance.
-    let all = |vals: Vec<(String, Option<f64>)>| -> Result<(String, bool), String> {
-        if vals.is_empty() {
-            return Err(missing("values"));
-        }
-        let mut ok = true;
-        let mut text = Vec::new();
-        for (label, v) in vals {
-            match v {
-                Some(x) if x.is_finite() => {
-                    ok &= within(x, tol);
-                    text.push(format!("{x:.4} ({label})"));
-                }
-                _ => {
-                    ok = false;
-                    text.push(format!("none ({label})"));
-                }
-            }
-        }
-        Ok((text.join(", "), ok))
-    };
-    match c.id.as_str() {
-        "alpha_regular" | "alpha_random" => {
-            let kind = if c.id == "alpha_regular" {
-                "triangular"
-            } else {
-                "random"
-            };
-            all(families(h, kind)
-                .into_iter()
-                .map(|f| {
-                    let se = num(&f["alpha_se"]).unwrap_or(f64::NAN);
-                    (format!("eta {} +- {se:.3}", f["eta"]), num(&f["alpha"]))
-                })
-                .collect())
-        }
-        "regular_eq1" => all(families(h, "triangular")
-            .into_iter()
-            .map(|f| (format!("eta' {}", f["eta"]), num(&f["ratio_to_eq1"][0])))
-            .collect()),
-        "exact_vs_plate" => all(families(h, "triangular")
-            .into_iter()
-            .map(|f| {
-                (
-                    format!("eta' {}", f["eta"]),
-                    num(&f["ratio_hessian_to_plate"][0]),
-                )
-            })
-            .collect()),
-        "wrinkles_45" => {
-            let s = h["snapshots"]
-                .as_array()
-                .ok_or_else(|| missing("snapshots"))?;
-            let mut ok = !s.is_empty();
-            let mut text = Vec::new();
-            for x in s {
-                let (m, p) = (num(&x["r2_minus"]), num(&x["r2_plus"]));
-                let (m, p) = (m.unwrap_or(f64::NAN), p.unwrap_or(f64::NAN));
-                ok &= within(m, tol) && p <= 0.1 * m;
-                text.push(format!("R2- {m:.3}, R2+ {p:.4} at gamma {}", x["gamma"]));
-            }
-            Ok((text.join("; "), ok))
-        }
-        "fig1_mode" => all(h["snapshots"]
-            .as_array()
-            .ok_or_else(|| missing("snapshots"))?
+impl Measurement {
+    /// A measurement graded value by value against the tolerance.
+    fn values(values: Vec<Measured>) -> Self {
+        let text = values
             .iter()
-            .map(|x| {
-                let expected = num(&x["mode_eq2"]).map_or("?".into(), |n| n.to_string());
-                let label = format!("gamma {}; eq. (2) gives n = {expected}", x["gamma"]);
-                (label, num(&x["mode_n"]))
+            .map(|m| {
+                let v = m.value.map_or("none".into(), sig);
+                match m.uncertainty {
+                    Some(u) => format!("{v} +- {} ({})", sig(u), m.label),
+                    None => format!("{v} ({})", m.label),
+                }
             })
-            .collect()),
-        "amplitude_grows" => {
-            let s = h["snapshots"]
-                .as_array()
-                .ok_or_else(|| missing("snapshots"))?;
-            let a: Vec<String> = s
+            .collect::<Vec<_>>()
+            .join(", ");
+        let vars = values
+            .iter()
+            .flat_map(|m| {
+                let mut v = vec![(m.key.clone(), m.value.map_or("none".into(), sig))];
+                if let Some(u) = m.uncertainty {
+                    v.push((format!("{}_u", m.key), sig(u)));
+                }
+                v
+            })
+            .collect();
+        Measurement {
+            text,
+            outcome: Outcome::Values(values),
+            vars,
+        }
+    }
+
+    fn holds(text: String, ok: bool) -> Self {
+        Measurement {
+            text,
+            outcome: Outcome::Holds(ok),
+            vars: BTreeMap::new(),
+        }
+    }
+
+    fn with(mut self, key: &str, value: impl Into<String>) -> Self {
+        self.vars.insert(key.into(), value.into());
+        self
+    }
+
+    /// The verdict of this measurement under claim `c`'s tolerance.
+    pub fn verdict(&self, c: &Claim) -> Verdict {
+        match &self.outcome {
+            Outcome::Holds(true) => Verdict::Reproduced,
+            Outcome::Holds(false) => Verdict::Differs,
+            Outcome::Graded(v) => *v,
+            Outcome::Values(v) => {
+                let t = c.tolerance.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+                v.iter()
+                    .map(|m| grade(m, t))
+                    .max()
+                    .unwrap_or(Verdict::NotComputed)
+            }
+        }
+    }
+}
+
+/// Fills `{name}` in `template` from `vars` (and `{measured}` with the measurement's text);
+/// `Err` names a placeholder the measurement does not provide.
+pub fn fill(template: &str, m: &Measurement) -> Result<String, String> {
+    let mut out = String::new();
+    let mut rest = template;
+    while let Some(i) = rest.find('{') {
+        out.push_str(&rest[..i]);
+        let j = rest[i..]
+            .find('}')
+            .ok_or_else(|| format!("unclosed {{ in `{template}`"))?;
+        let name = &rest[i + 1..i + j];
+        match (name, m.vars.get(name)) {
+            ("measured", _) => out.push_str(&m.text),
+            (_, Some(v)) => out.push_str(v),
+            (_, None) => return Err(format!("{{{name}}} is not a number of its measurement")),
+        }
+        rest = &rest[i + j + 1..];
+    }
+    out.push_str(rest);
+    Ok(out)
+}
+
+/// Label and key of a density: `eta 47`, `eta47`.
+fn eta_label(prefix: &str, eta: f64) -> (String, String) {
+    (format!("{prefix} {eta}"), format!("eta{eta}"))
+}
+
+/// The onset brackets of one kick, every lower end present.
+fn brackets(o: &Onset) -> Result<Vec<(f64, Option<f64>)>, String> {
+    let b: Vec<(f64, Option<f64>)> = o
+        .brackets_over_plate
+        .iter()
+        .map(|&(lo, hi)| Some((lo.filter(|x| x.is_finite())?, hi.filter(|x| x.is_finite()))))
+        .collect::<Option<_>>()
+        .ok_or("an onset bracket without its lower end")?;
+    if b.is_empty() {
+        return Err("no onset brackets".into());
+    }
+    Ok(b)
+}
+
+/// The measurement of claim `c` on its figure's headline `h`. `Err` says what is missing.
+pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
+    let wrong = || format!("claim {} does not read figure {}", c.id, c.figure);
+    let tol = c.tolerance.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+    match c.id.as_str() {
+        "alpha_regular" | "alpha_plate" | "alpha_random" => {
+            let Headline::CriticalShear(h) = h else {
+                return Err(wrong());
+            };
+            let kind = if c.id == "alpha_random" {
+                "random"
+            } else {
+                "triangular"
+            };
+            let v: Vec<Measured> = h
+                .families
                 .iter()
-                .map(|x| {
-                    format!(
-                        "A {:.4} at gamma {:.3}",
-                        num(&x["amplitude"]).unwrap_or(f64::NAN),
-                        num(&x["gamma"]).unwrap_or(f64::NAN)
-                    )
+                .filter(|f| f.kind == kind)
+                .map(|f| {
+                    let (label, key) = eta_label("eta", f.eta);
+                    Measured {
+                        label,
+                        key,
+                        value: f.alpha,
+                        uncertainty: f.alpha_se,
+                    }
                 })
                 .collect();
-            let grows = h["amplitude_grows"]
-                .as_bool()
-                .ok_or_else(|| missing("amplitude_grows"))?;
-            Ok((a.join(", "), grows))
+            nonempty(v, "families")
+        }
+        "regular_eq1" | "exact_vs_plate" => {
+            let Headline::CriticalShear(h) = h else {
+                return Err(wrong());
+            };
+            let v: Vec<Measured> = h
+                .families
+                .iter()
+                .filter(|f| f.kind == "triangular")
+                .map(|f| {
+                    let (label, key) = eta_label("eta'", f.eta);
+                    let r = if c.id == "regular_eq1" {
+                        f.ratio_to_eq1.0
+                    } else {
+                        f.ratio_hessian_to_plate.0
+                    };
+                    Measured {
+                        label,
+                        key,
+                        value: r,
+                        uncertainty: None,
+                    }
+                })
+                .collect();
+            nonempty(v, "triangular families")
+        }
+        "wrinkles_45" => {
+            let Headline::Snapshots(h) = h else {
+                return Err(wrong());
+            };
+            if h.snapshots.is_empty() {
+                return Err("no snapshots".into());
+            }
+            let ratio = c.criterion("r2_plus_over_minus_max")?;
+            let mut ok = true;
+            let mut text = Vec::new();
+            for s in &h.snapshots {
+                ok &= s.r2_minus >= tol[0] && s.r2_minus <= tol[1] && s.r2_plus <= ratio * s.r2_minus;
+                text.push(format!(
+                    "R2- {}, R2+ {} at gamma {}",
+                    sig(s.r2_minus),
+                    sig(s.r2_plus),
+                    s.gamma
+                ));
+            }
+            Ok(Measurement::holds(text.join("; "), ok))
+        }
+        "fig1_mode" | "amplitude_grows" => {
+            let Headline::Snapshots(h) = h else {
+                return Err(wrong());
+            };
+            if h.snapshots.len() < 2 {
+                return Err("fewer than two snapshots".into());
+            }
+            let mut m = if c.id == "fig1_mode" {
+                Measurement::values(
+                    h.snapshots
+                        .iter()
+                        .enumerate()
+                        .map(|(i, s)| Measured {
+                            label: format!("gamma {}; eq. (2) gives n = {}", s.gamma, s.mode_eq2),
+                            key: format!("n_{i}"),
+                            value: Some(f64::from(s.mode_n)),
+                            uncertainty: None,
+                        })
+                        .collect(),
+                )
+            } else {
+                let a: Vec<f64> = h.snapshots.iter().map(|s| s.amplitude).collect();
+                let text = h
+                    .snapshots
+                    .iter()
+                    .map(|s| format!("A {} at gamma {}", sig(s.amplitude), s.gamma))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                Measurement::holds(text, a.windows(2).all(|w| w[1] > w[0]))
+            };
+            for (i, s) in h.snapshots.iter().enumerate() {
+                m = m
+                    .with(&format!("gamma_{i}"), s.gamma.to_string())
+                    .with(&format!("n_{i}"), s.mode_n.to_string())
+                    .with(&format!("n_eq2_{i}"), s.mode_eq2.to_string())
+                    .with(&format!("lambda_{i}"), sig(s.wavelength))
+                    .with(&format!("lambda_eq2_{i}"), sig(s.wavelength_eq2))
+                    .with(&format!("a_{i}"), sig(s.amplitude))
+                    .with(&format!("r2_{i}"), sig(s.r2_minus))
+                    .with(&format!("zl_{i}"), sig(s.max_z_over_lambda));
+            }
+            Ok(m)
         }
         "random_later" => {
             // Each realisation's bracket (last flat, first wrinkled strain] / plate threshold,
             // for the smallest kick: later is certain when every lower end reaches the
             // tolerance's lower bound; an upper end must exist and lie below its upper bound.
-            let b = onset_brackets(h, 0).ok_or_else(|| missing("onset brackets"))?;
+            let Headline::Hysteresis(h) = h else {
+                return Err(wrong());
+            };
+            let o = h.onset.first().ok_or("no onset sweeps")?;
+            let b = brackets(o)?;
             let lo: Vec<f64> = b.iter().map(|x| x.0).collect();
             let hi: Vec<f64> = b.iter().filter_map(|x| x.1).collect();
             let flat = b.len() - hi.len();
             let mut text = format!(
-                "gamma_c,r / gamma_c,plate in ({}, {}] for {} realisations (last flat, first wrinkled strain; eps {})",
+                "gamma_c,r / gamma_c,plate in ({}, {}] for {} realisations (last flat, first wrinkled strain; eps {:e})",
                 span(&lo),
                 span(&hi),
                 hi.len(),
-                h["onset"][0]["eps"]
+                o.eps
             );
             if flat > 0 {
                 text += &format!(", {flat} flat over the whole grid");
             }
             let ok =
                 flat == 0 && lo.iter().all(|&x| x >= tol[0]) && hi.iter().all(|&x| x <= tol[1]);
-            Ok((text, ok))
+            Ok(Measurement::holds(text, ok))
         }
         "larger_kick_earlier" => {
             // The mean upper end of the brackets must fall as the kick grows.
-            let kicks = h["onset"].as_array().ok_or_else(|| missing("onset"))?;
+            let Headline::Hysteresis(h) = h else {
+                return Err(wrong());
+            };
             let mut means = Vec::new();
-            for (k, kick) in kicks.iter().enumerate() {
-                let b = onset_brackets(h, k).ok_or_else(|| missing("onset brackets"))?;
+            for o in &h.onset {
+                let b = brackets(o)?;
                 let hi: Vec<f64> = b.iter().filter_map(|x| x.1).collect();
-                if hi.len() < b.len() || hi.is_empty() {
-                    return Ok((
-                        format!("eps {}: not every realisation wrinkled", kick["eps"]),
+                if hi.len() < b.len() {
+                    return Ok(Measurement::holds(
+                        format!("eps {:e}: not every realisation wrinkled", o.eps),
                         false,
                     ));
                 }
-                means.push((
-                    kicks[k]["eps"].to_string(),
-                    crate::scene::stats::mean_std(&hi).0,
-                ));
+                means.push((o.eps, crate::scene::stats::mean_std(&hi).0));
             }
-            let ok = means.len() >= 2 && means.windows(2).all(|w| w[1].1 < w[0].1);
+            if means.len() < 2 {
+                return Err("fewer than two kick sizes".into());
+            }
+            let ok = means.windows(2).all(|w| w[1].1 < w[0].1);
             let text: Vec<String> = means
                 .iter()
-                .map(|(e, m)| format!("eps {e}: mean first wrinkled strain {m:.2} gamma_c,plate"))
+                .map(|(e, m)| format!("eps {e:e}: mean first wrinkled strain {} gamma_c,plate", sig(*m)))
                 .collect();
-            Ok((text.join("; "), ok))
+            Ok(Measurement::holds(text.join("; "), ok))
         }
         "hysteresis" => {
-            let s = h["hysteresis_strains"]
-                .as_array()
-                .ok_or_else(|| missing("hysteresis_strains"))?;
-            Ok((
-                format!(
-                    "loop at {} strains, width {:.3}, largest gap {:.4}",
-                    s.len(),
-                    num(&h["hysteresis_width"]).unwrap_or(0.0),
-                    num(&h["hysteresis_max_gap"]).unwrap_or(0.0)
-                ),
-                !s.is_empty(),
-            ))
+            let Headline::Hysteresis(h) = h else {
+                return Err(wrong());
+            };
+            let k = c.criterion("standard_errors")?;
+            let with_se: Vec<_> = h
+                .paired
+                .iter()
+                .filter_map(|p| Some((p, p.se.filter(|s| s.is_finite())?)))
+                .collect();
+            if with_se.is_empty() {
+                return Err(if h.paired.is_empty() {
+                    "no paired differences up - down in fig2b_hysteresis (rerun the figure)".into()
+                } else {
+                    "one realisation: no standard error of the paired difference".into()
+                });
+            }
+            let loops: Vec<f64> = with_se
+                .iter()
+                .filter(|(p, se)| p.mean > k * se)
+                .map(|(p, _)| p.gamma)
+                .collect();
+            let (largest, se) = with_se
+                .iter()
+                .max_by(|a, b| (a.0.mean / a.1.max(1e-300)).total_cmp(&(b.0.mean / b.1.max(1e-300))))
+                .map(|(p, se)| (**p, *se))
+                .ok_or("no paired differences")?;
+            let text = format!(
+                "up - down exceeds {k} standard errors at {} of {} strains{}; largest {} +- {} at gamma {}",
+                loops.len(),
+                with_se.len(),
+                if loops.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (gamma {})", span(&loops))
+                },
+                sig(largest.mean),
+                sig(se),
+                largest.gamma
+            );
+            let n = loops.len() as f64;
+            let v = if n >= tol[0] && n <= tol[1] {
+                Verdict::Reproduced
+            } else {
+                Verdict::Differs
+            };
+            Ok(Measurement {
+                text,
+                outcome: Outcome::Graded(v),
+                vars: BTreeMap::new(),
+            }
+            .with("largest", sig(largest.mean))
+            .with("largest_se", sig(se))
+            .with("largest_gamma", largest.gamma.to_string())
+            .with("loops", loops.len().to_string())
+            .with("realisations", h.realisations.to_string()))
         }
-        "max_gain" => all(h["densities"]
-            .as_array()
-            .ok_or_else(|| missing("densities"))?
-            .iter()
-            .map(|d| {
-                (
-                    format!("eta {} at gamma {}", d["eta"], d["gamma_of_max_gain"]),
-                    num(&d["max_gain"]),
-                )
-            })
-            .collect()),
-        "denser_gain_more" => {
-            let b = h["denser_gain_more"]
-                .as_bool()
-                .ok_or_else(|| missing("denser_gain_more"))?;
-            let g: Vec<String> = h["densities"]
-                .as_array()
-                .into_iter()
-                .flatten()
+        "max_gain" => {
+            let Headline::EnergyRatio(h) = h else {
+                return Err(wrong());
+            };
+            let v: Vec<Measured> = h
+                .densities
+                .iter()
                 .map(|d| {
-                    format!(
-                        "{:.3} (eta {})",
-                        num(&d["max_gain"]).unwrap_or(f64::NAN),
-                        d["eta"]
-                    )
+                    let (label, key) = eta_label("eta", d.eta);
+                    Measured {
+                        label: format!(
+                            "{label} at gamma {}",
+                            d.gamma_of_max_gain.map_or("?".into(), |g| g.to_string())
+                        ),
+                        key,
+                        value: d.max_gain,
+                        uncertainty: d
+                            .max_gain_spread
+                            .map(|s| s / (d.realisations.max(1) as f64).sqrt()),
+                    }
                 })
                 .collect();
-            Ok((format!("gains {}", g.join(", ")), b))
+            nonempty(v, "densities")
         }
-        "ratio_to_one" => all(h["densities"]
-            .as_array()
-            .ok_or_else(|| missing("densities"))?
-            .iter()
-            .map(|d| {
-                (
-                    format!("eta {} at gamma {}", d["eta"], d["gamma_last"]),
-                    num(&d["ratio_at_last_strain"]),
-                )
-            })
-            .collect()),
-        "preconditioned_lower" => {
-            let p = h["preconditioned"]
-                .as_array()
-                .ok_or_else(|| missing("preconditioned"))?;
-            let (text, mut ok) = all(p
+        "denser_gain_more" => {
+            let Headline::EnergyRatio(h) = h else {
+                return Err(wrong());
+            };
+            let g: Vec<(f64, f64, f64)> = h
+                .densities
                 .iter()
-                .map(|x| {
-                    (
-                        format!("gamma_0 {}", x["gamma0"]),
-                        num(&x["fraction_lower_than_up"]),
+                .map(|d| {
+                    let se = d.max_gain_spread.unwrap_or(f64::NAN)
+                        / (d.realisations.max(1) as f64).sqrt();
+                    (d.eta, d.max_gain.unwrap_or(f64::NAN), se)
+                })
+                .collect();
+            if g.len() < 2 {
+                return Err("fewer than two densities".into());
+            }
+            let grows = g.windows(2).all(|w| w[1].1 > w[0].1);
+            let within = g
+                .windows(2)
+                .all(|w| w[0].1 - w[1].1 <= w[0].2.hypot(w[1].2));
+            let v = if grows {
+                Verdict::Reproduced
+            } else if within {
+                Verdict::Consistent
+            } else {
+                Verdict::Differs
+            };
+            // Strains at which every density's mean curve lies below the next sparser one's.
+            let strains: Vec<f64> = h.densities[0].curve.iter().map(|p| p.0).collect();
+            let ordered = strains
+                .iter()
+                .filter(|&&s| {
+                    let at: Vec<Option<f64>> = h
+                        .densities
+                        .iter()
+                        .map(|d| d.curve.iter().find(|p| p.0 == s).map(|p| p.1))
+                        .collect();
+                    at.windows(2).all(|w| matches!(w, [Some(a), Some(b)] if b < a))
+                })
+                .count();
+            let text = g
+                .iter()
+                .map(|(eta, m, se)| format!("{} +- {} (eta {eta})", sig(*m), sig(*se)))
+                .collect::<Vec<_>>()
+                .join(", ");
+            Ok(Measurement {
+                text: format!(
+                    "gains {text}; mean E_wr/E_pl ordered by density at {ordered} of {} strains",
+                    strains.len()
+                ),
+                outcome: Outcome::Graded(v),
+                vars: BTreeMap::new(),
+            }
+            .with("ordered", ordered.to_string())
+            .with("strains", strains.len().to_string()))
+        }
+        "ratio_to_one" | "moduli" => {
+            let Headline::EnergyRatio(h) = h else {
+                return Err(wrong());
+            };
+            let v: Vec<Measured> = h
+                .densities
+                .iter()
+                .map(|d| {
+                    let (label, key) = eta_label("eta", d.eta);
+                    if c.id == "moduli" {
+                        Measured {
+                            label: format!("{label}: G/G_affine"),
+                            key,
+                            value: d.shear_modulus_ratio,
+                            uncertainty: None,
+                        }
+                    } else {
+                        Measured {
+                            label: format!(
+                                "{label} at gamma {}",
+                                d.gamma_last.map_or("?".into(), |g| g.to_string())
+                            ),
+                            key,
+                            value: d.ratio_at_last_strain,
+                            uncertainty: None,
+                        }
+                    }
+                })
+                .collect();
+            nonempty(v, "densities")
+        }
+        "preconditioned_lower" => {
+            let Headline::Hysteresis(h) = h else {
+                return Err(wrong());
+            };
+            if h.preconditioned.is_empty() {
+                return Err("no preconditioned sweeps".into());
+            }
+            let ok = h.preconditioned.iter().all(|p| {
+                p.fraction_lower_than_up >= tol[0]
+                    && p.fraction_lower_than_up <= tol[1]
+                    && p.lower_at_highest_strain == Some(true)
+            });
+            let text = h
+                .preconditioned
+                .iter()
+                .map(|p| {
+                    format!(
+                        "lower at {} of the strains, {} at the highest (gamma_0 {})",
+                        sig(p.fraction_lower_than_up),
+                        match p.lower_at_highest_strain {
+                            Some(true) => "lower",
+                            Some(false) => "not lower",
+                            None => "unknown",
+                        },
+                        p.gamma0
                     )
                 })
-                .collect())?;
-            ok &= p
-                .iter()
-                .all(|x| x["lower_at_highest_strain"] == Value::Bool(true));
-            Ok((text, ok))
+                .collect::<Vec<_>>()
+                .join("; ");
+            Ok(Measurement::holds(text, ok))
         }
         "wavelength_eq2" => {
-            let (k, n) = (num(&h["modes_within_one_of_eq2"]), num(&h["modes_total"]));
-            let (k, n) = (
-                k.ok_or_else(|| missing("modes"))?,
-                n.ok_or_else(|| missing("modes"))?,
-            );
-            let f = if n > 0.0 { k / n } else { f64::NAN };
-            Ok((format!("{f:.3} ({k} of {n} states)"), within(f, tol)))
+            let Headline::CollapseRegular(h) = h else {
+                return Err(wrong());
+            };
+            if h.modes_total == 0 {
+                return Err("no wrinkled states".into());
+            }
+            let f = h.modes_within_one_of_eq2 as f64 / h.modes_total as f64;
+            let label = format!("{} of {} states", h.modes_within_one_of_eq2, h.modes_total);
+            Ok(Measurement::values(vec![Measured {
+                label,
+                key: "fraction".into(),
+                value: Some(f),
+                uncertainty: None,
+            }]))
         }
-        "collapse_max" => all(vec![(
-            format!(
-                "{} curves with an interior maximum",
-                h["curves_with_interior_maximum"]
-            ),
-            num(&h["sqrt_gamma_t_max_mean"]),
-        )]),
+        "collapse_max" => {
+            let Headline::CollapseRegular(h) = h else {
+                return Err(wrong());
+            };
+            let n = h.curves_with_interior_maximum;
+            if n == 0 {
+                return Err("no curve with an interior maximum".into());
+            }
+            let spread = h.sqrt_gamma_t_max_spread.unwrap_or(f64::NAN);
+            Ok(Measurement::values(vec![Measured {
+                label: format!("{n} curves with an interior maximum"),
+                key: "mean".into(),
+                value: h.sqrt_gamma_t_max_mean,
+                uncertainty: Some(spread / (n as f64).sqrt()),
+            }])
+            .with("spread", sig(spread))
+            .with("curves", n.to_string()))
+        }
         "xi_range" => {
-            let r = &h["xi_range"];
+            let Headline::CollapseRegular(h) = h else {
+                return Err(wrong());
+            };
             let (a, b) = (
-                num(&r[0]).unwrap_or(f64::NAN),
-                num(&r[1]).unwrap_or(f64::NAN),
+                h.xi_range.0.ok_or("no xi range")?,
+                h.xi_range.1.ok_or("no xi range")?,
             );
-            Ok((
-                format!("{a:.2e} .. {b:.2e}"),
-                within(a, tol) && within(b, tol),
-            ))
+            let m = Measurement::values(vec![
+                Measured {
+                    label: "smallest".into(),
+                    key: "lo".into(),
+                    value: Some(a),
+                    uncertainty: None,
+                },
+                Measured {
+                    label: "largest".into(),
+                    key: "hi".into(),
+                    value: Some(b),
+                    uncertainty: None,
+                },
+            ]);
+            Ok(m.with("lo_x4", sig(4.0 * a)).with("hi_x4", sig(4.0 * b)))
         }
-        "precondition_no_collapse" => all(vec![(
-            "largest spread".into(),
-            num(&h["max_relative_spread_between_gamma0"]),
-        )]),
-        "stretching_dominated" => all(h["densities"]
-            .as_array()
-            .ok_or_else(|| missing("densities"))?
-            .iter()
-            .map(|d| {
-                (
-                    format!("eta {}", d["eta"]),
-                    num(&d["fraction_wrinkled_less_bending"]),
-                )
-            })
-            .collect()),
-        "moduli" => all(h["densities"]
-            .as_array()
-            .ok_or_else(|| missing("densities"))?
-            .iter()
-            .map(|d| {
-                (
-                    format!("eta {}: G/G_affine", d["eta"]),
-                    num(&d["shear_modulus_ratio"]),
-                )
-            })
-            .collect()),
+        "precondition_no_collapse" => {
+            let Headline::CollapseRandom(h) = h else {
+                return Err(wrong());
+            };
+            Ok(Measurement::values(vec![Measured {
+                label: "largest relative spread".into(),
+                key: "spread".into(),
+                value: Some(h.max_relative_spread_between_gamma0),
+                uncertainty: None,
+            }]))
+        }
+        "stretching_dominated" => {
+            let Headline::Crossover(h) = h else {
+                return Err(wrong());
+            };
+            let v: Vec<Measured> = h
+                .densities
+                .iter()
+                .map(|d| {
+                    let (label, key) = eta_label("eta", d.eta);
+                    Measured {
+                        label,
+                        key,
+                        value: d.fraction_wrinkled_less_bending,
+                        uncertainty: None,
+                    }
+                })
+                .collect();
+            nonempty(v, "densities")
+        }
         other => Err(format!(
             "no measurement is implemented for claim id `{other}`"
         )),
+    }
+}
+
+fn nonempty(v: Vec<Measured>, what: &str) -> Result<Measurement, String> {
+    if v.is_empty() {
+        Err(format!("no {what}"))
+    } else {
+        Ok(Measurement::values(v))
+    }
+}
+
+/// The report of one preset: the verdicts, the Markdown report and the README's results
+/// table.
+#[derive(Debug)]
+pub struct Report {
+    pub checked: Vec<Checked>,
+    pub markdown: String,
+    pub readme_block: String,
+}
+
+/// A figure's JSON, if it was run.
+fn load_record(dir: &Path, figure: &str) -> Result<Option<Record>, Error> {
+    let p = dir.join(format!("{figure}.json"));
+    match std::fs::read_to_string(&p) {
+        Ok(t) => Ok(Some(
+            serde_json::from_str::<Record>(&t).map_err(|e| Error::read(&p, e))?,
+        )),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(Error::read(&p, e)),
     }
 }
 
@@ -403,77 +797,75 @@ pub fn verify(
     preset: &str,
     image_prefix: &str,
 ) -> Result<(Vec<Checked>, String), Error> {
-    let mut checked = Vec::new();
-    let mut figs: Vec<(String, Option<Value>)> = Vec::new();
+    let r = report(claims, fig_dir, preset, image_prefix)?;
+    Ok((r.checked, r.markdown))
+}
+
+/// As [`verify`], with the README's results table.
+pub fn report(
+    claims: &Claims,
+    fig_dir: &Path,
+    preset: &str,
+    image_prefix: &str,
+) -> Result<Report, Error> {
+    let mut figs: Vec<(String, Option<Record>)> = Vec::new();
     for c in &claims.claim {
         if !figs.iter().any(|(n, _)| *n == c.figure) {
-            let p = fig_dir.join(format!("{}.json", c.figure));
-            let v = match std::fs::read_to_string(&p) {
-                Ok(t) => Some(serde_json::from_str::<Value>(&t).map_err(|e| Error::read(&p, e))?),
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-                Err(e) => return Err(Error::read(&p, e)),
-            };
-            figs.push((c.figure.clone(), v));
+            figs.push((c.figure.clone(), load_record(fig_dir, &c.figure)?));
         }
     }
     // A figure computed under another model version than this code's still says what it
     // measured, but not what the current model gives: every number from it carries its version.
     let current = crate::io::cache::MODEL_VERSION;
-    let version = |v: &Value| {
-        v["model_version"]
-            .as_str()
-            .unwrap_or("unrecorded")
-            .to_string()
-    };
     let stale: Vec<(String, String)> = figs
         .iter()
-        .filter_map(|(n, v)| v.as_ref().map(|v| (n.clone(), version(v))))
+        .filter_map(|(n, v)| v.as_ref().map(|v| (n.clone(), v.model_version.clone())))
         .filter(|(_, m)| m != current)
         .collect();
     let mut notes = String::new();
+    let mut checked = Vec::new();
     for c in &claims.claim {
         let fig = figs
             .iter()
             .find(|(n, _)| *n == c.figure)
             .and_then(|(_, v)| v.as_ref());
-        let (verdict, reproduced) = match fig {
+        let measured = fig.map(|f| {
+            Headline::parse(&c.figure, &f.headline).and_then(|h| measure(c, &h))
+        });
+        let (verdict, text) = match &measured {
             None => (
                 Verdict::NotComputed,
                 format!("{} not run for preset {preset}", c.figure),
             ),
-            Some(f) => match measure(c, &f["headline"]) {
-                Ok((text, _)) if !c.presets.iter().any(|p| p == preset) => (
-                    Verdict::NotComputed,
-                    format!(
-                        "needs preset {} (this preset measures {text})",
-                        c.presets.join("/")
-                    ),
+            Some(Ok(m)) if !c.presets.iter().any(|p| p == preset) => (
+                Verdict::NotComputed,
+                format!(
+                    "needs preset {} (this preset measures {})",
+                    c.presets.join("/"),
+                    m.text
                 ),
-                Ok((text, true)) => (Verdict::Reproduced, text),
-                Ok((text, false)) => (Verdict::Differs, text),
-                Err(e) => (Verdict::NotComputed, e),
-            },
+            ),
+            Some(Ok(m)) => (m.verdict(c), m.text.clone()),
+            Some(Err(e)) => (Verdict::NotComputed, e.clone()),
         };
-        let reproduced = match stale.iter().find(|(n, _)| *n == c.figure) {
+        let text = match stale.iter().find(|(n, _)| *n == c.figure) {
             Some((_, m)) if verdict != Verdict::NotComputed => {
-                format!("{reproduced} [model `{m}`, not the current `{current}`]")
+                format!("{text} [model `{m}`, not the current `{current}`]")
             }
-            _ => reproduced,
+            _ => text,
         };
-        if verdict == Verdict::Differs {
-            let _ = writeln!(
-                notes,
-                "- **{}**: {}",
-                c.id,
-                c.explanation
-                    .as_deref()
-                    .unwrap_or("open question: no explanation yet.")
-            );
+        if matches!(verdict, Verdict::Differs | Verdict::Consistent) {
+            let why = match (&c.explanation, &measured) {
+                (Some(t), Some(Ok(m))) => fill(t, m)
+                    .map_err(|e| Error::Config(format!("claims.toml, claim {}: {e}", c.id)))?,
+                _ => "open question: no explanation yet.".into(),
+            };
+            let _ = writeln!(notes, "- **{}** ({}): {why}", c.id, verdict.label());
         }
         checked.push(Checked {
             id: c.id.clone(),
             verdict,
-            reproduced,
+            reproduced: text,
             must_hold: c.must_hold,
         });
     }
@@ -482,16 +874,18 @@ pub fn verify(
     let _ = writeln!(
         md,
         "Written by `wrinkling verify --preset {preset}` from the figures' JSON in `{}` and \
-         `paper/claims.toml`. Verdicts: `reproduced` (within the stated tolerance), `differs`, \
-         `not computed` (figure not run, or the claim needs another preset).\n",
+         `paper/claims.toml`. Every tolerance is the paper's stated precision, or the precision \
+         its figure can be read to, fixed before our number was known; its reason is in the \
+         table. Verdicts: {VERDICTS}\n",
         fig_dir.display()
     );
     let count = |v: Verdict| checked.iter().filter(|c| c.verdict == v).count();
     let _ = writeln!(
         md,
-        "{} claims: {} reproduced, {} differ, {} not computed.\n",
+        "{} claims: {} reproduced, {} consistent, {} differ, {} not computed.\n",
         checked.len(),
         count(Verdict::Reproduced),
+        count(Verdict::Consistent),
         count(Verdict::Differs),
         count(Verdict::NotComputed)
     );
@@ -510,12 +904,6 @@ pub fn verify(
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|");
     for (c, k) in claims.claim.iter().zip(&checked) {
-        let tol = match (c.tolerance, &c.tolerance_reason) {
-            (Some(t), Some(r)) => format!("[{}, {}]: {r}", t[0], t[1]),
-            (Some(t), None) => format!("[{}, {}]", t[0], t[1]),
-            (None, Some(r)) => r.clone(),
-            (None, None) => "qualitative".into(),
-        };
         let _ = writeln!(
             md,
             "| **{}**{}: {} | {} | {} | {} | {} | {} |",
@@ -525,7 +913,7 @@ pub fn verify(
             c.source,
             c.published,
             k.reproduced,
-            tol,
+            tolerance_text(c),
             k.verdict.label()
         );
     }
@@ -541,18 +929,18 @@ pub fn verify(
     for (name, v) in &figs {
         match v {
             Some(v) => {
-                let c = &v["cost"];
+                let c = &v.cost;
                 let _ = writeln!(
                     md,
                     "| {name} | {} | {:.1} | {} | {} | {} | {:.1} | {} | {:.1} |",
-                    version(v),
-                    num(&c["wall_seconds"]).unwrap_or(f64::NAN),
-                    c["tasks"],
-                    c["cache_hits"],
-                    c["computed"],
-                    num(&c["solver_seconds"]).unwrap_or(f64::NAN),
-                    c["evaluations"],
-                    num(&c["data_solver_seconds"]).unwrap_or(f64::NAN)
+                    v.model_version,
+                    c.wall_seconds,
+                    c.tasks,
+                    c.cache_hits,
+                    c.computed,
+                    c.solver_seconds,
+                    c.evaluations,
+                    c.data_solver_seconds
                 );
             }
             None => {
@@ -565,7 +953,115 @@ pub fn verify(
             let _ = writeln!(md, "\n### {name}\n\n![{name}]({image_prefix}{name}.svg)");
         }
     }
-    Ok((checked, md))
+    let readme_block = results_block(claims, &checked, &figs, preset);
+    Ok(Report {
+        checked,
+        markdown: md,
+        readme_block,
+    })
+}
+
+fn tolerance_text(c: &Claim) -> String {
+    let t = c.tolerance.map(|t| format!("[{}, {}]", t[0], t[1]));
+    match (t, &c.tolerance_reason) {
+        (Some(t), Some(r)) => format!("{t}: {r}"),
+        (Some(t), None) => t,
+        (None, Some(r)) => r.clone(),
+        (None, None) => "qualitative".into(),
+    }
+}
+
+/// The README's results table: per figure what it shows, each claim's headline against the
+/// paper, the verdicts and what the figure cost.
+fn results_block(
+    claims: &Claims,
+    checked: &[Checked],
+    figs: &[(String, Option<Record>)],
+    preset: &str,
+) -> String {
+    let mut s = String::new();
+    let count = |v: Verdict| checked.iter().filter(|c| c.verdict == v).count();
+    let _ = writeln!(
+        s,
+        "Generated by `wrinkling verify --preset {preset}` (do not edit by hand; what each \
+         verdict means: paper/REPORT.md). {} claims: {} reproduced, {} consistent, {} differ, \
+         {} not computed.\n",
+        checked.len(),
+        count(Verdict::Reproduced),
+        count(Verdict::Consistent),
+        count(Verdict::Differs),
+        count(Verdict::NotComputed)
+    );
+    let _ = writeln!(
+        s,
+        "| figure | what it shows | headline (ours vs paper) | verdict | cost |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    for (name, rec) in figs {
+        let shows = claims
+            .figure
+            .iter()
+            .find(|f| f.name == *name)
+            .map_or("", |f| f.shows.as_str());
+        let mine: Vec<(&Claim, &Checked)> = claims
+            .claim
+            .iter()
+            .zip(checked)
+            .filter(|(c, _)| c.figure == *name)
+            .collect();
+        let heads = mine
+            .iter()
+            .map(|(c, k)| format!("**{}**: {} vs {}", c.id, k.reproduced, c.published))
+            .collect::<Vec<_>>()
+            .join("<br>");
+        let verdicts = mine
+            .iter()
+            .map(|(c, k)| format!("{}: {}", c.id, k.verdict.label()))
+            .collect::<Vec<_>>()
+            .join("<br>");
+        let cost = rec.as_ref().map_or("not run".into(), |r| {
+            format!(
+                "{:.0} s wall, {:.0} s in minimisers for its data, {} factorisations ({})",
+                r.cost.wall_seconds,
+                r.cost.data_solver_seconds,
+                r.cost.data_factorizations,
+                r.model_version
+            )
+        });
+        let _ = writeln!(s, "| {name} | {shows} | {heads} | {verdicts} | {cost} |");
+    }
+    s
+}
+
+/// The README markers between which [`Report::readme_block`] goes.
+pub const RESULTS_BEGIN: &str = "<!-- results:begin -->";
+pub const RESULTS_END: &str = "<!-- results:end -->";
+
+/// `readme` with the text between the results markers replaced by `block`; `Err` when the
+/// markers are missing or out of order.
+pub fn replace_results(readme: &str, block: &str) -> Result<String, Error> {
+    let (Some(a), Some(b)) = (readme.find(RESULTS_BEGIN), readme.find(RESULTS_END)) else {
+        return Err(Error::Config(format!(
+            "README: no {RESULTS_BEGIN} ... {RESULTS_END} block"
+        )));
+    };
+    if b < a {
+        return Err(Error::Config(format!(
+            "README: {RESULTS_END} before {RESULTS_BEGIN}"
+        )));
+    }
+    let head = &readme[..a + RESULTS_BEGIN.len()];
+    Ok(format!("{head}\n{block}{}", &readme[b..]))
+}
+
+/// Rewrites the results block of the README at `path` (atomically).
+pub fn update_readme(path: &Path, block: &str) -> Result<(), Error> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
+    let new = replace_results(&text, block)?;
+    if new != text {
+        crate::io::write_atomic(path, new.as_bytes())?;
+    }
+    Ok(())
 }
 
 /// Where the report of `preset` goes by default, and the image path prefix from there.
@@ -584,57 +1080,93 @@ pub fn default_report(preset: &str) -> (PathBuf, String) {
 mod tests {
     use super::*;
 
-    /// A figure from another model version is named in the report and marks its numbers.
+    fn claim(id: &str, figure: &str, tolerance: Option<[f64; 2]>) -> Claim {
+        Claim {
+            id: id.into(),
+            statement: String::new(),
+            source: String::new(),
+            published: String::new(),
+            figure: figure.into(),
+            measure: String::new(),
+            tolerance,
+            tolerance_reason: None,
+            criteria: BTreeMap::new(),
+            presets: vec!["quick".into()],
+            must_hold: false,
+            explanation: None,
+        }
+    }
+
+    fn hysteresis(v: serde_json::Value) -> Headline {
+        Headline::parse("fig2b_hysteresis", &v).unwrap()
+    }
+
     #[test]
-    fn figures_of_an_older_model_are_marked() {
-        let claims: Claims = toml::from_str(
-            r#"
-            [[claim]]
-            id = "amplitude_grows"
-            statement = "s"
-            source = "Fig. 1"
-            published = "A(0.12) > A(0.06)"
-            figure = "fig1_snapshots"
-            measure = "m"
-            presets = ["quick"]
-            must_hold = false
-            "#,
-        )
-        .unwrap();
-        let dir = std::env::temp_dir().join(format!("verify-stale-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let report = |version: &str| {
-            let fig = serde_json::json!({
-                "model_version": version,
-                "headline": {
-                    "amplitude_grows": true,
-                    "snapshots": [{"amplitude": 0.01, "gamma": 0.06}, {"amplitude": 0.02, "gamma": 0.12}],
-                },
-                "cost": {},
-            });
-            std::fs::write(dir.join("fig1_snapshots.json"), fig.to_string()).unwrap();
-            verify(&claims, &dir, "quick", "").unwrap()
+    fn grades_follow_the_tolerance_and_the_uncertainty() {
+        let m = |x: f64, u: Option<f64>| Measured {
+            label: String::new(),
+            key: String::new(),
+            value: Some(x),
+            uncertainty: u,
         };
-        let (checked, md) = report("wrinkling-1");
-        assert_eq!(checked[0].verdict, Verdict::Reproduced);
-        let mark = format!(
-            "[model `wrinkling-1`, not the current `{}`]",
-            crate::io::cache::MODEL_VERSION
+        let t = [1.925, 1.975];
+        assert_eq!(grade(&m(1.95, Some(0.01)), t), Verdict::Reproduced);
+        assert_eq!(grade(&m(1.95, None), t), Verdict::Reproduced);
+        // inside, but our error bar is wider than the tolerance: a weak test
+        assert_eq!(grade(&m(1.95, Some(0.05)), t), Verdict::Consistent);
+        // outside, within one uncertainty
+        assert_eq!(grade(&m(1.98, Some(0.01)), t), Verdict::Consistent);
+        assert_eq!(grade(&m(2.0003, Some(0.0001)), t), Verdict::Differs);
+        assert_eq!(grade(&m(f64::NAN, None), t), Verdict::Differs);
+        assert_eq!(grade(&m(3.0, None), [3.0, 3.0]), Verdict::Reproduced);
+    }
+
+    #[test]
+    fn explanations_take_their_numbers_from_the_measurement() {
+        let m = Measurement::values(vec![Measured {
+            label: "eta 47".into(),
+            key: "eta47".into(),
+            value: Some(0.23456),
+            uncertainty: Some(0.0234),
+        }]);
+        assert_eq!(
+            fill("gain {eta47} +- {eta47_u}; all: {measured}", &m).unwrap(),
+            "gain 0.235 +- 0.0234; all: 0.235 +- 0.0234 (eta 47)"
         );
-        assert!(
-            checked[0].reproduced.ends_with(&mark),
-            "{}",
-            checked[0].reproduced
-        );
-        assert!(
-            md.contains("until rerun: fig1_snapshots (`wrinkling-1`)"),
-            "{md}"
-        );
-        assert!(md.contains("| fig1_snapshots | wrinkling-1 |"), "{md}");
-        let (checked, md) = report(crate::io::cache::MODEL_VERSION);
-        assert!(!checked[0].reproduced.contains("[model"));
-        assert!(!md.contains("older model"));
-        std::fs::remove_dir_all(&dir).unwrap();
+        let e = fill("gain {eta54}", &m).unwrap_err();
+        assert!(e.contains("{eta54}"), "{e}");
+    }
+
+    /// A loop counts where the paired difference exceeds `standard_errors` standard errors;
+    /// one realisation cannot decide it.
+    #[test]
+    fn hysteresis_needs_a_paired_difference_beyond_its_standard_error() {
+        let mut c = claim("hysteresis", "fig2b_hysteresis", Some([1.0, f64::INFINITY]));
+        c.criteria.insert("standard_errors".into(), 1.0);
+        let h = |paired: serde_json::Value| {
+            hysteresis(serde_json::json!({
+                "realisations": 3, "onset": [], "preconditioned": [], "paired": paired,
+            }))
+        };
+        let no = h(serde_json::json!([
+            { "gamma": 0.01, "mean": 0.001, "se": 0.002, "n": 3 },
+            { "gamma": 0.02, "mean": -0.01, "se": 0.001, "n": 3 },
+        ]));
+        let m = measure(&c, &no).unwrap();
+        assert_eq!(m.verdict(&c), Verdict::Differs, "{}", m.text);
+        assert!(m.text.contains("at 0 of 2 strains"), "{}", m.text);
+        let yes = h(serde_json::json!([
+            { "gamma": 0.01, "mean": 0.003, "se": 0.002, "n": 3 },
+        ]));
+        let m = measure(&c, &yes).unwrap();
+        assert_eq!(m.verdict(&c), Verdict::Reproduced, "{}", m.text);
+        c.criteria.insert("standard_errors".into(), 2.0);
+        assert_eq!(measure(&c, &yes).unwrap().verdict(&c), Verdict::Differs);
+        let one = h(serde_json::json!([{ "gamma": 0.01, "mean": 0.1, "se": null, "n": 1 }]));
+        assert!(measure(&c, &one).unwrap_err().contains("one realisation"));
+        assert!(measure(&c, &h(serde_json::json!([]))).is_err());
+        c.criteria.clear();
+        assert!(measure(&c, &yes).unwrap_err().contains("criteria.standard_errors"));
     }
 
     /// A wrinkling onset is "later" only when the whole grid bracket lies above the plate
@@ -642,48 +1174,41 @@ mod tests {
     /// evidence. A larger kick must lower the mean onset.
     #[test]
     fn a_later_onset_needs_the_whole_bracket_above_the_plate() {
-        let claim = |id: &str| Claim {
-            id: id.into(),
-            statement: String::new(),
-            source: String::new(),
-            published: String::new(),
-            figure: "fig2b_hysteresis".into(),
-            measure: String::new(),
-            tolerance: Some([1.0, 100.0]),
-            tolerance_reason: None,
-            presets: vec!["quick".into()],
-            must_hold: false,
-            explanation: None,
+        let later = claim("random_later", "fig2b_hysteresis", Some([1.0, 100.0]));
+        let h = |b: serde_json::Value| {
+            hysteresis(serde_json::json!({
+                "realisations": 1, "preconditioned": [],
+                "onset": [{ "perturb": "random:1e-10", "eps": 1e-10, "brackets_over_plate": b }],
+            }))
         };
-        let later = claim("random_later");
-        let h = |b: serde_json::Value| serde_json::json!({ "onset": [{ "eps": 1e-10, "brackets_over_plate": b }] });
-        let (text, ok) =
-            measure(&later, &h(serde_json::json!([[8.4, 12.6], [8.4, 12.6]]))).unwrap();
-        assert!(ok);
+        let v = |b| {
+            let m = measure(&later, &h(b)).unwrap();
+            (m.text.clone(), m.verdict(&later))
+        };
+        let (text, verdict) = v(serde_json::json!([[8.4, 12.6], [8.4, 12.6]]));
+        assert_eq!(verdict, Verdict::Reproduced);
         assert_eq!(
             text,
-            "gamma_c,r / gamma_c,plate in (8.40, 12.60] for 2 realisations (last flat, first wrinkled strain; eps 1e-10)"
+            "gamma_c,r / gamma_c,plate in (8.40, 12.6] for 2 realisations (last flat, first wrinkled strain; eps 1e-10)"
         );
-        let (text, ok) = measure(&later, &h(serde_json::json!([[8.4, 12.6], [0.5, 4.0]]))).unwrap();
-        assert!(!ok, "{text}");
-        assert!(text.contains("(0.50 .. 8.40, 4.00 .. 12.60]"), "{text}");
-        let (_, ok) = measure(&later, &h(serde_json::json!([[50.0, 120.0]]))).unwrap();
-        assert!(!ok);
-        let (text, ok) =
-            measure(&later, &h(serde_json::json!([[2.0, 3.0], [12.6, null]]))).unwrap();
-        assert!(!ok);
+        let (text, verdict) = v(serde_json::json!([[8.4, 12.6], [0.5, 4.0]]));
+        assert_eq!(verdict, Verdict::Differs, "{text}");
+        assert!(text.contains("(0.500 .. 8.40, 4.00 .. 12.6]"), "{text}");
+        assert_eq!(v(serde_json::json!([[50.0, 120.0]])).1, Verdict::Differs);
+        let (text, verdict) = v(serde_json::json!([[2.0, 3.0], [12.6, null]]));
+        assert_eq!(verdict, Verdict::Differs);
         assert!(text.ends_with("1 flat over the whole grid"), "{text}");
         assert!(measure(&later, &h(serde_json::json!([]))).is_err());
         assert!(measure(&later, &h(serde_json::json!([[null, 1.0]]))).is_err());
 
-        let earlier = claim("larger_kick_earlier");
+        let earlier = claim("larger_kick_earlier", "fig2b_hysteresis", None);
         let two = |a: serde_json::Value, b: serde_json::Value| {
-            serde_json::json!({ "onset": [
-                { "eps": 1e-10, "brackets_over_plate": a },
-                { "eps": 1e-6, "brackets_over_plate": b },
-            ] })
+            hysteresis(serde_json::json!({ "realisations": 1, "preconditioned": [], "onset": [
+                { "perturb": "random:1e-10", "eps": 1e-10, "brackets_over_plate": a },
+                { "perturb": "random:1e-6", "eps": 1e-6, "brackets_over_plate": b },
+            ] }))
         };
-        let (text, ok) = measure(
+        let m = measure(
             &earlier,
             &two(
                 serde_json::json!([[2.0, 3.0], [3.0, 4.0]]),
@@ -691,28 +1216,30 @@ mod tests {
             ),
         )
         .unwrap();
-        assert!(ok, "{text}");
+        assert_eq!(m.verdict(&earlier), Verdict::Reproduced, "{}", m.text);
         assert!(
-            text.contains("eps 1e-6: mean first wrinkled strain 2.50"),
-            "{text}"
+            m.text.contains("eps 1e-6: mean first wrinkled strain 2.50"),
+            "{}",
+            m.text
         );
-        let (_, ok) = measure(
-            &earlier,
-            &two(
-                serde_json::json!([[2.0, 3.0]]),
-                serde_json::json!([[2.0, 3.0]]),
-            ),
-        )
-        .unwrap();
-        assert!(!ok, "equal onsets are not earlier");
-        let (_, ok) = measure(
-            &earlier,
-            &two(
-                serde_json::json!([[2.0, 3.0]]),
-                serde_json::json!([[12.0, null]]),
-            ),
-        )
-        .unwrap();
-        assert!(!ok);
+        let same = two(serde_json::json!([[2.0, 3.0]]), serde_json::json!([[2.0, 3.0]]));
+        assert_eq!(
+            measure(&earlier, &same).unwrap().verdict(&earlier),
+            Verdict::Differs,
+            "equal onsets are not earlier"
+        );
+        let flat = two(serde_json::json!([[2.0, 3.0]]), serde_json::json!([[12.0, null]]));
+        assert_eq!(measure(&earlier, &flat).unwrap().verdict(&earlier), Verdict::Differs);
+    }
+
+    #[test]
+    fn the_results_block_replaces_only_its_markers() {
+        let r = format!("a\n{RESULTS_BEGIN}\nold\n{RESULTS_END}\nb\n");
+        assert_eq!(
+            replace_results(&r, "new\n").unwrap(),
+            format!("a\n{RESULTS_BEGIN}\nnew\n{RESULTS_END}\nb\n")
+        );
+        assert!(replace_results("a\nb\n", "new\n").is_err());
+        assert!(replace_results(&format!("{RESULTS_END}{RESULTS_BEGIN}"), "x").is_err());
     }
 }

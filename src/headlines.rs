@@ -1,0 +1,283 @@
+//! The headline numbers of every figure, as typed structs: a figure writes its struct into its
+//! JSON (`headline`), `wrinkling verify` reads the same struct back, so a renamed key is a
+//! compile error in the figure and a parse error (naming the key) in verify, never a claim
+//! silently "not computed".
+//!
+//! Only what the claims read is typed; a figure's remaining plotting data sits in `extra`.
+//! Numbers that can be undefined (a fit of too few points, a mean over nothing) are `Option`:
+//! JSON has no NaN.
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+
+/// Fig. 1: a random network at its snapshot strains.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Snapshots {
+    pub snapshots: Vec<Snapshot>,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// One snapshot: the best x - y mode fitted to z, and what eq. (2) expects.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    pub gamma: f64,
+    pub mode_n: u32,
+    pub mode_eq2: u32,
+    pub wavelength: f64,
+    pub wavelength_eq2: f64,
+    pub amplitude: f64,
+    pub r2_minus: f64,
+    pub r2_plus: f64,
+    pub max_z_over_lambda: f64,
+}
+
+/// Fig. 2(a): critical shear against l_b, one family per network kind and density.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct CriticalShear {
+    pub families: Vec<Family>,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// A family of networks (`kind` "random" or "triangular") at one density and cell.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Family {
+    pub kind: String,
+    pub eta: f64,
+    pub realisations: usize,
+    /// Exponent of gamma_c ~ l_b^alpha (extrapolated thresholds) and its standard error.
+    #[serde(deserialize_with = "required")]
+    pub alpha: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub alpha_se: Option<f64>,
+    /// (mean, spread) over realisations and l_b.
+    #[serde(deserialize_with = "required")]
+    pub ratio_to_eq1: (Option<f64>, Option<f64>),
+    #[serde(deserialize_with = "required")]
+    pub ratio_hessian_to_plate: (Option<f64>, Option<f64>),
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// Fig. 2(b): hysteresis, preconditioning and the onset under random kicks.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Hysteresis {
+    pub realisations: usize,
+    pub onset: Vec<Onset>,
+    pub preconditioned: Vec<Preconditioned>,
+    /// Per strain, the paired difference up - down of E_wr/E_pl over the realisations.
+    #[serde(default)]
+    pub paired: Vec<Paired>,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// The paired difference of two sweeps of the same realisations at one strain.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq)]
+pub struct Paired {
+    pub gamma: f64,
+    /// Mean over realisations of up - down.
+    pub mean: f64,
+    /// Standard error of that mean (sample spread / sqrt(n); `None` for one realisation).
+    #[serde(deserialize_with = "required")]
+    pub se: Option<f64>,
+    pub n: usize,
+}
+
+/// Onset sweeps under one kick size.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Onset {
+    pub perturb: String,
+    pub eps: f64,
+    /// Per realisation (last flat, first wrinkled strain] over the plate threshold; the upper
+    /// end is `None` when the sweep stayed flat over the whole grid.
+    pub brackets_over_plate: Vec<(Option<f64>, Option<f64>)>,
+}
+
+/// Sweeps preconditioned at `gamma0`, against the randomly perturbed up-sweep.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Preconditioned {
+    pub gamma0: f64,
+    pub fraction_lower_than_up: f64,
+    #[serde(deserialize_with = "required")]
+    pub lower_at_highest_strain: Option<bool>,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// Fig. 2(c): E_wr/E_pl against strain per density.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct EnergyRatio {
+    pub densities: Vec<Density>,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// One density's realisation-mean curve and its extremes.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Density {
+    pub eta: f64,
+    pub realisations: usize,
+    /// Planar G over the affine formula, at the smallest strain.
+    #[serde(deserialize_with = "required")]
+    pub shear_modulus_ratio: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub max_gain: Option<f64>,
+    /// Realisation spread of E_wr/E_pl at the strain of the maximal gain.
+    #[serde(deserialize_with = "required")]
+    pub max_gain_spread: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub gamma_of_max_gain: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub ratio_at_last_strain: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub gamma_last: Option<f64>,
+    /// (gamma, mean, spread) of E_wr/E_pl.
+    pub curve: Vec<(f64, f64, f64)>,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// Fig. 3(a): amplitudes of regular networks rescaled by xi.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct CollapseRegular {
+    pub curves_with_interior_maximum: usize,
+    #[serde(deserialize_with = "required")]
+    pub sqrt_gamma_t_max_mean: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub sqrt_gamma_t_max_spread: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub xi_range: (Option<f64>, Option<f64>),
+    pub modes_within_one_of_eq2: usize,
+    pub modes_total: usize,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// Fig. 3(b): amplitudes of preconditioned random networks.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct CollapseRandom {
+    pub max_relative_spread_between_gamma0: f64,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// Supplement: bending over stretching energy, wrinkled against planar.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Crossover {
+    pub densities: Vec<CrossoverDensity>,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct CrossoverDensity {
+    pub eta: f64,
+    #[serde(deserialize_with = "required")]
+    pub fraction_wrinkled_less_bending: Option<f64>,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// An `Option` field that must be present (as `null` when undefined): serde would otherwise
+/// read a missing, e.g. renamed, key as `None`.
+fn required<'de, D, T>(d: D) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    T::deserialize(d)
+}
+
+/// The headline of any figure, by the figure's file stem.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Headline {
+    Snapshots(Snapshots),
+    CriticalShear(CriticalShear),
+    Hysteresis(Hysteresis),
+    EnergyRatio(EnergyRatio),
+    CollapseRegular(CollapseRegular),
+    CollapseRandom(CollapseRandom),
+    Crossover(Crossover),
+}
+
+impl Headline {
+    /// Parses the `headline` of figure `figure`'s JSON; `Err` names the figure and the problem
+    /// (a missing or renamed key, a wrong type, an unknown figure).
+    pub fn parse(figure: &str, v: &Value) -> Result<Self, String> {
+        fn p<T: serde::de::DeserializeOwned>(figure: &str, v: &Value) -> Result<T, String> {
+            T::deserialize(v).map_err(|e| format!("{figure} headline: {e}"))
+        }
+        Ok(match figure {
+            "fig1_snapshots" => Headline::Snapshots(p(figure, v)?),
+            "fig2a_critical_shear" => Headline::CriticalShear(p(figure, v)?),
+            "fig2b_hysteresis" => Headline::Hysteresis(p(figure, v)?),
+            "fig2c_energy_ratio" => Headline::EnergyRatio(p(figure, v)?),
+            "fig3a_collapse_regular" => Headline::CollapseRegular(p(figure, v)?),
+            "fig3b_collapse_random" => Headline::CollapseRandom(p(figure, v)?),
+            "figS_crossover" => Headline::Crossover(p(figure, v)?),
+            other => return Err(format!("no headline type for figure `{other}`")),
+        })
+    }
+}
+
+/// The paired difference `a - b` of curves of the same realisations (`a[i]`, `b[i]` of one
+/// realisation, points matched by exact strain): per strain of the first realisation, the mean,
+/// its standard error and the number of realisations that recorded it.
+pub fn paired_difference(a: &[Vec<(f64, f64)>], b: &[Vec<(f64, f64)>]) -> Vec<Paired> {
+    let Some(first) = a.first() else {
+        return Vec::new();
+    };
+    first
+        .iter()
+        .map(|&(gamma, _)| {
+            let d: Vec<f64> = a
+                .iter()
+                .zip(b)
+                .filter_map(|(x, y)| {
+                    let u = x.iter().find(|p| p.0 == gamma)?.1;
+                    let v = y.iter().find(|p| p.0 == gamma)?.1;
+                    Some(u - v)
+                })
+                .collect();
+            let (mean, spread) = crate::scene::stats::mean_std(&d);
+            let se = (d.len() >= 2).then(|| spread / (d.len() as f64).sqrt());
+            Paired {
+                gamma,
+                mean,
+                se,
+                n: d.len(),
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paired_difference_of_two_realisations() {
+        let up = vec![vec![(0.1, 1.0), (0.2, 0.9)], vec![(0.1, 1.0), (0.2, 0.7)]];
+        let down = vec![vec![(0.1, 1.0), (0.2, 0.8)], vec![(0.2, 0.8)]];
+        let p = paired_difference(&up, &down);
+        assert_eq!(p.len(), 2);
+        assert_eq!((p[0].gamma, p[0].mean, p[0].se, p[0].n), (0.1, 0.0, None, 1));
+        // differences 0.1 and -0.1: mean 0, spread sqrt(0.02), se 0.1
+        assert!(p[1].mean.abs() < 1e-12 && p[1].n == 2);
+        assert!((p[1].se.unwrap() - 0.1).abs() < 1e-12, "{:?}", p[1]);
+    }
+
+    #[test]
+    fn a_renamed_key_is_named_in_the_error() {
+        let v = serde_json::json!({ "max_relative_spread": 0.5 });
+        let e = Headline::parse("fig3b_collapse_random", &v).unwrap_err();
+        assert!(e.contains("max_relative_spread_between_gamma0"), "{e}");
+        assert!(Headline::parse("fig9", &v).is_err());
+        // A missing optional number is an error too, not an undefined value.
+        let v = serde_json::json!({ "densities": [{ "eta": 32.0 }] });
+        let e = Headline::parse("figS_crossover", &v).unwrap_err();
+        assert!(e.contains("fraction_wrinkled_less_bending"), "{e}");
+    }
+}
