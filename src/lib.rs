@@ -12,6 +12,7 @@
 pub mod analysis;
 pub mod error;
 pub mod figures;
+pub mod headlines;
 pub mod io;
 pub mod model;
 pub mod network;
