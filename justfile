@@ -4,12 +4,25 @@
 default:
     @just --list
 
-# Install what the pipeline uses beyond cargo (LAMMPS for the energy cross-check, DejaVu
-# Sans for plot labels), build.
+# Install what the pipeline uses beyond cargo (LAMMPS for the energy cross-check, DejaVu Sans
+# for plot labels) with apt, as root or through sudo, whichever is available; then build the
+# binaries the main job runs.
 setup:
-    command -v lmp >/dev/null || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends lammps)
-    test -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends fonts-dejavu-core)
-    cargo build --release --all-targets
+    #!/usr/bin/env bash
+    set -euo pipefail
+    need=()
+    command -v lmp >/dev/null || need+=(lammps)
+    test -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf || need+=(fonts-dejavu-core)
+    if [ ${#need[@]} -gt 0 ]; then
+        if [ "$(id -u)" -eq 0 ]; then sudo=""
+        elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then sudo="sudo -n"
+        elif command -v sudo >/dev/null; then sudo="sudo"
+        else echo "setup: installing ${need[*]} needs root or sudo; install them, then rerun" >&2; exit 2
+        fi
+        $sudo apt-get update -qq
+        $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need[@]}"
+    fi
+    cargo build --release --bins
 
 # The main job: every figure with the quick preset, then the reproduction report.
 all: figures-quick (verify "quick")
@@ -33,9 +46,9 @@ fig name preset="quick": build
 verify preset="paper": build
     ./target/release/wrinkling verify --preset {{preset}}
 
-# Build everything optimised.
+# Build the binaries (the `wrinkling` command line and one per figure), optimised.
 build:
-    cargo build --release --all-targets
+    cargo build --release --bins
 
 # The test suite (the same command CI runs).
 test:
