@@ -18,6 +18,27 @@ pub enum Error {
     /// A configuration file that does not parse or names an unknown key or preset.
     #[error("{0}")]
     Config(String),
+    /// A network (read from a file or built) that breaks a structural rule.
+    #[error("network {what}")]
+    Network { what: String },
+    /// A sparse matrix without a stored diagonal entry where an eigenvalue solve needs one.
+    #[error("matrix has no stored diagonal entry in column {column}")]
+    NoDiagonal { column: usize },
+    #[error("matrix diagonal is zero or non-finite")]
+    BadDiagonal,
+    #[error("no positive definite shift found for the eigenvalue solve")]
+    NoDefiniteShift,
+    /// A sweep whose minimum has a bond collapsed below the guard ratio: the states past it
+    /// are not physical.
+    #[error(
+        "a bond collapsed to {ratio:.1e} of its rest length at gamma = {gamma} (max force \
+         {max_force:.1e}); the states past it are not physical"
+    )]
+    Collapsed {
+        ratio: f64,
+        gamma: f64,
+        max_force: f64,
+    },
     #[error("{0}")]
     Other(String),
 }

@@ -7,7 +7,7 @@
 //! Data flows one way through the modules (see `DESIGN.md` in the shared spec):
 //! [`network`] (generation) -> [`model`] (energy, gradient, sparse Hessian) -> [`solve`]
 //! (minimisers over any [`solve::Problem`]) -> protocol and analysis -> figures.
-//! The model, its units and every choice the paper leaves open are fixed in `MODEL.md`.
+//! The model, its units and every choice the paper leaves open are fixed in `docs/model.md`.
 
 pub mod analysis;
 pub mod error;

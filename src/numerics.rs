@@ -29,6 +29,13 @@ pub fn axpy(out: &mut [f64], x: &[f64], a: f64, s: &[f64]) {
     }
 }
 
+/// `y += a x`.
+pub fn add_scaled(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
 /// `max |v_i|`, NaN-propagating (a NaN force must never look converged).
 pub fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, &x| {

@@ -1,8 +1,8 @@
-//! Continuum elasticity theory (CET) of a sheared, wrinkling plate: MODEL.md section
+//! Continuum elasticity theory (CET) of a sheared, wrinkling plate: docs/model.md section
 //! "Continuum elasticity theory (CET) predictions" and the paper's eqs. (1)-(4).
 //!
-//! Pure functions of the material and cell parameters; nothing here knows about networks or
-//! solvers. Besides the paper's closed forms, [`plate_threshold`] computes the *converged*
+//! Pure functions of the material and cell parameters, and [`Predictions`], the one place that
+//! applies them to a realised network (units `L = mu = 1`). Besides the paper's closed forms, [`plate_threshold`] computes the *converged*
 //! linear-stability threshold of the same continuum plate (Galerkin in `sin(m pi y/L_y)`), of
 //! which eq. (1) is only an upper bound: a network's exact (Hessian) threshold should be
 //! compared with the converged value.
@@ -14,6 +14,7 @@ use std::f64::consts::PI;
 use nalgebra::DMatrix;
 
 use crate::error::{check_finite, check_positive};
+use crate::network::{Network, NetworkKind};
 use crate::Error;
 
 /// Poisson ratio of both network types in CET (affine, central-force-like 2D solids).
@@ -180,9 +181,11 @@ pub fn plate_threshold_converged(a: f64, n: u32, rtol: f64) -> Result<(f64, usiz
         }
         prev = cur;
     }
-    Err(Error::Other(format!(
-        "plate threshold not converged to rtol {rtol} at m_max = {m} (a = {a}, n = {n})"
-    )))
+    Err(Error::invalid(
+        "rtol",
+        rtol,
+        &format!("is not reached by the plate threshold at m_max = {m} (a = {a}, n = {n})"),
+    ))
 }
 
 /// Converged plate threshold `gamma_c` in physical units (`n = 1`, relative tolerance 1e-9).
@@ -255,6 +258,44 @@ pub fn xi(l_b: f64, l_c: f64, lambda: f64, l_y: f64) -> Result<f64, Error> {
     Ok((l_b / l_c).powi(2) * (lambda / l_y).sqrt())
 }
 
+/// Affine shear modulus of a realised network (`L = mu = 1`): the random formula at its
+/// measured `eta`, the triangular one at its measured lattice constant.
+pub fn affine_shear_modulus(net: &Network) -> Result<f64, Error> {
+    let st = net.stats();
+    match net.kind {
+        NetworkKind::Random => shear_modulus_random(1.0, 1.0, st.eta),
+        NetworkKind::Triangular => shear_modulus_triangular(1.0, st.l_c),
+    }
+}
+
+/// The continuum predictions for a realised network at bending length `l_b` (`L = mu = 1`,
+/// `kappa = l_b^2`), with its realised cell and aspect ratio.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Predictions {
+    /// Shear modulus `G`, Young's modulus `Y`, bending stiffness `B`.
+    pub g: f64,
+    pub y: f64,
+    pub b: f64,
+    /// Eq. (1) (an upper bound) and the converged plate threshold.
+    pub gamma_c_eq1: f64,
+    pub gamma_c_plate: f64,
+}
+
+impl Predictions {
+    pub fn of(net: &Network, l_b: f64) -> Result<Self, Error> {
+        check_positive("l_b", l_b)?;
+        let g = affine_shear_modulus(net)?;
+        let b = bending_stiffness(g, l_b * l_b, 1.0)?;
+        Ok(Predictions {
+            g,
+            y: young_modulus(g),
+            b,
+            gamma_c_eq1: gamma_c_eq1(b, g, net.ly, net.aspect())?,
+            gamma_c_plate: gamma_c_plate(b, g, net.lx, net.ly)?,
+        })
+    }
+}
+
 /// CET limit of `E_wr/E_pl` at large strain: `(1 + nu)/2` (wrinkling removes the compressive
 /// principal stress; `2/3` for `nu = 1/3`).
 pub fn energy_ratio_large_strain(nu: f64) -> f64 {
@@ -290,10 +331,10 @@ mod tests {
 
     #[test]
     fn matched_densities_reproduce_model_md() {
-        // MODEL.md: eta' = 20, 25, 30, 35 <-> eta = 32, 39, 47, 54 at L_x = 1.5.
+        // docs/model.md: eta' = 20, 25, 30, 35 <-> eta = 32, 39, 47, 54 at L_x = 1.5.
         // Hand: r = 4 sqrt(3) eta'/(1.5 pi); eta = ((3+r) + sqrt((3+r)^2 - 8))/2.
         // eta' = 20: r = 29.40421, eta = 32.34237; 25: 39.70489; 30: 47.06382; 35: 54.42061.
-        // So MODEL.md's 39 is 39.70 truncated (nearest integer 40); the other three round.
+        // So docs/model.md's 39 is 39.70 truncated (nearest integer 40); the other three round.
         let expected = [
             (20.0, 32.342_37),
             (25.0, 39.704_89),
@@ -309,7 +350,7 @@ mod tests {
             let back = matched_triangular_density(eta, 1.5, 1.0).unwrap();
             assert!(close(back, ep, 1e-13));
         }
-        // eta = 47 pairs with eta' = 29.96 (MODEL.md: eta' = 30).
+        // eta = 47 pairs with eta' = 29.96 (docs/model.md: eta' = 30).
         let ep47 = matched_triangular_density(47.0, 1.5, 1.0).unwrap();
         assert!((ep47 - 29.96).abs() < 0.01, "{ep47}");
     }

@@ -1,5 +1,5 @@
 //! The energy model against finite differences, a slow reference path, symmetries and the
-//! affine limit of the triangular lattice (MODEL.md, "Energy" and "Checks of the model").
+//! affine limit of the triangular lattice (docs/model.md, "Energy" and "Checks of the model").
 
 use proptest::prelude::*;
 use wrinkling::model::{Dims, Material, Model};
@@ -296,11 +296,11 @@ fn a_folded_bond_is_seen_charged_and_flagged() {
         seconds: 0.0,
     };
     let mut report = converged.clone();
-    wrinkling::protocol::sweep::flag_collapse(&model, &x, &mut report);
+    wrinkling::protocol::relax::flag_collapse(&model, &x, &mut report);
     assert_eq!(report, converged, "0.1 l0 is compressed, not collapsed");
     x[3 * fj] = -0.9995 * (pj[0] - pi[0]);
     x[3 * fj + 1] = -0.9995 * (pj[1] - pi[1]);
-    wrinkling::protocol::sweep::flag_collapse(&model, &x, &mut report);
+    wrinkling::protocol::relax::flag_collapse(&model, &x, &mut report);
     assert!(!report.converged);
     assert_eq!(report.stop_reason, wrinkling::solve::StopReason::Collapsed);
 }

@@ -1,4 +1,4 @@
-//! Issue 4: sweeps, thresholds, preconditioning (MODEL.md "Shear protocol", "Observables",
+//! Issue 4: sweeps, thresholds, preconditioning (docs/model.md "Shear protocol", "Observables",
 //! "Checks of the model that need no fitting"). Small networks; every test prints its numbers.
 //!
 //! Contents:
@@ -25,21 +25,6 @@ use wrinkling::scene::continuum::Continuum;
 use wrinkling::scene::task::NetworkSpec;
 use wrinkling::solve::{Settings, SolverKind};
 use wrinkling::theory;
-
-/// `(G, B, gamma_c eq. (1), gamma_c plate)` of a triangular network.
-fn cet_triangular(net: &Network, lb: f64) -> (f64, f64, f64, f64) {
-    let eta_p = net.count(wrinkling::network::NodeKind::Boundary) as f64 / 2.0;
-    let l_c = net.lx / eta_p;
-    let g = theory::shear_modulus_triangular(1.0, l_c).unwrap();
-    let b = theory::bending_stiffness(g, lb * lb, 1.0).unwrap();
-    let a = net.ly / net.lx;
-    (
-        g,
-        b,
-        theory::gamma_c_eq1(b, g, net.ly, a).unwrap(),
-        theory::gamma_c_plate(b, g, net.lx, net.ly).unwrap(),
-    )
-}
 
 fn spec(dims: Dims, path: Vec<f64>, perturb: Perturbation, when: PerturbWhen) -> SweepSpec {
     let step = path
@@ -77,7 +62,8 @@ fn triangular_thresholds_agree() {
     let lb = 1e-3;
     let net = triangular::generate(20, 1.5, 1.5).unwrap();
     let mat = Material::from_lb(lb);
-    let (_, _, gc_eq1, gc_plate) = cet_triangular(&net, lb);
+    let cet = theory::Predictions::of(&net, lb).unwrap();
+    let (gc_eq1, gc_plate) = (cet.gamma_c_eq1, cet.gamma_c_plate);
     let t = std::time::Instant::now();
     let hess = threshold::hessian_threshold(&net, mat, &HessianSearch::around(gc_plate)).unwrap();
     let t_hess = t.elapsed().as_secs_f64();
@@ -131,15 +117,22 @@ fn triangular_thresholds_agree() {
         first.r2,
         first.r2_plus
     );
+    // Measured: extrapolated / Hessian 1.0008, Hessian / plate 1.0125 (docs/solvers.md,
+    // "Threshold search"); the bounds keep a margin of about 3 and 2.
     let rel = |a: f64, b: f64| (a - b).abs() / b;
+    println!(
+        "extrapolated / hessian - 1 = {:.3e}, hessian / plate - 1 = {:.3e}",
+        ex.fit.gamma_c / hess.gamma_c - 1.0,
+        hess.gamma_c / gc_plate - 1.0
+    );
     assert!(
-        rel(ex.fit.gamma_c, hess.gamma_c) < 0.1,
+        rel(ex.fit.gamma_c, hess.gamma_c) < 2.5e-3,
         "extrapolated {} vs hessian {}",
         ex.fit.gamma_c,
         hess.gamma_c
     );
     assert!(
-        rel(hess.gamma_c, gc_plate) < 0.1,
+        rel(hess.gamma_c, gc_plate) < 0.025,
         "hessian {} vs plate {}",
         hess.gamma_c,
         gc_plate
@@ -154,7 +147,7 @@ fn hessian_search_started_above_threshold_halves_its_start() {
     let lb = 1e-3;
     let net = triangular::generate(20, 1.5, 1.5).unwrap();
     let mat = Material::from_lb(lb);
-    let (_, _, _, gc_plate) = cet_triangular(&net, lb);
+    let gc_plate = theory::Predictions::of(&net, lb).unwrap().gamma_c_plate;
     let below = threshold::hessian_threshold(&net, mat, &HessianSearch::around(gc_plate)).unwrap();
     let mut search = HessianSearch::around(gc_plate);
     search.gamma_start = 3.0 * gc_plate;
@@ -283,7 +276,7 @@ proptest! {
     #[test]
     fn wrinkled_energy_never_exceeds_planar(seed in 0u64..1000, lb in 1e-3f64..4e-3) {
         let net = triangular::generate(10, 1.0, 1.0).unwrap();
-        let (_, _, _, gc) = cet_triangular(&net, lb);
+        let gc = theory::Predictions::of(&net, lb).unwrap().gamma_c_plate;
         let (wrinkled, ratio) = check_energies(&net, lb, 1e-6, seed, linspace(0.5 * gc, 4.0 * gc, 6));
         println!("triangular 10, l_b {lb:.3e}, seed {seed}: {wrinkled}/6 wrinkled, min E_wr/E_pl {ratio:.4}");
         prop_assert!(wrinkled > 0, "some strain above threshold wrinkles");
@@ -319,7 +312,7 @@ proptest! {
 fn diagonal_of_the_wrinkles_follows_the_sign_of_shear() {
     let lb = 2e-3;
     let net = triangular::generate(12, 1.0, 1.0).unwrap();
-    let (_, _, _, gc) = cet_triangular(&net, lb);
+    let gc = theory::Predictions::of(&net, lb).unwrap().gamma_c_plate;
     let mut ends = Vec::new();
     for sign in [1.0, -1.0] {
         let path: Vec<f64> = linspace(0.5 * gc, 3.0 * gc, 6)
@@ -556,7 +549,7 @@ fn preconditioning_reproduces_the_source_field() {
     //    target's nodes, reference positions plus the interpolated displacement).
     let lb = 3e-3;
     let src = triangular::generate(12, 1.0, 1.0).unwrap();
-    let (_, _, _, gc) = cet_triangular(&src, lb);
+    let gc = theory::Predictions::of(&src, lb).unwrap().gamma_c_plate;
     let gamma = 3.0 * gc;
     let res = sweep::run(
         &src,
@@ -614,7 +607,7 @@ fn sweep_from_saved_state_continues_the_path() {
     // Up in one sweep = up in two sweeps, the second from the first's end state (same bits).
     let lb = 2e-3;
     let net = triangular::generate(8, 1.0, 1.0).unwrap();
-    let (_, _, _, gc) = cet_triangular(&net, lb);
+    let gc = theory::Predictions::of(&net, lb).unwrap().gamma_c_plate;
     let mat = Material::from_lb(lb);
     let path = linspace(0.5 * gc, 3.0 * gc, 6);
     let sp = |p: Vec<f64>| {
@@ -676,7 +669,7 @@ fn sweep_from_saved_state_continues_the_path() {
 fn adaptive_stepping_refines_near_onset() {
     let lb = 2e-3;
     let net = triangular::generate(8, 1.0, 1.0).unwrap();
-    let (_, _, _, gc) = cet_triangular(&net, lb);
+    let gc = theory::Predictions::of(&net, lb).unwrap().gamma_c_plate;
     let mut s = spec(
         Dims::Spatial,
         vec![0.5 * gc, 3.0 * gc],

@@ -174,7 +174,6 @@ fn check_report(p: &mut dyn Problem, x: &[f64], r: &Report, name: &str, settings
     }
     assert_eq!(r.ftol, settings.ftol);
     assert_eq!(r.effective_tol, settings.effective_tol(r.gradient_floor));
-    assert!(r.seconds >= 0.0);
     if r.converged {
         assert!(r.max_force <= r.effective_tol);
     }

@@ -1,4 +1,4 @@
-//! Amplitude collapse of MODEL.md "Observables" (paper eq. (4) and Fig. 4): rescale strains to
+//! Amplitude collapse of docs/model.md "Observables" (paper eq. (4) and Fig. 4): rescale strains to
 //! `gamma~ = gamma/xi` and amplitudes to `A~ = A/sqrt(xi)`, `xi = (l_b/l_c)^2 sqrt(lambda/L_y)`,
 //! and locate the maximum of `A~/lambda` against `sqrt(gamma~)` (paper: `sqrt(gamma~_max) ~ 5.4`).
 //!

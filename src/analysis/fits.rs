@@ -1,4 +1,4 @@
-//! Least-squares fits of MODEL.md "Observables": straight lines with standard errors, power
+//! Least-squares fits of docs/model.md "Observables": straight lines with standard errors, power
 //! laws `gamma_c ~ l_b^alpha` in log-log, and the paper's `gamma_c` extrapolation (fit `A^2`
 //! linearly in `gamma` just above onset and extrapolate to `A^2 = 0`).
 //!

@@ -1,4 +1,4 @@
-//! Observables and fits of MODEL.md section "Observables": wrinkle-mode fits
+//! Observables and fits of docs/model.md section "Observables": wrinkle-mode fits
 //! ([`wrinkle_fit`]), linear/power-law fits and the paper's `gamma_c` extrapolation ([`fits`]),
 //! and the amplitude collapse ([`collapse`]). Pure functions of positions, heights and
 //! tabulated results; nothing here runs a model.

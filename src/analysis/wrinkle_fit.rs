@@ -1,10 +1,10 @@
-//! Wrinkle-mode fit of MODEL.md "Observables": for `n = 1..n_max`, least squares of
+//! Wrinkle-mode fit of docs/model.md "Observables": for `n = 1..n_max`, least squares of
 //! `z = sin(pi y/L_y) [a cos(2 pi n u/L_x) + b sin(2 pi n u/L_x)]` over the free nodes, with
 //! `u = x - y` ([`Direction::Minus`], the 45-degree wrinkles of `gamma > 0`) or `u = x + y`
 //! ([`Direction::Plus`], the mirror mode, which should explain nothing for `gamma > 0`).
 //!
 //! Choices:
-//! - **Coordinates** are taken as given by the caller. MODEL.md's sine perturbation uses the
+//! - **Coordinates** are taken as given by the caller. docs/model.md's sine perturbation uses the
 //!   node's `x` as coordinate; whether that is the reference or the current (sheared) `x` is the
 //!   caller's decision and should match the perturbation. The basis is periodic in `x` with
 //!   period `L_x` for integer `n`, so `x` need not be wrapped.

@@ -28,24 +28,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
 /// Version of the model and of everything else that shapes a cached result. Bump it when a
-/// change to the code changes results: every key changes, so nothing stale is reused.
-/// History: `wrinkling-2` — Newton's pivot floor 1e-12 -> 1e-18 (a different minimiser path);
-/// `wrinkling-3` — Newton stops as `Resolved` (Newton decrement below the energy resolution);
-/// `wrinkling-4` — sweeps start every increment with the tangent predictor;
-/// `wrinkling-5` — the predictor off by default again (it folded segments on the paper preset),
-/// a state with a collapsed bond is not converged; results otherwise as `wrinkling-3`.
-/// (`wrinkling-6` was a split-negative Newton step as default for one afternoon: withdrawn;
-/// never reuse the name.)
-/// `wrinkling-7` — stretching has a compression barrier below a quarter of the rest length
-/// ([`crate::model::kernels::barrier`]), so bonds no longer collapse into free hinges;
-/// `wrinkling-8` — Newton accepts a force between `ftol` and the floor-relaxed tolerance only
-/// when its step would gain less than the energy's resolution (soft modes were frozen);
-/// `wrinkling-9` — Newton's default ordering is `Auto` (fill-reducing, another path), and every
-/// figure confirms its minima (`confirm_minimum`);
-/// `wrinkling-10` — the default Newton is projected Newton ([`crate::solve::newton::projected`]:
-/// exact steps where the Hessian is positive definite, steps capped per bond, chord steps), the
-/// old one is `newton-ldlt`; every perturbation stream is a hash of (network seed, first strain,
-/// step) ([`crate::protocol::sweep::perturbation_stream`]).
+/// change to the code changes results: every key changes, so nothing stale is reused. The
+/// versions and why each changed are listed in docs/runs.md.
 pub const MODEL_VERSION: &str = "wrinkling-10";
 
 /// Name of the manifest inside an entry.

@@ -1,6 +1,6 @@
 //! LAMMPS export of a network state, and a reader for the data files written here.
 //!
-//! The energy of MODEL.md ("Energy") maps onto two stock LAMMPS styles:
+//! The energy of docs/model.md ("Energy") maps onto two stock LAMMPS styles:
 //! - stretching `(mu/2)(r - l0)^2 / l0` is `bond_style harmonic`, `E = K (r - r0)^2`, with
 //!   `K = mu / (2 l0)` and `r0 = l0`;
 //! - bending `kappa theta^2 / (l1 + l2)`, `theta` the turning angle, is `angle_style harmonic`,

@@ -2,7 +2,7 @@
 //!
 //! - [`lammps`]: a LAMMPS data file (units lj, atom_style angle, `bond_style harmonic`,
 //!   `angle_style harmonic`) and an input script whose `run 0` energy equals ours
-//!   (MODEL.md, "Energy"), plus a reader for our own data files.
+//!   (docs/model.md, "Energy"), plus a reader for our own data files.
 //! - [`vtk`]: a legacy VTK POLYDATA file for ParaView (nodes, bonds, `z`, per-bond energy).
 //! - [`atomic`]: write-to-temporary, fsync, rename, so no half-written file is ever visible.
 //!

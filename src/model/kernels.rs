@@ -1,4 +1,4 @@
-//! The two energy terms of MODEL.md as small kernels of bond vectors, apart from the loops over
+//! The two energy terms of docs/model.md as small kernels of bond vectors, apart from the loops over
 //! bonds and triplets: value, gradient and Hessian with respect to the bond vectors.
 //!
 //! Stretching `(mu/2)(|b| - l)^2 / l` plus a compression barrier below `|b| = l/4` (see
@@ -37,7 +37,7 @@ pub const BARRIER_RATIO: f64 = 0.25;
 /// two derivatives continuous there). Returns the energy and its first two derivatives with
 /// respect to `|b|`.
 ///
-/// Why (not in MODEL.md): the harmonic law costs only `mu l/2` to shrink a bond to zero length,
+/// Why (not in docs/model.md): the harmonic law costs only `mu l/2` to shrink a bond to zero length,
 /// while a bond of zero length has no direction, so its end nodes become free hinges. For a short
 /// segment that is far cheaper than the bending `kappa theta^2/l` it relieves (`l = 1.4e-6`,
 /// `l_b = 2.5e-3`: cheaper above `theta ~ 4e-4`), and minimisers found such states below the

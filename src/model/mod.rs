@@ -1,4 +1,4 @@
-//! The elastic energy of a sheared network (MODEL.md, "Energy" and "Shear protocol").
+//! The elastic energy of a sheared network (docs/model.md, "Energy" and "Shear protocol").
 //!
 //! The state is the **nonaffine displacement** `w` of the free nodes from their affinely sheared
 //! reference positions: node `k` sits at `A(gamma) p_k + w_k` with `A(gamma) x = x + gamma y e_x`,
@@ -37,7 +37,7 @@ impl Dims {
     }
 }
 
-/// Material parameters in units `L = mu = 1` (MODEL.md, "Units").
+/// Material parameters in units `L = mu = 1` (docs/model.md, "Units").
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Material {
     pub mu: f64,

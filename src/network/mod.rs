@@ -1,4 +1,4 @@
-//! Networks of semiflexible rods in a shear cell (MODEL.md, "Random" and "Triangular networks").
+//! Networks of semiflexible rods in a shear cell (docs/model.md, "Networks").
 //!
 //! A [`Network`] is the reference (unsheared, planar) state: nodes, the filaments threading
 //! them, and the bonds and bending triplets derived from the filaments. It is a pure function of
@@ -148,8 +148,9 @@ impl Network {
     }
 
     /// Checks the invariants a loaded network must satisfy (indices in range, exact reference
-    /// bonds of positive length, every number finite), so that a corrupt file is an error and
-    /// not a panic or a NaN later.
+    /// bonds of positive length, every number finite, bending triplets of consecutive bonds
+    /// with distinct end nodes), so that a corrupt file is an error and not a panic or a NaN
+    /// later.
     pub fn validate(&self) -> Result<(), String> {
         if !(self.lx.is_finite() && self.lx > 0.0 && self.ly.is_finite() && self.ly > 0.0) {
             return Err(format!(
@@ -184,6 +185,13 @@ impl Network {
             {
                 return Err(format!(
                     "bending triplet {k} does not join two consecutive bonds"
+                ));
+            }
+            let (a, b) = (&self.bonds[t.a], &self.bonds[t.b]);
+            if a.i == b.j {
+                return Err(format!(
+                    "bending triplet {k} starts and ends at node {} (bonds {} and {} fold back)",
+                    a.i, t.a, t.b
                 ));
             }
         }

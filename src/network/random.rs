@@ -1,4 +1,4 @@
-//! Random (Mikado) networks (MODEL.md, "Random (Mikado) networks").
+//! Random (Mikado) networks (docs/model.md, "Random (Mikado) networks").
 //!
 //! Rods of length `L = 1` are drawn one at a time from `ChaCha8Rng::seed_from_u64(seed)` (centre
 //! `x`, centre `y`, angle, in that order), clipped to `0 <= y <= L_y` (the cuts become clamped
@@ -19,7 +19,7 @@
 //!   attachment point on either rod (a triple point, or a cross-link on a boundary cut; both
 //!   have probability zero) is not made a cross-link, so no segment has zero length. So every
 //!   cross-link lies on exactly two rods and `eta` counts it once.
-//! - Short segments are kept however short (MODEL.md).
+//! - Short segments are kept however short (docs/model.md).
 //! - A realisation whose `eta` overshoots the target by more than [`ETA_TOLERANCE`] (2%) is
 //!   refused with an error: one rod moves `eta` by a step that grows as the cell holds fewer
 //!   rods. In the 1.5 x 1.5 cell this never happens for `eta >= 32` (200 seeds each) but does
@@ -117,9 +117,11 @@ fn generate_in(
     let mut drawn = 0usize;
     loop {
         if drawn >= max_draws {
-            return Err(Error::Other(format!(
-                "random network: eta {eta_target} not reached after {drawn} rods"
-            )));
+            return Err(Error::invalid(
+                "eta",
+                eta_target,
+                &format!("was not reached after {drawn} rods"),
+            ));
         }
         let cx = lx * rng.random::<f64>();
         let cy = -0.5 * ROD + (ly + ROD) * rng.random::<f64>();

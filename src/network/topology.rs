@@ -1,6 +1,6 @@
 //! From rods with attachment points to nodes, bonds and bending triplets.
 //!
-//! Each segment between consecutive attachment points gets one midpoint (MODEL.md: only the
+//! Each segment between consecutive attachment points gets one midpoint (docs/model.md: only the
 //! first bending mode is resolved), so a filament with `k` attachment points has `k - 1`
 //! segments, `2(k - 1)` bonds and `2k - 3` interior (bending) nodes.
 

@@ -1,4 +1,4 @@
-//! Regular triangular networks (MODEL.md, "Triangular networks").
+//! Regular triangular networks (docs/model.md, "Triangular networks").
 //!
 //! Lattice constant `l_c = L_x / eta'`; rows `y_j = j h`, `h = (sqrt 3 / 2) l_c`, `j = 0..m` with
 //! `m = round(L_y_target / h)`; sites at `x = (i + j/2) l_c mod L_x`. Horizontal filaments are

@@ -1,5 +1,5 @@
 //! Shear protocol: relaxation of a sheared network, sweeps, perturbations, thresholds,
-//! preconditioning (MODEL.md, "Shear protocol").
+//! preconditioning (docs/model.md, "Shear protocol").
 
 pub mod perturb;
 pub mod precondition;

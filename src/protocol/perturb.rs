@@ -1,5 +1,5 @@
 //! Out-of-plane perturbations that let a planar state find the wrinkled branch
-//! (MODEL.md, "Shear protocol").
+//! (docs/model.md, "Shear protocol").
 //!
 //! - random: `z += eps N(0, 1)` on every free node, from a ChaCha8 stream of the given seed;
 //! - sine: `z += eps sin(pi y / L_y) sin(2 pi n (x - y) / L_x)` with the node's current `x`

@@ -1,4 +1,4 @@
-//! Preconditioning (MODEL.md, "Shear protocol"): the wrinkled state of a regular (triangular)
+//! Preconditioning (docs/model.md, "Shear protocol"): the wrinkled state of a regular (triangular)
 //! network is carried over to a random network at the same strain, which then minimises from
 //! there instead of from the planar state.
 //!

@@ -1,9 +1,13 @@
 //! One relaxation: a [`Model`] at fixed strain as a [`Problem`] for the minimisers.
 
-use crate::model::{Curvature, Model};
+use crate::error::Error;
+use crate::model::{Curvature, Dims, Energies, Material, Model};
+use crate::network::{Network, NetworkKind, NetworkStats};
+use crate::protocol::perturb::Perturbation;
 use crate::solve::problem::next_float;
-use crate::solve::Problem;
+use crate::solve::{Problem, Report, Settings, SolverKind, StopReason};
 use crate::sparse::SymCsc;
+use serde::{Deserialize, Serialize};
 
 impl Problem for Model {
     fn dim(&self) -> usize {
@@ -46,12 +50,28 @@ pub fn gradient_floor(model: &mut Model, x: &[f64], absolute: bool) -> f64 {
     })
 }
 
-use crate::error::Error;
-use crate::model::{Dims, Energies, Material};
-use crate::network::{Network, NetworkKind, NetworkStats};
-use crate::protocol::perturb::Perturbation;
-use crate::solve::{Report, Settings, SolverKind};
-use serde::{Deserialize, Serialize};
+/// A minimised state with a bond shorter than this fraction of its rest length is reported as
+/// [`StopReason::Collapsed`] (not converged). A guard: the compression barrier
+/// ([`crate::model::kernels::barrier`]) charges `10^7` times its scale there, so a minimum never
+/// has such a bond (docs/model.md).
+pub const COLLAPSED_LENGTH_RATIO: f64 = 1e-3;
+
+/// A bending angle above this (135 degrees) is a segment folded back on itself: sheared
+/// networks bend by a fraction of a radian, and only a kick or step larger than a short
+/// segment turns one around.
+pub const FOLDED_ANGLE: f64 = 0.75 * std::f64::consts::PI;
+
+/// Marks a minimised state with a collapsed bond as [`StopReason::Collapsed`], not converged:
+/// it is not a minimum of the model, whatever the force says; and a run that did not converge
+/// with a folded segment as [`StopReason::Folded`], so that the stop says why.
+pub fn flag_collapse(model: &Model, x: &[f64], report: &mut Report) {
+    if model.min_length_ratio(x) < COLLAPSED_LENGTH_RATIO {
+        report.converged = false;
+        report.stop_reason = StopReason::Collapsed;
+    } else if !report.converged && model.max_bend_angle(x) > FOLDED_ANGLE {
+        report.stop_reason = StopReason::Folded;
+    }
+}
 
 /// What `wrinkling network` reports about a network.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -80,10 +100,7 @@ pub fn network_summary(
     generation: Option<crate::network::random::Report>,
 ) -> Result<NetworkSummary, Error> {
     let stats = net.stats();
-    let shear_modulus = match net.kind {
-        NetworkKind::Random => crate::theory::shear_modulus_random(1.0, 1.0, stats.eta)?,
-        NetworkKind::Triangular => crate::theory::shear_modulus_triangular(1.0, stats.l_c)?,
-    };
+    let shear_modulus = crate::theory::affine_shear_modulus(net)?;
     Ok(NetworkSummary {
         kind: net.kind,
         lx: net.lx,
@@ -215,7 +232,7 @@ pub fn affine_relax(
     let mut x = vec![0.0; model.dim()];
     perturb.apply(net, &model, &mut x, seed)?;
     let mut report = solver.minimize(&mut model, &mut x, settings);
-    crate::protocol::sweep::flag_collapse(&model, &x, &mut report);
+    flag_collapse(&model, &x, &mut report);
     let energies = model.energies(&x);
     Ok(Relaxed {
         model,

@@ -1,4 +1,4 @@
-//! Quasi-static shear sweeps (MODEL.md, "Shear protocol").
+//! Quasi-static shear sweeps (docs/model.md, "Shear protocol").
 //!
 //! Each increment: affine step (at fixed nonaffine displacement `w`, raising `gamma` moves every
 //! node by `delta_gamma * y` and re-clamps the boundary nodes, see [`crate::model`]), perturb
@@ -14,33 +14,9 @@ use crate::model::{Dims, Material, Model};
 use crate::network::Network;
 use crate::protocol::perturb::Perturbation;
 use crate::protocol::predictor::{Prediction, Predictor};
-use crate::protocol::relax::State;
+use crate::protocol::relax::{flag_collapse, State};
 use crate::solve::{Report, Settings, SolverKind, StopReason};
 use serde::{Deserialize, Serialize};
-
-/// A minimised state with a bond shorter than this fraction of its rest length is reported as
-/// [`StopReason::Collapsed`] (not converged): a guard, since the compression barrier
-/// ([`crate::model::kernels::barrier`], `wrinkling-7`) charges `10^7` times its scale there.
-/// Before the barrier, collapsed half-bonds measured `|b|/l0 = 5e-9`, and 8 of the 30 paper
-/// Fig. 2(b) sweeps and one Fig. 2(c) realisation stopped at one.
-pub const COLLAPSED_LENGTH_RATIO: f64 = 1e-3;
-
-/// A bending angle above this (135 degrees) is a segment folded back on itself: sheared
-/// networks bend by a fraction of a radian, and only a kick or step larger than a short
-/// segment turns one around.
-pub const FOLDED_ANGLE: f64 = 0.75 * std::f64::consts::PI;
-
-/// Marks a minimised state with a collapsed bond as [`StopReason::Collapsed`], not converged:
-/// it is not a minimum of the model, whatever the force says; and a run that did not converge
-/// with a folded segment as [`StopReason::Folded`], so that the stop says why.
-pub fn flag_collapse(model: &Model, x: &[f64], report: &mut Report) {
-    if model.min_length_ratio(x) < COLLAPSED_LENGTH_RATIO {
-        report.converged = false;
-        report.stop_reason = StopReason::Collapsed;
-    } else if !report.converged && model.max_bend_angle(x) > FOLDED_ANGLE {
-        report.stop_reason = StopReason::Folded;
-    }
-}
 
 /// The seed of the random perturbation at step `step` of a sweep of the realisation seeded
 /// `seed` that starts towards strain `first` (the first strain of its path): a hash of the
@@ -254,13 +230,11 @@ pub fn run(
             if report.stop_reason == StopReason::Collapsed {
                 // Past a collapsed bond the energy has no meaning (bending of a zero-length
                 // segment) and every later increment starts from it: stop, do not record.
-                return Err(Error::Other(format!(
-                    "a bond collapsed to {:.1e} of its rest length at gamma = {} (max force \
-                     {:.1e}); the states past it are not physical",
-                    model.min_length_ratio(&x),
-                    model.gamma,
-                    report.max_force
-                )));
+                return Err(Error::Collapsed {
+                    ratio: model.min_length_ratio(&x),
+                    gamma: model.gamma,
+                    max_force: report.max_force,
+                });
             }
             step_index += 1;
             acc.steps += 1;

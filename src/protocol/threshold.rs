@@ -1,4 +1,4 @@
-//! Wrinkling thresholds (MODEL.md, "Observables" and "Checks of the model that need no fitting").
+//! Wrinkling thresholds (docs/model.md, "Observables" and "Checks of the model that need no fitting").
 //!
 //! Three estimates of the onset strain of one network:
 //! - [`extrapolated`]: the paper's `gamma_c` — an upward sweep with the sine perturbation
@@ -27,7 +27,7 @@ use crate::model::{Dims, Material, Model};
 use crate::network::Network;
 use crate::protocol::perturb::Perturbation;
 use crate::protocol::sweep::{self, PerturbWhen, Stepping, SweepRow, SweepSpec};
-use crate::solve::ldlt::{ModifiedLdlt, Ordering, PivotRule};
+use crate::solve::eigen::LowestEigen;
 use crate::solve::{Settings, SolverKind};
 use crate::sparse::SymCsc;
 use serde::{Deserialize, Serialize};
@@ -245,7 +245,7 @@ pub struct HzzPoint {
     /// Lowest eigenvalue of the Jacobi-scaled `H_zz` ([`jacobi_scaled`]; shift-invert
     /// Lanczos): of the sign of `lambda_min(H_zz)`, zero at the same strain.
     pub lambda_min: f64,
-    /// Its residual bound `|beta_m s_m| / theta^2`-type estimate (see [`lowest_eigenvalue`]).
+    /// Its residual bound `|beta_m s_m| / theta^2`-type estimate (see [`LowestEigen::lowest`]).
     pub lambda_error: f64,
     /// Eigenvalues of the scaled `H_zz` below `-INERTIA_MARGIN` (the negative inertia of
     /// `H_zz + INERTIA_MARGIN I`; `usize::MAX`: numerically singular).
@@ -335,188 +335,6 @@ pub fn zz_block(h: &SymCsc) -> SymCsc {
     }
 }
 
-/// Lowest eigenvalue of a symmetric matrix with a full diagonal pattern.
-pub struct LowestEigen {
-    ldlt: ModifiedLdlt,
-    shifted: SymCsc,
-    diag_at: Vec<usize>,
-    steps: usize,
-}
-
-impl LowestEigen {
-    pub fn new(a: &SymCsc, steps: usize) -> Result<Self, Error> {
-        Self::with_ordering(a, steps, Ordering::default())
-    }
-
-    /// [`Self::new`] with the fill-reducing ordering of its factorisations.
-    pub fn with_ordering(a: &SymCsc, steps: usize, ordering: Ordering) -> Result<Self, Error> {
-        let mut diag_at = Vec::with_capacity(a.n);
-        for c in 0..a.n {
-            let end = a.col_ptr[c + 1];
-            if end == a.col_ptr[c] || a.row_idx[end - 1] != c {
-                return Err(Error::Other(format!(
-                    "matrix has no stored diagonal entry in column {c}"
-                )));
-            }
-            diag_at.push(end - 1);
-        }
-        Ok(LowestEigen {
-            ldlt: ModifiedLdlt::analyse_with(a, PivotRule::BunchKaufman, ordering)?,
-            shifted: a.clone(),
-            diag_at,
-            steps: steps.max(2),
-        })
-    }
-
-    /// Factorises `a - sigma I`; returns its negative inertia (`usize::MAX` if a pivot had to
-    /// be floored: numerically singular).
-    fn factor(&mut self, a: &SymCsc, sigma: f64) -> Result<usize, Error> {
-        self.shifted.values.copy_from_slice(&a.values);
-        for &k in &self.diag_at {
-            self.shifted.values[k] -= sigma;
-        }
-        let inertia = self.ldlt.factorize(&self.shifted)?;
-        Ok(if inertia.floored > 0 {
-            usize::MAX
-        } else {
-            inertia.negative
-        })
-    }
-
-    /// Eigenvalues of `a` below `-INERTIA_MARGIN` (the inertia of `a + INERTIA_MARGIN I`;
-    /// `usize::MAX`: singular to the pivot floor).
-    pub fn unstable_modes(&mut self, a: &SymCsc) -> Result<usize, Error> {
-        self.factor(a, -INERTIA_MARGIN)
-    }
-
-    /// `(lambda_min, error estimate)` of `a` (same pattern as at construction).
-    ///
-    /// Shift-invert: `sigma` is lowered from `-1e-8 max|a_ii|` by factors of 10 until
-    /// `a - sigma I` is positive definite (inertia), so every eigenvalue lies above `sigma` and
-    /// the largest eigenvalue `theta` of `(a - sigma I)^{-1}` gives `lambda_min = sigma +
-    /// 1/theta`. `theta` comes from Lanczos with full reorthogonalisation from a fixed start
-    /// vector; the error estimate is the Ritz residual `|beta_m s_m|` mapped back,
-    /// `|beta_m s_m| / theta^2`.
-    pub fn lowest(&mut self, a: &SymCsc) -> Result<(f64, f64), Error> {
-        let n = a.n;
-        let dmax = self
-            .diag_at
-            .iter()
-            .map(|&k| a.values[k].abs())
-            .fold(0.0f64, f64::max);
-        if dmax == 0.0 || !dmax.is_finite() {
-            return Err(Error::Other("matrix diagonal is zero or non-finite".into()));
-        }
-        let mut sigma = -1e-8 * dmax;
-        while self.factor(a, sigma)? != 0 {
-            sigma *= 10.0;
-            if sigma < -1e8 * dmax {
-                return Err(Error::Other("no positive definite shift found".into()));
-            }
-        }
-        let (lam, err) = self.resolved_lanczos(n, sigma);
-        // Second pass with the shift just below the first estimate (an upper bound of
-        // lambda_min), where shift-invert separates the lowest eigenvalue far better.
-        if lam - sigma > 1e-3 * (lam.abs() + 1e-8 * dmax) {
-            let mut delta = 1e-3 * lam.abs() + 1e-8 * dmax + err;
-            for _ in 0..60 {
-                let s2 = lam - delta;
-                if s2 <= sigma {
-                    break;
-                }
-                if self.factor(a, s2)? == 0 {
-                    return Ok(self.resolved_lanczos(n, s2));
-                }
-                delta *= 4.0;
-            }
-        }
-        Ok((lam, err))
-    }
-
-    /// [`Self::lanczos`] with `steps`, doubled (up to 16x) until the estimate is resolved:
-    /// its error below `MARGINAL / 10` or 1e-3 of its magnitude. Random networks have modes
-    /// within 1e-11 of zero that 40 steps leave unresolved (eta 47 seed 2, `l_b = 2.5e-3`,
-    /// gamma = 1e-4: `1.985e-12 +- 2e-11` after 40 steps; after 300, an exact zero mode,
-    /// `|lambda| < 3e-16`, at every strain up to the threshold).
-    fn resolved_lanczos(&mut self, n: usize, sigma: f64) -> (f64, f64) {
-        let mut m = self.steps.min(n);
-        loop {
-            let (lam, err) = self.lanczos(n, sigma, m);
-            if err <= (0.1 * MARGINAL).max(1e-3 * lam.abs()) || m >= n || m >= 16 * self.steps {
-                return (lam, err);
-            }
-            m = (2 * m).min(n);
-        }
-    }
-
-    /// `m` steps of Lanczos on `(a - sigma I)^{-1}` (factor in store) from a fixed start vector.
-    fn lanczos(&mut self, n: usize, sigma: f64, m: usize) -> (f64, f64) {
-        let mut q: Vec<Vec<f64>> = Vec::with_capacity(m + 1);
-        // Fixed start vector: smooth plus a deterministic irregular part, so it is not
-        // orthogonal to the lowest mode by symmetry.
-        let mut v: Vec<f64> = (0..n)
-            .map(|i| 1.0 + 0.5 * ((i as f64) * 0.618_033_988_75).fract())
-            .collect();
-        normalize(&mut v);
-        q.push(v);
-        let (mut alpha, mut beta) = (Vec::with_capacity(m), Vec::with_capacity(m));
-        for j in 0..m {
-            let mut w = q[j].clone();
-            self.ldlt.solve_in_place(&mut w);
-            let aj = dot(&w, &q[j]);
-            alpha.push(aj);
-            // Full reorthogonalisation (twice is enough).
-            for _ in 0..2 {
-                for qi in &q {
-                    let c = dot(&w, qi);
-                    axpy(-c, qi, &mut w);
-                }
-            }
-            let bj = dot(&w, &w).sqrt();
-            beta.push(bj);
-            if j + 1 == m || bj <= 1e-14 * aj.abs() {
-                break;
-            }
-            w.iter_mut().for_each(|x| *x /= bj);
-            q.push(w);
-        }
-        let k = alpha.len();
-        let t = nalgebra::DMatrix::from_fn(k, k, |i, j| {
-            if i == j {
-                alpha[i]
-            } else if i + 1 == j {
-                beta[i]
-            } else if j + 1 == i {
-                beta[j]
-            } else {
-                0.0
-            }
-        });
-        let eig = nalgebra::SymmetricEigen::new(t);
-        let best = (0..k)
-            .max_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]))
-            .expect("k >= 1");
-        let theta = eig.eigenvalues[best];
-        let resid = (beta[k - 1] * eig.eigenvectors[(k - 1, best)]).abs();
-        (sigma + 1.0 / theta, resid / (theta * theta))
-    }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-fn axpy(c: f64, x: &[f64], y: &mut [f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += c * xi;
-    }
-}
-
-fn normalize(v: &mut [f64]) {
-    let n = dot(v, v).sqrt();
-    v.iter_mut().for_each(|x| *x /= n);
-}
-
 /// The planar path and the out-of-plane block at its states.
 struct PlanarPath<'a> {
     planar: Model,
@@ -538,14 +356,15 @@ impl PlanarPath<'_> {
         let xs = Model::convert(x, Dims::Planar, Dims::Spatial);
         let hzz = jacobi_scaled(&zz_block(self.spatial.hessian(&xs)));
         if self.eigen.is_none() {
-            self.eigen = Some(LowestEigen::with_ordering(
+            self.eigen = Some(LowestEigen::new(
                 &hzz,
                 self.search.lanczos_steps,
+                0.1 * MARGINAL,
                 self.search.settings.ordering.unwrap_or_default(),
             )?);
         }
         let eig = self.eigen.as_mut().expect("set above");
-        let negative = eig.unstable_modes(&hzz)?;
+        let negative = eig.count_below(&hzz, INERTIA_MARGIN)?;
         let (lambda_min, lambda_error) = eig.lowest(&hzz)?;
         let p = HzzPoint {
             gamma,
@@ -608,10 +427,11 @@ pub fn hessian_threshold(
         None => loop {
             let g = lo.gamma + search.gamma_step;
             if g.abs() > search.gamma_max {
-                return Err(Error::Other(format!(
-                    "no wrinkling threshold of H_zz up to |gamma| = {}",
-                    search.gamma_max
-                )));
+                return Err(Error::invalid(
+                    "gamma_max",
+                    search.gamma_max,
+                    "must lie above the threshold (H_zz stays positive definite up to it)",
+                ));
             }
             let mut x = x_lo.clone();
             let p = path.eval(g, &mut x)?;
@@ -708,29 +528,6 @@ mod tests {
     }
 
     #[test]
-    fn lowest_eigenvalue_of_a_known_spectrum() {
-        // Eigenvalues of tridiag(-1, d, -1): d - 2 cos(k pi/(n+1)), k = 1..n.
-        let n = 200;
-        for d in [2.5, 2.0, 1.9] {
-            let a = tridiag(n, d);
-            let mut e = LowestEigen::new(&a, 60).unwrap();
-            let (l, err) = e.lowest(&a).unwrap();
-            let want = d - 2.0 * (std::f64::consts::PI / (n as f64 + 1.0)).cos();
-            assert!(
-                (l - want).abs() < 1e-9,
-                "d = {d}: {l} vs {want} (err {err})"
-            );
-            let neg = e.factor(&a, 0.0).unwrap();
-            let count = (1..=n)
-                .filter(|&k| {
-                    d - 2.0 * (k as f64 * std::f64::consts::PI / (n as f64 + 1.0)).cos() < 0.0
-                })
-                .count();
-            assert_eq!(neg, count, "d = {d}");
-        }
-    }
-
-    #[test]
     fn zz_block_picks_every_third_component() {
         let a = tridiag(9, 4.0);
         let z = zz_block(&a);
@@ -758,12 +555,13 @@ mod tests {
             }
             let s = jacobi_scaled(&bad);
             assert!((0..n).all(|c| (s.get(c, c).abs() - 1.0).abs() < 1e-15));
-            let want = LowestEigen::new(&a, 60).unwrap().factor(&a, 0.0).unwrap();
-            let got = LowestEigen::new(&s, 60).unwrap().factor(&s, 0.0).unwrap();
-            let raw = LowestEigen::new(&bad, 60)
-                .unwrap()
-                .factor(&bad, 0.0)
-                .unwrap();
+            let inertia = |m: &SymCsc| {
+                LowestEigen::new(m, 60, 0.0, Default::default())
+                    .unwrap()
+                    .count_below(m, 0.0)
+                    .unwrap()
+            };
+            let (want, got, raw) = (inertia(&a), inertia(&s), inertia(&bad));
             println!("d = {d}: inertia {want}, scaled {got}, unscaled {raw}");
             assert_eq!(got, want, "d = {d}");
         }

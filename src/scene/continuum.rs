@@ -1,9 +1,8 @@
-//! Continuum predictions for a realised network (MODEL.md, "CET predictions"), with the
+//! Continuum predictions for a realised network (docs/model.md, "Continuum theory"; computed by [`theory::Predictions`]), with the
 //! realised density and aspect ratio, as every figure compares against them.
 
 use super::task::NetworkSpec;
 use crate::error::Error;
-use crate::network::NetworkKind;
 use crate::theory;
 
 #[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
@@ -23,21 +22,17 @@ impl Continuum {
     pub fn of(spec: &NetworkSpec, lb: f64) -> Result<Self, Error> {
         let net = spec.build()?;
         let st = net.stats();
-        let g = match spec.kind {
-            NetworkKind::Random => theory::shear_modulus_random(1.0, 1.0, st.eta)?,
-            NetworkKind::Triangular => theory::shear_modulus_triangular(1.0, st.l_c)?,
-        };
-        let b = theory::bending_stiffness(g, lb * lb, 1.0)?;
+        let p = theory::Predictions::of(&net, lb)?;
         Ok(Continuum {
             eta: st.eta,
             l_c: st.l_c,
             lx: net.lx,
             ly: net.ly,
-            g,
-            y: theory::young_modulus(g),
-            b,
-            gamma_c_eq1: theory::gamma_c_eq1(b, g, net.ly, net.ly / net.lx)?,
-            gamma_c_plate: theory::gamma_c_plate(b, g, net.lx, net.ly)?,
+            g: p.g,
+            y: p.y,
+            b: p.b,
+            gamma_c_eq1: p.gamma_c_eq1,
+            gamma_c_plate: p.gamma_c_plate,
         })
     }
 }

@@ -16,7 +16,7 @@ use crate::protocol::sweep::{self, SweepRow, SweepSpec};
 use crate::protocol::threshold::{self, HessianSearch, HessianThreshold};
 use serde::{Deserialize, Serialize};
 
-/// A network realisation: a pure function of these fields (MODEL.md).
+/// A network realisation: a pure function of these fields (docs/model.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NetworkSpec {
     pub kind: NetworkKind,
@@ -79,7 +79,7 @@ pub enum Start {
     /// The end state of another sweep of the same network.
     Continue(Box<SweepTask>),
     /// The end state of a sweep of another network (a triangular one), its displacement field
-    /// transferred onto this network at the parent's final strain (MODEL.md,
+    /// transferred onto this network at the parent's final strain (docs/model.md,
     /// "Preconditioning").
     Precondition(Box<SweepTask>),
 }
@@ -426,7 +426,7 @@ impl Ensemble {
     }
 }
 
-/// Preconditioning (MODEL.md): a regular source network is swept up to each `gamma0` with its
+/// Preconditioning (docs/model.md): a regular source network is swept up to each `gamma0` with its
 /// own perturbation; its wrinkled field is transferred onto a random network, which is swept on
 /// from there without perturbation (Figs. 2(b) and 3(b) share these tasks).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

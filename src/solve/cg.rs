@@ -1,5 +1,5 @@
 //! Nonlinear conjugate gradients, Polak-Ribiere+ with a strong-Wolfe line search: the method
-//! the paper relaxed every state with (MODEL.md, "Relaxation"), kept as the reference.
+//! the paper relaxed every state with (docs/model.md, "Relaxation"), kept as the reference.
 //!
 //! `beta = max(0, g_new . (g_new - g_old) / g_old . g_old)`; the direction restarts as steepest
 //! descent every `n` iterations (`n` = number of unknowns) and whenever it is not a descent

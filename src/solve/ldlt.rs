@@ -1,5 +1,5 @@
 //! A sparse **modified** `LDL^T` / `LBL^T` factorisation for Newton steps on indefinite
-//! Hessians (MODEL.md leaves the minimiser open; issue 3 fixes the method).
+//! Hessians (docs/model.md leaves the minimiser open; issue 3 fixes the method).
 //!
 //! faer factorises `H = P^T L B L^T P` (fill-reducing `P` from [`super::ordering`], see
 //! [`Ordering`]; `Par::Seq` so the bits do not depend on the thread count). Then every pivot of `B` is replaced by `max(|d|, floor)`, giving the

@@ -1,4 +1,4 @@
-//! Strong-Wolfe line search shared by CG and L-BFGS (the solver half of MODEL.md's
+//! Strong-Wolfe line search shared by CG and L-BFGS (the solver half of docs/model.md's
 //! "Relaxation"), plus the bookkeeping all first-order solvers share (evaluation counting,
 //! budgets, the final [`Report`]).
 //!

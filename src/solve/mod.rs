@@ -7,6 +7,7 @@
 //! below what the arithmetic can resolve is not a reachable criterion.
 
 pub mod cg;
+pub mod eigen;
 pub mod fire;
 pub mod lbfgs;
 pub mod ldlt;

@@ -1,0 +1,229 @@
+//! The lowest eigenvalue of a sparse symmetric matrix: shift-invert Lanczos on a Bunch-Kaufman
+//! `LBL^T` factorisation, and the matrix's inertia below a margin. Sequential, with a fixed
+//! start vector and compensated dot products, so the bits are reproducible.
+
+use crate::error::Error;
+use crate::numerics::{add_scaled, dot};
+use crate::solve::ldlt::{ModifiedLdlt, Ordering, PivotRule};
+use crate::sparse::SymCsc;
+
+/// Lowest eigenvalue of a symmetric matrix with a full diagonal pattern.
+pub struct LowestEigen {
+    ldlt: ModifiedLdlt,
+    shifted: SymCsc,
+    diag_at: Vec<usize>,
+    steps: usize,
+    resolution: f64,
+}
+
+impl LowestEigen {
+    /// Analyses `a`'s pattern for `steps` Lanczos steps (doubled up to 16x until an estimate's
+    /// error is below `resolution` or 1e-3 of its magnitude), factorising with `ordering`.
+    pub fn new(
+        a: &SymCsc,
+        steps: usize,
+        resolution: f64,
+        ordering: Ordering,
+    ) -> Result<Self, Error> {
+        let mut diag_at = Vec::with_capacity(a.n);
+        for c in 0..a.n {
+            let end = a.col_ptr[c + 1];
+            if end == a.col_ptr[c] || a.row_idx[end - 1] != c {
+                return Err(Error::NoDiagonal { column: c });
+            }
+            diag_at.push(end - 1);
+        }
+        Ok(LowestEigen {
+            ldlt: ModifiedLdlt::analyse_with(a, PivotRule::BunchKaufman, ordering)?,
+            shifted: a.clone(),
+            diag_at,
+            steps: steps.max(2),
+            resolution,
+        })
+    }
+
+    /// Factorises `a - sigma I`; returns its negative inertia (`usize::MAX` if a pivot had to
+    /// be floored: numerically singular).
+    fn factor(&mut self, a: &SymCsc, sigma: f64) -> Result<usize, Error> {
+        self.shifted.values.copy_from_slice(&a.values);
+        for &k in &self.diag_at {
+            self.shifted.values[k] -= sigma;
+        }
+        let inertia = self.ldlt.factorize(&self.shifted)?;
+        Ok(if inertia.floored > 0 {
+            usize::MAX
+        } else {
+            inertia.negative
+        })
+    }
+
+    /// Eigenvalues of `a` below `-margin` (the inertia of `a + margin I`; `usize::MAX`:
+    /// singular to the pivot floor).
+    pub fn count_below(&mut self, a: &SymCsc, margin: f64) -> Result<usize, Error> {
+        self.factor(a, -margin)
+    }
+
+    /// `(lambda_min, error estimate)` of `a` (same pattern as at construction).
+    ///
+    /// Shift-invert: `sigma` is lowered from `-1e-8 max|a_ii|` by factors of 10 until
+    /// `a - sigma I` is positive definite (inertia), so every eigenvalue lies above `sigma` and
+    /// the largest eigenvalue `theta` of `(a - sigma I)^{-1}` gives `lambda_min = sigma +
+    /// 1/theta`. `theta` comes from Lanczos with full reorthogonalisation from a fixed start
+    /// vector; the error estimate is the Ritz residual `|beta_m s_m|` mapped back,
+    /// `|beta_m s_m| / theta^2`.
+    pub fn lowest(&mut self, a: &SymCsc) -> Result<(f64, f64), Error> {
+        let n = a.n;
+        let dmax = self
+            .diag_at
+            .iter()
+            .map(|&k| a.values[k].abs())
+            .fold(0.0f64, f64::max);
+        if dmax == 0.0 || !dmax.is_finite() {
+            return Err(Error::BadDiagonal);
+        }
+        let mut sigma = -1e-8 * dmax;
+        while self.factor(a, sigma)? != 0 {
+            sigma *= 10.0;
+            if sigma < -1e8 * dmax {
+                return Err(Error::NoDefiniteShift);
+            }
+        }
+        let (lam, err) = self.resolved_lanczos(n, sigma);
+        // Second pass with the shift just below the first estimate (an upper bound of
+        // lambda_min), where shift-invert separates the lowest eigenvalue far better.
+        if lam - sigma > 1e-3 * (lam.abs() + 1e-8 * dmax) {
+            let mut delta = 1e-3 * lam.abs() + 1e-8 * dmax + err;
+            for _ in 0..60 {
+                let s2 = lam - delta;
+                if s2 <= sigma {
+                    break;
+                }
+                if self.factor(a, s2)? == 0 {
+                    return Ok(self.resolved_lanczos(n, s2));
+                }
+                delta *= 4.0;
+            }
+        }
+        Ok((lam, err))
+    }
+
+    /// [`Self::lanczos`] with `steps`, doubled (up to 16x) until the estimate is resolved:
+    /// its error below `resolution` or 1e-3 of its magnitude.
+    fn resolved_lanczos(&mut self, n: usize, sigma: f64) -> (f64, f64) {
+        let mut m = self.steps.min(n);
+        loop {
+            let (lam, err) = self.lanczos(n, sigma, m);
+            if err <= self.resolution.max(1e-3 * lam.abs()) || m >= n || m >= 16 * self.steps {
+                return (lam, err);
+            }
+            m = (2 * m).min(n);
+        }
+    }
+
+    /// `m` steps of Lanczos on `(a - sigma I)^{-1}` (factor in store) from a fixed start vector.
+    fn lanczos(&mut self, n: usize, sigma: f64, m: usize) -> (f64, f64) {
+        let mut q: Vec<Vec<f64>> = Vec::with_capacity(m + 1);
+        // Fixed start vector: smooth plus a deterministic irregular part, so it is not
+        // orthogonal to the lowest mode by symmetry.
+        let mut v: Vec<f64> = (0..n)
+            .map(|i| 1.0 + 0.5 * ((i as f64) * 0.618_033_988_75).fract())
+            .collect();
+        normalize(&mut v);
+        q.push(v);
+        let (mut alpha, mut beta) = (Vec::with_capacity(m), Vec::with_capacity(m));
+        for j in 0..m {
+            let mut w = q[j].clone();
+            self.ldlt.solve_in_place(&mut w);
+            let aj = dot(&w, &q[j]);
+            alpha.push(aj);
+            // Full reorthogonalisation (twice is enough).
+            for _ in 0..2 {
+                for qi in &q {
+                    let c = dot(&w, qi);
+                    add_scaled(&mut w, -c, qi);
+                }
+            }
+            let bj = dot(&w, &w).sqrt();
+            beta.push(bj);
+            if j + 1 == m || bj <= 1e-14 * aj.abs() {
+                break;
+            }
+            w.iter_mut().for_each(|x| *x /= bj);
+            q.push(w);
+        }
+        let k = alpha.len();
+        let t = nalgebra::DMatrix::from_fn(k, k, |i, j| {
+            if i == j {
+                alpha[i]
+            } else if i + 1 == j {
+                beta[i]
+            } else if j + 1 == i {
+                beta[j]
+            } else {
+                0.0
+            }
+        });
+        let eig = nalgebra::SymmetricEigen::new(t);
+        let best = (0..k)
+            .max_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]))
+            .expect("k >= 1");
+        let theta = eig.eigenvalues[best];
+        let resid = (beta[k - 1] * eig.eigenvectors[(k - 1, best)]).abs();
+        (sigma + 1.0 / theta, resid / (theta * theta))
+    }
+}
+
+fn normalize(v: &mut [f64]) {
+    let n = dot(v, v).sqrt();
+    v.iter_mut().for_each(|x| *x /= n);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tridiag(n: usize, d: f64) -> SymCsc {
+        // Upper triangle of tridiag(-1, d, -1).
+        let mut col_ptr = vec![0];
+        let mut row_idx = Vec::new();
+        let mut values = Vec::new();
+        for c in 0..n {
+            if c > 0 {
+                row_idx.push(c - 1);
+                values.push(-1.0);
+            }
+            row_idx.push(c);
+            values.push(d);
+            col_ptr.push(row_idx.len());
+        }
+        SymCsc {
+            n,
+            col_ptr,
+            row_idx,
+            values,
+        }
+    }
+
+    #[test]
+    fn lowest_eigenvalue_of_a_known_spectrum() {
+        // Eigenvalues of tridiag(-1, d, -1): d - 2 cos(k pi/(n+1)), k = 1..n.
+        let n = 200;
+        for d in [2.5, 2.0, 1.9] {
+            let a = tridiag(n, d);
+            let mut e = LowestEigen::new(&a, 60, 0.0, Ordering::default()).unwrap();
+            let (l, err) = e.lowest(&a).unwrap();
+            let want = d - 2.0 * (std::f64::consts::PI / (n as f64 + 1.0)).cos();
+            assert!(
+                (l - want).abs() < 1e-9,
+                "d = {d}: {l} vs {want} (err {err})"
+            );
+            let neg = e.count_below(&a, 0.0).unwrap();
+            let count = (1..=n)
+                .filter(|&k| {
+                    d - 2.0 * (k as f64 * std::f64::consts::PI / (n as f64 + 1.0)).cos() < 0.0
+                })
+                .count();
+            assert_eq!(neg, count, "d = {d}");
+        }
+    }
+}
