@@ -304,3 +304,223 @@ fn a_folded_bond_is_seen_charged_and_flagged() {
     assert!(!report.converged);
     assert_eq!(report.stop_reason, wrinkling::solve::StopReason::Collapsed);
 }
+
+/// A small network of either kind: random (`1 x 1` cell) or triangular.
+fn any_net(random: bool, density: u32, seed: u64) -> Network {
+    if random {
+        wrinkling::network::random::generate(density as f64, 1.0, 1.0, seed).unwrap()
+    } else {
+        triangular::generate(density, 1.0, 1.0).unwrap()
+    }
+}
+
+/// `net` moved rigidly by `(sx, sy)` in its plane (`x` wrapped): the same bonds.
+fn shifted(net: &Network, sx: f64, sy: f64) -> Network {
+    let mut s = net.clone();
+    for n in &mut s.nodes {
+        n.pos = [(n.pos[0] + sx).rem_euclid(net.lx), n.pos[1] + sy];
+    }
+    s
+}
+
+/// `net` mirrored by `x -> -x`: shear `gamma` of the mirror is shear `-gamma` of `net`.
+fn mirrored(net: &Network) -> Network {
+    let mut m = net.clone();
+    for n in &mut m.nodes {
+        n.pos[0] = (-n.pos[0]).rem_euclid(net.lx);
+    }
+    for b in &mut m.bonds {
+        b.b0[0] = -b.b0[0];
+    }
+    m
+}
+
+/// `net` with every node free (no clamped edges), rotated by `phi` about `z`.
+fn free_and_rotated(net: &Network, phi: f64) -> (Network, Network) {
+    let mut free = net.clone();
+    for n in &mut free.nodes {
+        n.kind = wrinkling::network::NodeKind::Crosslink;
+    }
+    let (c, s) = (phi.cos(), phi.sin());
+    let mut rot = free.clone();
+    for n in &mut rot.nodes {
+        n.pos = [c * n.pos[0] - s * n.pos[1], s * n.pos[0] + c * n.pos[1]];
+    }
+    for b in &mut rot.bonds {
+        b.b0 = [c * b.b0[0] - s * b.b0[1], s * b.b0[0] + c * b.b0[1]];
+    }
+    (free, rot)
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 8, .. ProptestConfig::default() })]
+
+    #[test]
+    fn energy_and_gradient_do_not_depend_on_where_the_network_sits(
+        random in any::<bool>(), density in 6u32..14, seed in 1u64..50,
+        gamma in -0.2f64..0.2, lb in 1e-3f64..3e-2, sx in -2.0f64..2.0, sy in -2.0f64..2.0,
+    ) {
+        let net = any_net(random, density, seed);
+        let moved = shifted(&net, sx, sy);
+        let (mut a, mut b) = (
+            Model::new(&net, Material::from_lb(lb), Dims::Spatial),
+            Model::new(&moved, Material::from_lb(lb), Dims::Spatial),
+        );
+        a.gamma = gamma;
+        b.gamma = gamma;
+        let x = state(a.dim(), 0.01, seed);
+        let (mut ga, mut gb) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        let (ea, eb) = (a.gradient(&x, &mut ga), b.gradient(&x, &mut gb));
+        prop_assert_eq!(ea.to_bits(), eb.to_bits());
+        prop_assert_eq!(ga, gb);
+    }
+
+    #[test]
+    fn the_mirror_image_under_minus_gamma_has_the_same_energy(
+        random in any::<bool>(), density in 6u32..14, seed in 1u64..50,
+        gamma in -0.2f64..0.2, lb in 1e-3f64..3e-2,
+    ) {
+        let net = any_net(random, density, seed);
+        let mirror = mirrored(&net);
+        let (mut a, mut b) = (
+            Model::new(&net, Material::from_lb(lb), Dims::Spatial),
+            Model::new(&mirror, Material::from_lb(lb), Dims::Spatial),
+        );
+        a.gamma = gamma;
+        b.gamma = -gamma;
+        let x = state(a.dim(), 0.01, seed);
+        let mut xm = x.clone();
+        for f in 0..a.free_nodes() {
+            xm[3 * f] = -xm[3 * f];
+        }
+        let (mut ga, mut gb) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        let (ea, eb) = (a.gradient(&x, &mut ga), b.gradient(&xm, &mut gb));
+        // Negation is exact, so the mirror's terms are the same numbers: bit for bit.
+        prop_assert_eq!(ea.to_bits(), eb.to_bits());
+        for f in 0..a.free_nodes() {
+            prop_assert_eq!(ga[3 * f], -gb[3 * f]);
+            prop_assert_eq!(ga[3 * f + 1], gb[3 * f + 1]);
+            prop_assert_eq!(ga[3 * f + 2], gb[3 * f + 2]);
+        }
+    }
+
+    #[test]
+    fn a_free_network_rotated_about_z_has_the_same_energy_and_rotated_forces(
+        random in any::<bool>(), density in 6u32..14, seed in 1u64..50,
+        lb in 1e-3f64..3e-2, phi in 0.0f64..6.3,
+    ) {
+        let (free, rot) = free_and_rotated(&any_net(random, density, seed), phi);
+        let (mut a, mut b) = (
+            Model::new(&free, Material::from_lb(lb), Dims::Spatial),
+            Model::new(&rot, Material::from_lb(lb), Dims::Spatial),
+        );
+        let x = state(a.dim(), 0.01, seed);
+        let (c, s) = (phi.cos(), phi.sin());
+        let mut xr = x.clone();
+        for f in 0..a.free_nodes() {
+            xr[3 * f] = c * x[3 * f] - s * x[3 * f + 1];
+            xr[3 * f + 1] = s * x[3 * f] + c * x[3 * f + 1];
+        }
+        let (mut ga, mut gb) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        let (ea, eb) = (a.gradient(&x, &mut ga), b.gradient(&xr, &mut gb));
+        println!("deviation rotE {:e}", (ea - eb).abs() / ea);
+        prop_assert!((ea - eb).abs() <= ROTATION_ENERGY_TOL * ea, "E {ea} vs {eb}");
+        let mut diff = vec![0.0; x.len()];
+        for f in 0..a.free_nodes() {
+            diff[3 * f] = c * ga[3 * f] - s * ga[3 * f + 1] - gb[3 * f];
+            diff[3 * f + 1] = s * ga[3 * f] + c * ga[3 * f + 1] - gb[3 * f + 1];
+            diff[3 * f + 2] = ga[3 * f + 2] - gb[3 * f + 2];
+        }
+        let scale = max_abs(&ga);
+        println!("deviation rotF {:e}", max_abs(&diff) / scale);
+        prop_assert!(max_abs(&diff) <= ROTATION_FORCE_TOL * scale, "{} of {scale}", max_abs(&diff));
+    }
+
+    #[test]
+    fn the_affine_small_strain_energy_of_a_triangular_network_is_g_gamma_squared_area_over_two(
+        eta_prime in 4u32..30, gamma in 1e-6f64..1e-4, sign in any::<bool>(), lb in 1e-4f64..3e-2,
+    ) {
+        let net = triangular::generate(eta_prime, 1.5, 1.5).unwrap();
+        let gamma = if sign { gamma } else { -gamma };
+        let g_mod = wrinkling::theory::affine_shear_modulus(&net).unwrap();
+        let mut model = Model::new(&net, Material::from_lb(lb), Dims::Spatial);
+        model.gamma = gamma;
+        let x = vec![0.0; model.dim()];
+        let mut g = vec![0.0; x.len()];
+        let e = model.gradient(&x, &mut g);
+        let want = 0.5 * g_mod * gamma * gamma * net.lx * net.ly;
+        println!("deviation affE {:e} {gamma:e}", ((e - want) / want).abs());
+        println!("deviation affF {:e}", max_abs(&g));
+        prop_assert!(((e - want) / want).abs() < AFFINE_ENERGY_TOL, "E {e} vs {want}");
+        // The affine state is an equilibrium: no force beyond round-off of the bond terms.
+        prop_assert!(max_abs(&g) < AFFINE_FORCE_TOL, "max force {}", max_abs(&g));
+    }
+
+    #[test]
+    fn a_planar_state_feels_no_force_out_of_plane(
+        random in any::<bool>(), density in 6u32..14, seed in 1u64..50,
+        gamma in -0.2f64..0.2, lb in 1e-3f64..3e-2,
+    ) {
+        let net = any_net(random, density, seed);
+        let mut model = Model::new(&net, Material::from_lb(lb), Dims::Spatial);
+        model.gamma = gamma;
+        let planar = state(model.free_nodes() * 2, 0.01, seed);
+        let x = Model::convert(&planar, Dims::Planar, Dims::Spatial);
+        let mut g = vec![0.0; x.len()];
+        model.gradient(&x, &mut g);
+        for f in 0..model.free_nodes() {
+            prop_assert_eq!(g[3 * f + 2], 0.0);
+        }
+    }
+
+    #[test]
+    fn the_plate_threshold_scales_as_the_bending_length_squared(
+        random in any::<bool>(), density in 6u32..14, seed in 1u64..50,
+        lb in 1e-4f64..3e-2, factor in 0.1f64..10.0,
+    ) {
+        let net = any_net(random, density, seed);
+        let p1 = wrinkling::theory::Predictions::of(&net, lb).unwrap();
+        let p2 = wrinkling::theory::Predictions::of(&net, factor * lb).unwrap();
+        for (a, b) in [(p1.gamma_c_plate, p2.gamma_c_plate), (p1.gamma_c_eq1, p2.gamma_c_eq1)] {
+            let ratio = b / (a * factor * factor);
+            println!("deviation plate {:e}", (ratio - 1.0).abs());
+            prop_assert!((ratio - 1.0).abs() < 1e-13, "ratio {ratio}");
+        }
+    }
+}
+
+/// Bounds of the proptests above from the error scale of each check (rotation: rounding of a
+/// few thousand terms; affine energy: the relative O(gamma) correction with gamma <= 1e-4).
+/// Each test prints its deviation (`-- --nocapture`); to be tightened to the largest one
+/// measured over many cases, with a margin.
+const ROTATION_ENERGY_TOL: f64 = 1e-12;
+const ROTATION_FORCE_TOL: f64 = 1e-9;
+const AFFINE_ENERGY_TOL: f64 = 1e-3;
+const AFFINE_FORCE_TOL: f64 = 1e-12;
+
+#[test]
+fn a_triplet_whose_end_nodes_coincide_is_refused_with_a_clear_error() {
+    // A crafted network.json: the second bond of a triplet folds back onto the first one's
+    // start node. The bending angle of such a pair is undefined at rest (`theta = pi` from a
+    // reference of zero length between its ends).
+    let mut net = small_net();
+    assert!(net.validate().is_ok());
+    let t = net.bends[0].clone();
+    let a = net.bonds[t.a].clone();
+    net.bonds[t.b] = wrinkling::network::Bond {
+        i: a.j,
+        j: a.i,
+        b0: [-a.b0[0], -a.b0[1]],
+        l0: a.l0,
+    };
+    let err = net.validate().unwrap_err();
+    assert!(
+        err.contains("bending triplet 0 starts and ends at node"),
+        "{err}"
+    );
+    assert!(!err.contains('\n'), "one line: {err}");
+}
