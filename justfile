@@ -11,19 +11,23 @@ setup:
     test -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends fonts-dejavu-core)
     cargo build --release --all-targets
 
-# The main job: every figure with the quick preset, then the reproduction report.
-all: figures-quick (verify "quick")
+# The main job: every figure with the quick preset as one run on all cores, then the
+# reproduction report (figures/quick/REPORT.md).
+all: build
+    ./target/release/wrinkling figures --preset quick
 
-figs := "fig1_snapshots fig2a_critical_shear fig2b_hysteresis fig2c_energy_ratio fig3a_collapse_regular fig3b_collapse_random figS_crossover"
-
-# Every figure with the paper preset (figures/paper/, long), then paper/REPORT.md.
+# Every figure with the paper preset (figures/paper/, long) as one run on all cores, critical
+# path first by paper/task_costs/paper.json, then paper/REPORT.md.
 figures: build
-    for f in {{figs}}; do ./target/release/$f --preset paper || exit 1; done
-    just verify paper
+    ./target/release/wrinkling figures --preset paper
 
-# Every figure with the quick preset (figures/quick/).
+# Every figure with the quick preset (figures/quick/), no report.
 figures-quick: build
-    for f in {{figs}}; do ./target/release/$f --preset quick || exit 1; done
+    ./target/release/wrinkling figures --preset quick --no-report
+
+# Expected wall time of a preset on more cores, from its recorded task costs.
+plan preset="paper" cores="2,16,64,256": build
+    ./target/release/wrinkling plan --preset {{preset}} --cores {{cores}}
 
 # One figure: just fig fig2a_critical_shear [quick|paper]
 fig name preset="quick": build

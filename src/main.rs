@@ -3,6 +3,8 @@
 //! Every error is one line naming the problem; bad input exits with code 2 before anything is
 //! written, other failures with code 1.
 
+mod cmd;
+
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
@@ -150,6 +152,13 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Every figure of a preset in one run: the union of their tasks as one graph on all
+    /// cores (critical path first by the recorded costs), then every figure and the report.
+    Figures(cmd::schedule::FiguresArgs),
+    /// Writes the table of recorded task costs of a preset from a cache.
+    Costs(cmd::schedule::CostsArgs),
+    /// Prints the critical path and the expected wall time per core count (markdown).
+    Plan(cmd::schedule::PlanArgs),
     /// The reproduction report: checks every claim of paper/claims.toml against the figures'
     /// JSON of a preset and writes REPORT.md; exits 1 when a must-hold claim differs.
     Verify {
@@ -392,6 +401,17 @@ fn main() -> ExitCode {
 
 fn run(cmd: Command) -> Result<(), Failure> {
     match cmd {
+        Command::Figures(args) => match cmd::schedule::figures(&args)? {
+            Some(report) => run(Command::Verify {
+                preset: args.select.preset,
+                claims: PathBuf::from("paper/claims.toml"),
+                figures: Some(report.figures),
+                out: report.out,
+            }),
+            None => Ok(()),
+        },
+        Command::Costs(args) => Ok(cmd::schedule::costs(&args)?),
+        Command::Plan(args) => Ok(cmd::schedule::plan(&args)?),
         Command::Verify {
             preset,
             claims,

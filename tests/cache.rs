@@ -259,23 +259,82 @@ fn truncated_or_missing_manifest_is_corrupt_and_recomputed() {
 fn leftover_temp_dirs_are_ignored_and_cleaned() {
     let dir = scratch("leftover");
     let key = Key::of(&params()).unwrap();
-    // A put killed half-way: a temporary directory named for the key, no manifest. Pid
-    // 4000000000 is above Linux's pid_max, so no such process runs; our own pid is alive.
-    let dead = dir.join(format!(".tmp.4000000000.0.{}", key.hex()));
-    let alive = dir.join(format!(".tmp.{}.999.{}", std::process::id(), key.hex()));
-    for d in [&dead, &alive] {
+    let host = fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_default();
+    // A put killed half-way: a temporary directory named for its process, host and key, no
+    // manifest. Pid 4000000000 is above Linux's pid_max, so no such process runs here; our
+    // own pid is alive; another node's process cannot be checked from here (a shared cache).
+    let dead = dir.join(format!(".tmp.4000000000@{host}.0.{}", key.hex()));
+    let alive = dir.join(format!(
+        ".tmp.{}@{host}.999.{}",
+        std::process::id(),
+        key.hex()
+    ));
+    let elsewhere = dir.join(format!(
+        ".tmp.4000000000@other-node.cluster.0.{}",
+        key.hex()
+    ));
+    for d in [&dead, &alive, &elsewhere] {
         fs::create_dir_all(d).unwrap();
         fs::write(d.join("rows.bin"), b"half").unwrap();
     }
     let cache = Cache::open(&dir).unwrap();
-    if cfg!(target_os = "linux") {
+    if cfg!(target_os = "linux") && !host.is_empty() {
         assert!(!dead.exists(), "a dead process's temp dir is removed");
     }
     assert!(alive.exists(), "a live process's temp dir is left alone");
+    assert!(elsewhere.exists(), "another host's temp dir is left alone");
     assert_eq!(cache.get(&key).unwrap(), Lookup::Miss);
     cache.put(&key, &payload()).unwrap();
     assert!(matches!(cache.get(&key).unwrap(), Lookup::Hit(_)));
     fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Jobs sharing a cache directory compute the same task at once: each writes the same bytes
+/// into a temporary directory of its own, one rename wins, every put succeeds, and the entry
+/// is the one a sole put makes, with nothing left behind.
+#[test]
+fn concurrent_puts_of_one_key_leave_one_entry() {
+    let dir = scratch("race");
+    let key = Key::of(&params()).unwrap();
+    let files = payload();
+    std::thread::scope(|s| {
+        for _ in 0..8 {
+            s.spawn(|| {
+                let cache = Cache::open(&dir).unwrap();
+                for _ in 0..5 {
+                    cache.put(&key, &files).unwrap();
+                    assert!(matches!(cache.get(&key).unwrap(), Lookup::Hit(_)));
+                }
+            });
+        }
+    });
+    let names: Vec<String> = fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, vec![key.hex()], "one entry, no temporary directory");
+    let sole = scratch("race-sole");
+    Cache::open(&sole).unwrap().put(&key, &files).unwrap();
+    let list = |d: &Path| {
+        let mut v: Vec<_> = fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        v.sort();
+        v
+    };
+    let (a, b) = (dir.join(key.hex()), sole.join(key.hex()));
+    assert_eq!(list(&a), list(&b));
+    for n in list(&a) {
+        assert!(
+            fs::read(a.join(&n)).unwrap() == fs::read(b.join(&n)).unwrap(),
+            "{n:?}"
+        );
+    }
+    fs::remove_dir_all(&dir).unwrap();
+    fs::remove_dir_all(&sole).unwrap();
 }
 
 fn sweep_rows(n: usize) -> Vec<SweepRow> {

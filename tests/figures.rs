@@ -209,6 +209,157 @@ fn tasks_can_be_listed_and_run_one_by_one() {
 /// round-off), so snapshots compare what matters. Magnitudes below 1e-12 are round-off in every
 /// headline (the smallest physical one is `xi ~ 2e-5`; a hysteresis gap of two equal ratios
 /// came out 0 or 1.1e-16 depending on the path) and become 0.
+/// Asserts that `a` and `b` hold the same figure `name`: every image byte for byte, the JSON
+/// equal but for its cost.
+fn same_figure(a: &Path, b: &Path, name: &str) {
+    for ext in ["svg", "png"] {
+        let f = format!("{name}.{ext}");
+        assert!(
+            std::fs::read(a.join(&f)).unwrap() == std::fs::read(b.join(&f)).unwrap(),
+            "{f} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+    let json = |d: &Path| {
+        let mut v: Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(format!("{name}.json"))).unwrap())
+                .unwrap();
+        v.as_object_mut()
+            .unwrap()
+            .remove("cost")
+            .expect("a cost field");
+        serde_json::to_string(&v).unwrap()
+    };
+    assert_eq!(json(a), json(b), "{name}.json beyond its cost");
+}
+
+/// Every figure's tasks as one graph in one process, from an empty cache, give the figure the
+/// per-figure binary draws from another empty cache; the cost table written from that cache
+/// then schedules a rerun, and the plan is consistent with it.
+#[test]
+fn one_graph_run_equals_the_per_figure_run() {
+    let (d1, o1, d2, o2, configs) = (
+        tmp("graph-d1"),
+        tmp("graph-o1"),
+        tmp("graph-d2"),
+        tmp("graph-o2"),
+        tmp("graph-configs"),
+    );
+    let name = "fig2a_critical_shear";
+    assert!(tiny(&d1, &o1, &[]).status().unwrap().success());
+    std::fs::create_dir_all(&configs).unwrap();
+    std::fs::copy(TINY, configs.join(format!("{name}.toml"))).unwrap();
+    let wrinkling = |args: &[&str], extra: &[&Path]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_wrinkling"));
+        c.args(args);
+        c.args(extra);
+        c.output().unwrap()
+    };
+    let figures = |data: &Path, out: &Path, costs: &[&Path]| {
+        let mut args = vec!["figures", "--preset", "tiny", "--only", name, "--quiet"];
+        if !costs.is_empty() {
+            args.push("--costs");
+        }
+        let mut c = Command::new(env!("CARGO_BIN_EXE_wrinkling"));
+        c.args(&args).args(costs).arg("--configs").arg(&configs);
+        c.arg("--data").arg(data).arg("--out").arg(out);
+        c.output().unwrap()
+    };
+    let o = figures(&d2, &o2, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    same_figure(&o1, &o2, name);
+    assert_eq!(entries(&d1), entries(&d2));
+    assert!(
+        !o2.join("REPORT.md").exists(),
+        "--only draws no report (it would lack figures)"
+    );
+
+    // The cost table from the cache: one line per distinct task, costs as the cache records.
+    let table = d2.join("costs.json");
+    let none = tmp("graph-none");
+    let o = wrinkling(
+        &["costs", "--preset", "tiny", "--only", name, "--configs"],
+        &[&configs, Path::new("--data"), &none],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("no such cache directory") && err.lines().count() == 1,
+        "{err}"
+    );
+    let mut c = Command::new(env!("CARGO_BIN_EXE_wrinkling"));
+    c.args(["costs", "--preset", "tiny", "--only", name, "--configs"])
+        .arg(&configs)
+        .arg("--data")
+        .arg(&d2)
+        .arg("--out")
+        .arg(&table);
+    let o = c.output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t: Value = serde_json::from_str(&std::fs::read_to_string(&table).unwrap()).unwrap();
+    let rows = t["tasks"].as_array().unwrap();
+    assert_eq!(rows.len(), entries(&d2));
+    let total: f64 = rows.iter().map(|r| r["seconds"].as_f64().unwrap()).sum();
+    let fig_cost = cost(&o2, name);
+    assert!(
+        (total - fig_cost["data_solver_seconds"].as_f64().unwrap()).abs() < 1e-9 * total.max(1.0)
+    );
+    let facts: u64 = rows
+        .iter()
+        .map(|r| r["factorizations"].as_u64().unwrap())
+        .sum();
+    assert_eq!(facts, fig_cost["data_factorizations"].as_u64().unwrap());
+
+    // Scheduled by that table, from the cache: the same figure again.
+    let o3 = tmp("graph-o3");
+    let o = figures(&d2, &o3, &[&table]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    same_figure(&o1, &o3, name);
+    assert_eq!(cost(&o3, name)["computed"], 0);
+
+    // The plan: the critical path bounds every wall time from below, one core takes the sum.
+    let mut c = Command::new(env!("CARGO_BIN_EXE_wrinkling"));
+    c.args([
+        "plan",
+        "--preset",
+        "tiny",
+        "--only",
+        name,
+        "--cores",
+        "1,2,1000",
+        "--configs",
+    ])
+    .arg(&configs)
+    .arg("--costs")
+    .arg(&table);
+    let o = c.output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let walls: Vec<f64> = text
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| cores"))
+        .map(|l| l.split('|').nth(2).unwrap().trim().parse().unwrap())
+        .collect();
+    assert_eq!(walls.len(), 3, "{text}");
+    assert!((walls[0] - total.round()).abs() <= 1.0, "{text}");
+    assert!(walls[0] >= walls[1] && walls[1] >= walls[2], "{text}");
+    let critical: f64 = text
+        .split("critical path ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (walls[2] - critical).abs() <= 1.0,
+        "enough cores: the critical path. {text}"
+    );
+    for d in [d1, o1, d2, o2, o3, configs] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
 fn round(v: &Value, digits: i32) -> Value {
     match v {
         Value::Number(n) if n.is_f64() => {
@@ -312,6 +463,23 @@ fn quick_preset_headlines_and_invariants() {
             assert!((1.8..=2.1).contains(&a), "regular alpha {a}");
         }
     }
+    // Every figure as one graph in one process, from the same cache: the same figures, and
+    // the report beside them.
+    let out2 = tmp("quick-o2");
+    let o = Command::new(env!("CARGO_BIN_EXE_wrinkling"))
+        .args(["figures", "--preset", "quick", "--quiet", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(&out2)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for name in FIGURES {
+        same_figure(&out, &out2, name);
+        assert_eq!(cost(&out2, name)["computed"], 0, "{name}");
+    }
+    assert!(out2.join("REPORT.md").exists());
+    let _ = std::fs::remove_dir_all(out2);
     let o = Command::new(env!("CARGO_BIN_EXE_wrinkling"))
         .args(["verify", "--preset", "quick", "--figures"])
         .arg(&out)

@@ -9,10 +9,15 @@
 //!
 //! Layout: `DIR/<64 hex>/` holds the payload files and `MANIFEST.json` (key, description, and
 //! size and blake3 of every payload file). Crash safety:
-//! - [`Cache::put`] writes into `DIR/.tmp.<pid>.<n>.<hex>/`, fsyncs every file and the
-//!   directory, then renames the directory into place. A rename is atomic, so a reader sees
-//!   either no entry or a complete one; a killed put leaves only a temporary directory, which
-//!   lookups never see and [`Cache::open`] removes once its process is gone.
+//! - [`Cache::put`] writes into `DIR/.tmp.<pid>@<host>.<n>.<hex>/`, fsyncs every file and the
+//!   directory, then renames the directory into place. A rename within one directory is
+//!   atomic (also on NFS, where it is one server operation), so a reader sees either no entry
+//!   or a complete one; a killed put leaves only a temporary directory, which lookups never see
+//!   and [`Cache::open`] on the same host removes once its process is gone (a host cannot tell
+//!   whether another host's process is alive, so it leaves theirs alone).
+//! - No lock is taken, on one machine or across nodes: two processes computing the same key
+//!   write identical bytes (results are deterministic) into temporary directories of their own,
+//!   and the first rename wins; the other finds a verified entry there and discards its copy.
 //! - [`Cache::get`] verifies every checksum; a damaged entry is [`Lookup::Corrupt`] (with the
 //!   reason), and [`Cache::get_or_compute`] recomputes it, replaces it and counts it.
 //!
@@ -291,7 +296,7 @@ impl Cache {
         let hex = key.hex();
         let tmp = self.dir.join(format!(
             "{TMP_PREFIX}{}.{}.{hex}",
-            std::process::id(),
+            owner(),
             COUNTER.fetch_add(1, Ordering::Relaxed)
         ));
         let result = self.fill_and_publish(key, &tmp, files);
@@ -351,7 +356,7 @@ impl Cache {
                 // half entry), publish ours, then delete it.
                 let trash = self.dir.join(format!(
                     "{TRASH_PREFIX}{}.{}.{}",
-                    std::process::id(),
+                    owner(),
                     COUNTER.fetch_add(1, Ordering::Relaxed),
                     key.hex()
                 ));
@@ -394,8 +399,9 @@ impl Cache {
         self.stats.lock().unwrap().clone()
     }
 
-    /// Removes `.tmp.<pid>.*` / `.trash.<pid>.*` directories whose process is gone (best
-    /// effort: where liveness cannot be told, they stay, and are ignored by lookups anyway).
+    /// Removes `.tmp.<pid>@<host>.*` / `.trash.<pid>@<host>.*` directories of this host whose
+    /// process is gone (best effort: where liveness cannot be told, on another host or another
+    /// platform, they stay, and are ignored by lookups anyway).
     fn clean_leftovers(&self) {
         let Ok(rd) = fs::read_dir(&self.dir) else {
             return;
@@ -406,13 +412,44 @@ impl Cache {
                 .strip_prefix(TMP_PREFIX)
                 .or_else(|| name.strip_prefix(TRASH_PREFIX));
             let Some(rest) = rest else { continue };
-            let pid = rest.split('.').next().and_then(|p| p.parse::<u32>().ok());
-            if let Some(pid) = pid {
-                if pid != std::process::id() && !process_alive(pid) {
-                    let _ = fs::remove_dir_all(e.path());
-                }
+            let Some((pid, rest)) = rest.split_once('@') else {
+                continue;
+            };
+            // `<host>.<n>.<hex>`: host names may hold dots, the counter and key do not.
+            let host = rest.rsplitn(3, '.').nth(2);
+            let Ok(pid) = pid.parse::<u32>() else {
+                continue;
+            };
+            if host == Some(hostname().as_str()) && pid != std::process::id() && !process_alive(pid)
+            {
+                let _ = fs::remove_dir_all(e.path());
             }
         }
+    }
+}
+
+/// `<pid>@<host>`: names the process owning a temporary directory, unique across the nodes
+/// sharing a cache.
+fn owner() -> String {
+    format!("{}@{}", std::process::id(), hostname())
+}
+
+/// This machine's host name (Linux: the kernel's; elsewhere `$HOSTNAME` or `localhost`), without
+/// characters that do not belong in a file name.
+fn hostname() -> String {
+    let name = fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_default();
+    let name: String = name
+        .trim()
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
+        .collect();
+    if name.is_empty() {
+        "localhost".into()
+    } else {
+        name
     }
 }
 

@@ -171,15 +171,14 @@ pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<Record>, Error> {
     draw::<F>(&config_path, &args.preset, &outputs, &cost, &out).map(Some)
 }
 
-/// The figure's footer: what its data cost, cached or not (so a rerun from the cache draws the
-/// same image).
+/// The figure's footer: what its data cost in machine-independent units, cached or not (so a
+/// rerun from the cache, or the same data computed elsewhere, draws the same image).
 fn footer(name: &str, preset: &str, cost: &Cost) -> String {
     format!(
-        "{name}, {preset} preset, {}: data from {} tasks, {} sparse factorisations, {:.0} s in minimisers",
+        "{name}, {preset} preset, {}: data from {} tasks, {} sparse factorisations",
         crate::io::cache::MODEL_VERSION,
         cost.tasks,
         cost.data_factorizations,
-        cost.data_solver_seconds
     )
 }
 

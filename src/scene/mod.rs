@@ -1,11 +1,14 @@
 //! From configurations to figures (DESIGN.md, "The flow"): [`config`] reads a figure's preset,
 //! [`task`] describes and computes one unit of work, [`runner`] obtains tasks through the
 //! content-addressed cache in parallel, [`plot`] holds the shared plotting style, and
-//! [`figure`] is the harness every figure binary (`figures/*.rs`) runs in.
+//! [`figure`] is the harness every figure binary (`figures/*.rs`) runs in; [`graph`] runs every
+//! figure's tasks as one graph, scheduled by the recorded task [`costs`].
 
 pub mod config;
 pub mod continuum;
+pub mod costs;
 pub mod figure;
+pub mod graph;
 pub mod plot;
 pub mod runner;
 pub mod stats;

@@ -62,13 +62,7 @@ impl Runner {
     pub fn run(&self, tasks: &[Task]) -> Result<(Vec<Arc<Output>>, Cost), Error> {
         let t0 = Instant::now();
         let before = self.cache.stats();
-        // Distinct tasks by depth (parents first).
-        let mut levels: Vec<Vec<(Key, Task)>> = Vec::new();
-        let mut seen: HashMap<String, usize> = HashMap::new();
-        let mut keys = Vec::with_capacity(tasks.len());
-        for t in tasks {
-            keys.push(self.add(t, &mut levels, &mut seen)?);
-        }
+        let (levels, keys) = by_depth(tasks)?;
         let total: usize = levels.iter().map(Vec::len).sum();
         let bar = self.bar(total as u64);
         let done: Mutex<HashMap<String, Arc<Output>>> = Mutex::new(HashMap::new());
@@ -83,7 +77,7 @@ impl Runner {
                     }
                     None => None,
                 };
-                let out = self.obtain(key, task, parent.as_deref(), &bar, &work)?;
+                let (out, _) = self.obtain(key, task, parent.as_deref(), &bar, &work)?;
                 done.lock().unwrap().insert(key.hex(), Arc::new(out));
                 bar.inc(1);
                 Ok(())
@@ -95,12 +89,7 @@ impl Runner {
         let outputs = keys.iter().map(|k| done[&k.hex()].clone()).collect();
         let after = self.cache.stats();
         let mut cost = work.into_inner().unwrap();
-        // In task order, not completion order, so that the sums are the same bits every run.
-        for (key, _) in levels.iter().flatten() {
-            let out = &done[&key.hex()];
-            cost.data_solver_seconds += recorded_seconds(out);
-            cost.data_factorizations += recorded_factorizations(out);
-        }
+        add_data_cost(&mut cost, &levels, &done);
         cost.tasks = total;
         cost.cache_hits = after.hits - before.hits;
         cost.computed = after.misses - before.misses;
@@ -109,41 +98,16 @@ impl Runner {
         Ok((outputs, cost))
     }
 
-    /// Registers `task` and its ancestors; returns its key.
-    fn add(
-        &self,
-        task: &Task,
-        levels: &mut Vec<Vec<(Key, Task)>>,
-        seen: &mut HashMap<String, usize>,
-    ) -> Result<Key, Error> {
-        let key = Key::of(task)?;
-        if seen.contains_key(&key.hex()) {
-            return Ok(key);
-        }
-        let depth = match task.parent() {
-            Some(p) => {
-                let pk = self.add(&p, levels, seen)?;
-                seen[&pk.hex()] + 1
-            }
-            None => 0,
-        };
-        if levels.len() <= depth {
-            levels.resize_with(depth + 1, Vec::new);
-        }
-        levels[depth].push((key.clone(), task.clone()));
-        seen.insert(key.hex(), depth);
-        Ok(key)
-    }
-
-    /// The cached output of `task`, or computes and stores it.
-    fn obtain(
+    /// The cached output of `task`, or computes and stores it (adding what that cost to
+    /// `work`); whether it was computed.
+    pub(super) fn obtain(
         &self,
         key: &Key,
         task: &Task,
         parent: Option<&Output>,
         bar: &ProgressBar,
         work: &Mutex<Cost>,
-    ) -> Result<Output, Error> {
+    ) -> Result<(Output, bool), Error> {
         let mut computed: Option<Output> = None;
         let (entry, outcome) = self.cache.get_or_compute(key, || {
             let label = task.label();
@@ -165,7 +129,7 @@ impl Runner {
                     key.hex()
                 ))
             })?;
-            return Ok(out);
+            return Ok((out, false));
         }
         let out = computed.expect("computed on a miss");
         let seconds = recorded_seconds(&out);
@@ -179,7 +143,16 @@ impl Runner {
             }
         }
         drop(w);
-        Ok(out)
+        Ok((out, true))
+    }
+
+    /// Damaged cache entries found (and replaced) so far: `(key, reason)`.
+    pub(super) fn corrupt(&self) -> Vec<(String, String)> {
+        self.cache.stats().corrupt
+    }
+
+    pub(super) fn progress(&self) -> bool {
+        self.progress
     }
 
     fn bar(&self, total: u64) -> ProgressBar {
@@ -211,7 +184,10 @@ impl Runner {
 /// below the next (gdb), and the Fig. 3(a) task `24c22475` (64 s alone) was not stored after
 /// 23 minutes. Nothing is lost in throughput, but results reach the cache late and a killed run
 /// loses them.
-fn for_each_isolated<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Result<Vec<T>, Error> {
+pub(super) fn for_each_isolated<T: Send>(
+    n: usize,
+    f: impl Fn(usize) -> T + Sync,
+) -> Result<Vec<T>, Error> {
     let threads = rayon::current_num_threads();
     let workers = threads.min(n).max(1);
     let inner = (threads / workers).max(1);
@@ -251,8 +227,59 @@ fn for_each_isolated<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Result
         .collect())
 }
 
+/// Distinct tasks of `tasks` and their ancestors by depth (parents first, each once, in order of
+/// first appearance), and the key of every task of `tasks`.
+pub fn by_depth(tasks: &[Task]) -> Result<(Vec<Vec<(Key, Task)>>, Vec<Key>), Error> {
+    let mut levels: Vec<Vec<(Key, Task)>> = Vec::new();
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    let keys = tasks
+        .iter()
+        .map(|t| add(t, &mut levels, &mut seen))
+        .collect::<Result<_, _>>()?;
+    Ok((levels, keys))
+}
+
+/// Registers `task` and its ancestors; returns its key.
+fn add(
+    task: &Task,
+    levels: &mut Vec<Vec<(Key, Task)>>,
+    seen: &mut HashMap<String, usize>,
+) -> Result<Key, Error> {
+    let key = Key::of(task)?;
+    if seen.contains_key(&key.hex()) {
+        return Ok(key);
+    }
+    let depth = match task.parent() {
+        Some(p) => {
+            let pk = add(&p, levels, seen)?;
+            seen[&pk.hex()] + 1
+        }
+        None => 0,
+    };
+    if levels.len() <= depth {
+        levels.resize_with(depth + 1, Vec::new);
+    }
+    levels[depth].push((key.clone(), task.clone()));
+    seen.insert(key.hex(), depth);
+    Ok(key)
+}
+
+/// Adds what the outputs of `levels` record having cost to make to `cost`, in task order, not
+/// completion order, so that the sums are the same bits every run.
+pub(super) fn add_data_cost(
+    cost: &mut Cost,
+    levels: &[Vec<(Key, Task)>],
+    done: &HashMap<String, Arc<Output>>,
+) {
+    for (key, _) in levels.iter().flatten() {
+        let out = &done[&key.hex()];
+        cost.data_solver_seconds += recorded_seconds(out);
+        cost.data_factorizations += recorded_factorizations(out);
+    }
+}
+
 /// The factorisations an output records (sweeps only; a Hessian threshold search records none).
-fn recorded_factorizations(out: &Output) -> u64 {
+pub(super) fn recorded_factorizations(out: &Output) -> u64 {
     match out {
         Output::Sweep { rows, .. } => rows.iter().map(|r| r.factorizations as u64).sum(),
         Output::Hessian(_) | Output::Failed(_) => 0,
@@ -260,7 +287,7 @@ fn recorded_factorizations(out: &Output) -> u64 {
 }
 
 /// The minimiser time an output records having cost.
-fn recorded_seconds(out: &Output) -> f64 {
+pub(super) fn recorded_seconds(out: &Output) -> f64 {
     match out {
         Output::Sweep { rows, .. } => rows.iter().map(|r| r.seconds).sum(),
         Output::Hessian(t) => t.seconds,

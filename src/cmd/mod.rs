@@ -1,0 +1,3 @@
+//! The subcommands of `wrinkling`, one module per group.
+
+pub mod schedule;
