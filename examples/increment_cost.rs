@@ -6,12 +6,15 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// Per group: (factorisations per increment, increments at that rate) of every row, sweeps,
+/// strain increments.
+type Group = (Vec<(f64, usize)>, usize, Vec<f64>);
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = std::env::args()
         .nth(1)
         .ok_or("usage: increment_cost DATA_DIR")?;
-    // (kind, eta, dims) -> (per-increment factorisations with weights, sweeps, increment sizes)
-    let mut groups: BTreeMap<String, (Vec<(f64, usize)>, usize, Vec<f64>)> = BTreeMap::new();
+    let mut groups: BTreeMap<String, Group> = BTreeMap::new();
     for entry in std::fs::read_dir(&dir)? {
         let entry = entry?.path();
         let (manifest, rows) = (entry.join("MANIFEST.json"), entry.join("rows.parquet"));

@@ -231,7 +231,7 @@ pub fn paired_difference(a: &[Vec<(f64, f64)>], b: &[Vec<(f64, f64)>]) -> Vec<Pa
     };
     first
         .iter()
-        .map(|&(gamma, _)| {
+        .filter_map(|&(gamma, _)| {
             let d: Vec<f64> = a
                 .iter()
                 .zip(b)
@@ -241,14 +241,17 @@ pub fn paired_difference(a: &[Vec<(f64, f64)>], b: &[Vec<(f64, f64)>]) -> Vec<Pa
                     Some(u - v)
                 })
                 .collect();
+            if d.is_empty() {
+                return None;
+            }
             let (mean, spread) = crate::scene::stats::mean_std(&d);
             let se = (d.len() >= 2).then(|| spread / (d.len() as f64).sqrt());
-            Paired {
+            Some(Paired {
                 gamma,
                 mean,
                 se,
                 n: d.len(),
-            }
+            })
         })
         .collect()
 }
@@ -263,7 +266,12 @@ mod tests {
         let down = vec![vec![(0.1, 1.0), (0.2, 0.8)], vec![(0.2, 0.8)]];
         let p = paired_difference(&up, &down);
         assert_eq!(p.len(), 2);
-        assert_eq!((p[0].gamma, p[0].mean, p[0].se, p[0].n), (0.1, 0.0, None, 1));
+        // a strain no pair recorded is left out, not NaN
+        assert_eq!(paired_difference(&up, &[vec![], vec![]]), vec![]);
+        assert_eq!(
+            (p[0].gamma, p[0].mean, p[0].se, p[0].n),
+            (0.1, 0.0, None, 1)
+        );
         // differences 0.1 and -0.1: mean 0, spread sqrt(0.02), se 0.1
         assert!(p[1].mean.abs() < 1e-12 && p[1].n == 2);
         assert!((p[1].se.unwrap() - 0.1).abs() < 1e-12, "{:?}", p[1]);

@@ -127,7 +127,8 @@ enum Command {
         /// Perturb before every minimisation or only before the first.
         #[arg(long, value_enum, default_value = "every")]
         perturb_when: When,
-        /// Seed of the random perturbation (step k uses seed + k).
+        /// Seed of the random perturbation (each step's stream is a hash of the seed, the first
+        /// strain and the step).
         #[arg(long, default_value_t = 1)]
         seed: u64,
         #[command(flatten)]
@@ -143,7 +144,7 @@ enum Command {
         #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..))]
         n_max: u32,
         /// Take the tangent predictor's step first in every increment (off by default: see
-        /// the README, "The tangent predictor").
+        /// docs/solvers.md, "The tangent predictor").
         #[arg(long)]
         predictor: bool,
         /// Start from this directory's state.json (written by `relax` or `sweep`).
@@ -222,7 +223,7 @@ struct MinimiserFlags {
     #[arg(long)]
     confirm_minimum: bool,
     /// Newton: fill-reducing ordering, auto | amd | nested_dissection | fine_dissection
-    /// (default auto; it changes the path, see the README, "Orderings").
+    /// (default auto; it changes the path, see docs/solvers.md, "Orderings").
     #[arg(long, value_parser = ordering)]
     ordering: Option<Ordering>,
 }
@@ -422,8 +423,16 @@ fn run(cmd: Command) -> Result<(), Failure> {
             let fig_dir = figures.unwrap_or_else(|| PathBuf::from(format!("figures/{preset}")));
             let (default_out, prefix) = wrinkling::verify::default_report(&preset);
             let out = out.unwrap_or(default_out);
-            let (checked, md) = wrinkling::verify::verify(&claims, &fig_dir, &preset, &prefix)?;
-            io::write_atomic(&out, md.as_bytes())?;
+            let report = wrinkling::verify::report(&claims, &fig_dir, &preset, &prefix)?;
+            io::write_atomic(&out, report.markdown.as_bytes())?;
+            // The README's results table is the paper preset's, where the README is.
+            if preset == "paper"
+                && fig_dir == Path::new("figures/paper")
+                && Path::new("README.md").exists()
+            {
+                wrinkling::verify::update_readme(Path::new("README.md"), &report.readme_block)?;
+            }
+            let checked = report.checked;
             for c in &checked {
                 println!("{:<26} {:<13} {}", c.id, c.verdict.label(), c.reproduced);
             }
@@ -476,6 +485,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
         } => {
             let net = read_network(&network)?;
             let dims = dims_of(mode, perturb)?;
+            warn_fold(perturb, &net);
             let settings = minimiser.settings()?;
             let mut run = relax::affine_relax(
                 &net,
@@ -517,6 +527,7 @@ fn run(cmd: Command) -> Result<(), Failure> {
         } => {
             let (net, net_bytes) = read_network_bytes(&network)?;
             let dims = dims_of(mode, perturb)?;
+            warn_fold(perturb, &net);
             let material = Material::from_lb(lb);
             let mut from_hash = None;
             let start = match &from {
@@ -610,7 +621,8 @@ fn run(cmd: Command) -> Result<(), Failure> {
         } => {
             let (net, _) = generate(kind, eta, lx, ly, seed)?;
             let material = Material::from_lb(lb);
-            let (g, b, gc_cet, gc_plate) = cet(&net, lb)?;
+            let cet = wrinkling::theory::Predictions::of(&net, lb)?;
+            let (g, b, gc_cet, gc_plate) = (cet.g, cet.b, cet.gamma_c_eq1, cet.gamma_c_plate);
             let settings = Settings {
                 ftol,
                 ..Settings::default()
@@ -752,27 +764,6 @@ fn read_state(dir: &Path) -> Result<(relax::State, String), Error> {
     Ok((state, blake3::hash(&bytes).to_hex().to_string()))
 }
 
-/// CET thresholds of a network: `(G, B, gamma_c eq. (1), gamma_c plate)`.
-fn cet(net: &Network, lb: f64) -> Result<(f64, f64, f64, f64), Error> {
-    let stats = net.stats();
-    let g = match net.kind {
-        wrinkling::network::NetworkKind::Random => {
-            wrinkling::theory::shear_modulus_random(1.0, 1.0, stats.eta)?
-        }
-        wrinkling::network::NetworkKind::Triangular => {
-            wrinkling::theory::shear_modulus_triangular(1.0, stats.l_c)?
-        }
-    };
-    let b = wrinkling::theory::bending_stiffness(g, lb * lb, 1.0)?;
-    let a = net.ly / net.lx;
-    Ok((
-        g,
-        b,
-        wrinkling::theory::gamma_c_eq1(b, g, net.ly, a)?,
-        wrinkling::theory::gamma_c_plate(b, g, net.lx, net.ly)?,
-    ))
-}
-
 /// Generates the network of `kind`; for triangular networks `eta` is `eta'`, an integer.
 fn generate(
     kind: Kind,
@@ -800,6 +791,14 @@ fn generate(
                 None,
             ))
         }
+    }
+}
+
+/// Says on stderr, before anything runs, when a kick is larger than the network's shortest
+/// segments (it folds them, and the minimiser then starts from garbage).
+fn warn_fold(perturb: Perturbation, net: &Network) {
+    if let Some(w) = perturb.fold_warning(net) {
+        eprintln!("warning: {w}");
     }
 }
 

@@ -147,6 +147,11 @@ pub fn load_claims(path: &Path) -> Result<Claims, Error> {
 
 /// `x` to three significant digits (scientific notation outside 1e-3 .. 1e4).
 pub fn sig(x: f64) -> String {
+    sig_n(x, 3)
+}
+
+/// `x` to `n` significant digits (scientific notation outside 1e-3 .. 1e4).
+pub fn sig_n(x: f64, n: usize) -> String {
     if !x.is_finite() {
         return "none".into();
     }
@@ -155,9 +160,9 @@ pub fn sig(x: f64) -> String {
     }
     let e = x.abs().log10().floor();
     if !(-3.0..4.0).contains(&e) {
-        return format!("{x:.2e}");
+        return format!("{x:.*e}", n - 1);
     }
-    format!("{x:.*}", (2.0 - e).max(0.0) as usize)
+    format!("{x:.*}", (n as f64 - 1.0 - e).max(0.0) as usize)
 }
 
 /// `a` or `a .. b`, the range of `v`.
@@ -361,7 +366,8 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
             let mut ok = true;
             let mut text = Vec::new();
             for s in &h.snapshots {
-                ok &= s.r2_minus >= tol[0] && s.r2_minus <= tol[1] && s.r2_plus <= ratio * s.r2_minus;
+                ok &=
+                    s.r2_minus >= tol[0] && s.r2_minus <= tol[1] && s.r2_plus <= ratio * s.r2_minus;
                 text.push(format!(
                     "R2- {}, R2+ {} at gamma {}",
                     sig(s.r2_minus),
@@ -463,7 +469,12 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
             let ok = means.windows(2).all(|w| w[1].1 < w[0].1);
             let text: Vec<String> = means
                 .iter()
-                .map(|(e, m)| format!("eps {e:e}: mean first wrinkled strain {} gamma_c,plate", sig(*m)))
+                .map(|(e, m)| {
+                    format!(
+                        "eps {e:e}: mean first wrinkled strain {} gamma_c,plate",
+                        sig(*m)
+                    )
+                })
                 .collect();
             Ok(Measurement::holds(text.join("; "), ok))
         }
@@ -491,7 +502,9 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
                 .collect();
             let (largest, se) = with_se
                 .iter()
-                .max_by(|a, b| (a.0.mean / a.1.max(1e-300)).total_cmp(&(b.0.mean / b.1.max(1e-300))))
+                .max_by(|a, b| {
+                    (a.0.mean / a.1.max(1e-300)).total_cmp(&(b.0.mean / b.1.max(1e-300)))
+                })
                 .map(|(p, se)| (**p, *se))
                 .ok_or("no paired differences")?;
             let text = format!(
@@ -542,7 +555,8 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
                         value: d.max_gain,
                         uncertainty: d
                             .max_gain_spread
-                            .map(|s| s / (d.realisations.max(1) as f64).sqrt()),
+                            .filter(|_| d.realisations >= 2)
+                            .map(|s| s / (d.realisations as f64).sqrt()),
                     }
                 })
                 .collect();
@@ -556,8 +570,11 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
                 .densities
                 .iter()
                 .map(|d| {
-                    let se = d.max_gain_spread.unwrap_or(f64::NAN)
-                        / (d.realisations.max(1) as f64).sqrt();
+                    // One realisation has no standard error: NaN, which no comparison meets.
+                    let se = match d.max_gain_spread {
+                        Some(s) if d.realisations >= 2 => s / (d.realisations as f64).sqrt(),
+                        _ => f64::NAN,
+                    };
                     (d.eta, d.max_gain.unwrap_or(f64::NAN), se)
                 })
                 .collect();
@@ -585,7 +602,8 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
                         .iter()
                         .map(|d| d.curve.iter().find(|p| p.0 == s).map(|p| p.1))
                         .collect();
-                    at.windows(2).all(|w| matches!(w, [Some(a), Some(b)] if b < a))
+                    at.windows(2)
+                        .all(|w| matches!(w, [Some(a), Some(b)] if b < a))
                 })
                 .count();
             let text = g
@@ -829,9 +847,8 @@ pub fn report(
             .iter()
             .find(|(n, _)| *n == c.figure)
             .and_then(|(_, v)| v.as_ref());
-        let measured = fig.map(|f| {
-            Headline::parse(&c.figure, &f.headline).and_then(|h| measure(c, &h))
-        });
+        let measured =
+            fig.map(|f| Headline::parse(&c.figure, &f.headline).and_then(|h| measure(c, &h)));
         let (verdict, text) = match &measured {
             None => (
                 Verdict::NotComputed,
@@ -1166,7 +1183,9 @@ mod tests {
         assert!(measure(&c, &one).unwrap_err().contains("one realisation"));
         assert!(measure(&c, &h(serde_json::json!([]))).is_err());
         c.criteria.clear();
-        assert!(measure(&c, &yes).unwrap_err().contains("criteria.standard_errors"));
+        assert!(measure(&c, &yes)
+            .unwrap_err()
+            .contains("criteria.standard_errors"));
     }
 
     /// A wrinkling onset is "later" only when the whole grid bracket lies above the plate
@@ -1203,10 +1222,12 @@ mod tests {
 
         let earlier = claim("larger_kick_earlier", "fig2b_hysteresis", None);
         let two = |a: serde_json::Value, b: serde_json::Value| {
-            hysteresis(serde_json::json!({ "realisations": 1, "preconditioned": [], "onset": [
+            hysteresis(
+                serde_json::json!({ "realisations": 1, "preconditioned": [], "onset": [
                 { "perturb": "random:1e-10", "eps": 1e-10, "brackets_over_plate": a },
                 { "perturb": "random:1e-6", "eps": 1e-6, "brackets_over_plate": b },
-            ] }))
+            ] }),
+            )
         };
         let m = measure(
             &earlier,
@@ -1222,14 +1243,23 @@ mod tests {
             "{}",
             m.text
         );
-        let same = two(serde_json::json!([[2.0, 3.0]]), serde_json::json!([[2.0, 3.0]]));
+        let same = two(
+            serde_json::json!([[2.0, 3.0]]),
+            serde_json::json!([[2.0, 3.0]]),
+        );
         assert_eq!(
             measure(&earlier, &same).unwrap().verdict(&earlier),
             Verdict::Differs,
             "equal onsets are not earlier"
         );
-        let flat = two(serde_json::json!([[2.0, 3.0]]), serde_json::json!([[12.0, null]]));
-        assert_eq!(measure(&earlier, &flat).unwrap().verdict(&earlier), Verdict::Differs);
+        let flat = two(
+            serde_json::json!([[2.0, 3.0]]),
+            serde_json::json!([[12.0, null]]),
+        );
+        assert_eq!(
+            measure(&earlier, &flat).unwrap().verdict(&earlier),
+            Verdict::Differs
+        );
     }
 
     #[test]

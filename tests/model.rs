@@ -305,10 +305,21 @@ fn a_folded_bond_is_seen_charged_and_flagged() {
     assert_eq!(report.stop_reason, wrinkling::solve::StopReason::Collapsed);
 }
 
-/// A small network of either kind: random (`1 x 1` cell) or triangular.
+/// A small network of either kind: random (`1 x 1` cell, `eta = 2 density`; where the seed
+/// cannot realise that density within 2%, the next seed that can) or triangular.
 fn any_net(random: bool, density: u32, seed: u64) -> Network {
     if random {
-        wrinkling::network::random::generate(density as f64, 1.0, 1.0, seed).unwrap()
+        (0..20)
+            .find_map(|k| {
+                wrinkling::network::random::generate(
+                    2.0 * density as f64,
+                    1.0,
+                    1.0,
+                    seed + 1000 * k,
+                )
+                .ok()
+            })
+            .expect("a realisable seed among 20")
     } else {
         triangular::generate(density, 1.0, 1.0).unwrap()
     }

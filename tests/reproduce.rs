@@ -16,7 +16,9 @@ fn tmp(name: &str) -> PathBuf {
 fn without_cost(path: &std::path::Path) -> Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut v: Value = serde_json::from_str(&text).unwrap();
-    v.as_object_mut().expect("a figure's JSON is an object").remove("cost");
+    v.as_object_mut()
+        .expect("a figure's JSON is an object")
+        .remove("cost");
     v
 }
 

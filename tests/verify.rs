@@ -8,8 +8,13 @@ use wrinkling::verify::{self, Verdict};
 
 fn paper() -> (verify::Claims, verify::Report) {
     let claims = verify::load_claims(Path::new("paper/claims.toml")).unwrap();
-    let r = verify::report(&claims, Path::new("figures/paper"), "paper", "../figures/paper/")
-        .unwrap_or_else(|e| panic!("{e}"));
+    let r = verify::report(
+        &claims,
+        Path::new("figures/paper"),
+        "paper",
+        "../figures/paper/",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     (claims, r)
 }
 
@@ -30,7 +35,11 @@ fn every_claim_is_measured_and_its_figure_described() {
             c.figure
         );
         if c.tolerance.is_some() {
-            assert!(c.tolerance_reason.is_some(), "{}: tolerance without reason", c.id);
+            assert!(
+                c.tolerance_reason.is_some(),
+                "{}: tolerance without reason",
+                c.id
+            );
         }
         // A must-hold claim is one the code is expected to meet: it is measured and holds.
         if c.must_hold {

@@ -10,6 +10,9 @@ use wrinkling::scene::runner::Runner;
 use wrinkling::scene::task::{decode, Task};
 use wrinkling::Error;
 
+/// A figure with its configuration file and tasks.
+type Loaded = (&'static Entry, PathBuf, Vec<Task>);
+
 /// Which figures, from which configurations.
 #[derive(clap::Args)]
 pub struct Selection {
@@ -26,7 +29,7 @@ pub struct Selection {
 
 impl Selection {
     /// The selected figures, each with its configuration file and tasks.
-    fn load(&self) -> Result<Vec<(&'static Entry, PathBuf, Vec<Task>)>, Error> {
+    fn load(&self) -> Result<Vec<Loaded>, Error> {
         let entries: Vec<&'static Entry> = match &self.only {
             None => figures::ALL.iter().collect(),
             Some(names) => names
@@ -46,7 +49,7 @@ impl Selection {
             .collect()
     }
 
-    fn graph(&self) -> Result<(Vec<(&'static Entry, PathBuf, Vec<Task>)>, Graph), Error> {
+    fn graph(&self) -> Result<(Vec<Loaded>, Graph), Error> {
         let figs = self.load()?;
         let graph = Graph::of(figs.iter().map(|(_, _, t)| t.as_slice()))?;
         Ok((figs, graph))

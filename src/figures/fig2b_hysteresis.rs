@@ -3,6 +3,9 @@
 //! the wrinkled field of a regular network of matched moduli at `gamma_0`; and the onset
 //! `gamma_c,r` of wrinkling under random kicks of several sizes, on a fine strain grid.
 
+use crate::headlines::{
+    paired_difference, Hysteresis, Onset as OnsetBrackets, Paired, Preconditioned,
+};
 use crate::model::Dims;
 use crate::protocol::perturb::Perturbation;
 use crate::protocol::sweep::SweepRow;
@@ -153,18 +156,8 @@ impl Figure for Fig {
             Series::new("down from the wrinkled state ←", pts(&md), Style::Dashed, 1)
                 .with_err(errs(&md)),
         );
-        // Hysteresis: strains where the down sweep lies below the up sweep.
-        let mut loop_strains = Vec::new();
-        let mut max_gap = 0.0f64;
-        for (u, d) in mu.iter().zip(&md) {
-            if u.0 == d.0 {
-                let gap = u.1 - d.1;
-                max_gap = max_gap.max(gap);
-                if gap > 1e-3 {
-                    loop_strains.push(u.0);
-                }
-            }
-        }
+        // Hysteresis: the paired difference up - down of each realisation, per strain.
+        let paired = paired_difference(&up, &down);
         let mut pre_json = Vec::new();
         for (k, &g0) in cfg.precondition.gamma0.iter().enumerate() {
             let mp = mean_curve(&pre[k]);
@@ -181,30 +174,67 @@ impl Figure for Fig {
                 .iter()
                 .filter_map(|p| mu.iter().find(|u| u.0 == p.0).map(|u| p.1 - u.1))
                 .collect();
-            pre_json.push(serde_json::json!({
-                "gamma0": g0,
-                "curve": mp,
-                "mean_ratio_minus_up": crate::scene::stats::mean_std(&diffs).0,
-                "fraction_lower_than_up": diffs.iter().filter(|d| **d < 0.0).count() as f64 / diffs.len().max(1) as f64,
-                "lower_at_highest_strain": diffs.last().map(|d| *d < 0.0),
-            }));
+            let mut extra = serde_json::Map::new();
+            extra.insert("curve".into(), serde_json::json!(mp));
+            extra.insert(
+                "mean_ratio_minus_up".into(),
+                serde_json::json!(crate::scene::stats::mean_std(&diffs).0),
+            );
+            pre_json.push(Preconditioned {
+                gamma0: g0,
+                fraction_lower_than_up: diffs.iter().filter(|d| **d < 0.0).count() as f64
+                    / diffs.len().max(1) as f64,
+                lower_at_highest_strain: diffs.last().map(|d| *d < 0.0),
+                extra,
+            });
         }
-        plot::save(&chart, canvas, plot::SIZE)?;
-        Ok(serde_json::json!({
-            "eta": cfg.eta,
-            "realisations": up.len(),
-            "failed": failed,
-            "onset": onset,
-            "up": mu,
-            "down": md,
-            "hysteresis_max_gap": max_gap,
-            "hysteresis_strains": loop_strains,
-            "hysteresis_width": match (loop_strains.first(), loop_strains.last()) {
-                (Some(a), Some(b)) => b - a + cfg.sweep.gammas.step,
-                _ => 0.0,
-            },
-            "preconditioned": pre_json,
-        }))
+        // The paired difference with its standard error: a loop is where it stands clear of 0.
+        let mut diff = Chart {
+            title: "paired difference up − down (same realisation)".into(),
+            x_label: "γ".into(),
+            y_label: "ΔE_wr / E_pl ± standard error".into(),
+            ..Chart::default()
+        };
+        let with_se: Vec<&Paired> = paired.iter().filter(|p| p.se.is_some()).collect();
+        diff.series.push(
+            Series::new(
+                format!("up − down, {} realisations", up.len()),
+                with_se.iter().map(|p| (p.gamma, p.mean)).collect(),
+                Style::LinePoints,
+                1,
+            )
+            .with_err(
+                with_se
+                    .iter()
+                    .map(|p| {
+                        let se = p.se.unwrap_or(0.0);
+                        (p.mean - se, p.mean + se)
+                    })
+                    .collect(),
+            ),
+        );
+        if let (Some(a), Some(b)) = (paired.first(), paired.last()) {
+            diff.series.push(Series::new(
+                "0",
+                vec![(a.gamma, 0.0), (b.gamma, 0.0)],
+                Style::Dashed,
+                0,
+            ));
+        }
+        plot::save(&plot::Row(&[chart, diff]), canvas, (1500, 700))?;
+        let mut extra = serde_json::Map::new();
+        extra.insert("eta".into(), serde_json::json!(cfg.eta));
+        extra.insert("failed".into(), serde_json::json!(failed));
+        extra.insert("up".into(), serde_json::json!(mu));
+        extra.insert("down".into(), serde_json::json!(md));
+        serde_json::to_value(Hysteresis {
+            realisations: up.len(),
+            onset,
+            preconditioned: pre_json,
+            paired,
+            extra,
+        })
+        .map_err(|e| Error::Other(e.to_string()))
     }
 }
 
@@ -214,7 +244,7 @@ fn onset_brackets(
     cfg: &Config,
     outputs: &[Arc<Output>],
     failed: &mut Vec<String>,
-) -> Result<Vec<serde_json::Value>, Error> {
+) -> Result<Vec<OnsetBrackets>, Error> {
     let criterion = WrinkleCriterion::default();
     let kinds = cfg.onset.perturb.len();
     let plates = cfg
@@ -244,17 +274,17 @@ fn onset_brackets(
                 match rows.iter().position(|r| criterion.is_wrinkled(r, eps)) {
                     Some(i) => {
                         let flat = if i > 0 { rows[i - 1].gamma } else { 0.0 };
-                        [Some(flat / plate), Some(rows[i].gamma / plate)]
+                        (Some(flat / plate), Some(rows[i].gamma / plate))
                     }
-                    None => [rows.last().map(|r| r.gamma / plate), None],
+                    None => (rows.last().map(|r| r.gamma / plate), None),
                 },
             );
         }
-        v.push(serde_json::json!({
-            "perturb": p,
-            "eps": eps,
-            "brackets_over_plate": brackets,
-        }));
+        v.push(OnsetBrackets {
+            perturb: p.clone(),
+            eps,
+            brackets_over_plate: brackets,
+        });
     }
     Ok(v)
 }

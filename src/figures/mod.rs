@@ -26,14 +26,11 @@ pub struct Entry {
     /// The tasks of the figure from its configuration file and preset ([`figure::tasks`]).
     pub tasks: fn(config: &Path, preset: &str) -> Result<Vec<Task>, Error>,
     /// Draws the figure from its tasks' outputs into a directory ([`figure::draw`]).
-    pub draw: fn(
-        config: &Path,
-        preset: &str,
-        outputs: &[Arc<Output>],
-        cost: &Cost,
-        out: &Path,
-    ) -> Result<Record, Error>,
+    pub draw: Draw,
 }
+
+/// Draws a figure: configuration, preset, its tasks' outputs, their cost, output directory.
+pub type Draw = fn(&Path, &str, &[Arc<Output>], &Cost, &Path) -> Result<Record, Error>;
 
 const fn entry<F: Figure>() -> Entry {
     Entry {

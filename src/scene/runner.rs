@@ -227,9 +227,12 @@ pub(super) fn for_each_isolated<T: Send>(
         .collect())
 }
 
+/// Tasks by depth in the graph, parents first.
+pub type Levels = Vec<Vec<(Key, Task)>>;
+
 /// Distinct tasks of `tasks` and their ancestors by depth (parents first, each once, in order of
 /// first appearance), and the key of every task of `tasks`.
-pub fn by_depth(tasks: &[Task]) -> Result<(Vec<Vec<(Key, Task)>>, Vec<Key>), Error> {
+pub fn by_depth(tasks: &[Task]) -> Result<(Levels, Vec<Key>), Error> {
     let mut levels: Vec<Vec<(Key, Task)>> = Vec::new();
     let mut seen: HashMap<String, usize> = HashMap::new();
     let keys = tasks

@@ -1,9 +1,11 @@
 //! The lowest eigenvalue of a sparse symmetric matrix: shift-invert Lanczos on a Bunch-Kaufman
 //! `LBL^T` factorisation, and the matrix's inertia below a margin. Sequential, with a fixed
-//! start vector and compensated dot products, so the bits are reproducible.
+//! start vector and plainly summed dot products (the recorded Hessian thresholds were computed
+//! with them; the compensated [`crate::numerics::dot`] would move their last bits), so the bits
+//! are reproducible.
 
 use crate::error::Error;
-use crate::numerics::{add_scaled, dot};
+use crate::numerics::add_scaled;
 use crate::solve::ldlt::{ModifiedLdlt, Ordering, PivotRule};
 use crate::sparse::SymCsc;
 
@@ -176,6 +178,11 @@ impl LowestEigen {
 fn normalize(v: &mut [f64]) {
     let n = dot(v, v).sqrt();
     v.iter_mut().for_each(|x| *x /= n);
+}
+
+/// Inner product summed left to right.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 #[cfg(test)]
