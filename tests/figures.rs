@@ -489,7 +489,7 @@ fn quick_preset_headlines_and_invariants() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
     let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
-    assert!(report.contains("| **alpha_regular** (must hold)"));
+    assert!(report.contains("| **alpha_plate** (must hold)"));
     assert!(
         report.contains("not computed"),
         "claims needing the paper preset say so"
