@@ -1,4 +1,4 @@
-//! Task cache and Parquet tables: keys, verification, crash safety (issue 5, issue 7 item 2).
+//! Task cache and Parquet tables: keys, verification, crash safety.
 
 use serde::Serialize;
 use std::fs;

@@ -1,4 +1,4 @@
-//! The figure pipeline end to end (issues 5-7): configuration errors, the cache across a
+//! The figure pipeline end to end: configuration errors, the cache across a
 //! SIGKILL, damaged entries, thread-count independence, the task list, and the quick preset's
 //! headline numbers (snapshots and physics invariants).
 

@@ -1,4 +1,4 @@
-//! Issue 4: sweeps, thresholds, preconditioning (docs/model.md "Shear protocol", "Observables",
+//! Sweeps, thresholds, preconditioning (docs/model.md "Shear protocol", "Observables",
 //! "Checks of the model that need no fitting"). Small networks; every test prints its numbers.
 //!
 //! Contents:

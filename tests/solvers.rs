@@ -1,5 +1,5 @@
 //! The first-order solvers (CG, FIRE, L-BFGS) on problems with known minima, under impossible
-//! budgets, on NaN-producing problems, and on a small triangular network (issue 3, "Tests").
+//! budgets, on NaN-producing problems, and on a small triangular network.
 //!
 //! Distances to the minimum are judged against the bound a tolerance implies, not tuned
 //! numbers: near a minimum with smallest Hessian eigenvalue `lambda_min`,

@@ -1,4 +1,4 @@
-//! Numerical stress (issue 7, item 4): extreme stiffness ratios, densities, strains and
+//! Numerical stress: extreme stiffness ratios, densities, strains and
 //! perturbations never produce NaN or infinity, neither in energies nor in whole sweeps (rows and
 //! end states); gradients stay accurate near straight filaments (theta from 0 to 1e-2) and on
 //! segments far shorter than `1e-6 L`; folded angles (theta -> pi) stay finite; a solver that

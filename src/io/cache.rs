@@ -1,4 +1,4 @@
-//! Content-addressed task cache (issue 5, "How they run"; issue 7, item 2; DESIGN.md, "data/").
+//! Content-addressed task cache.
 //!
 //! A task's result is stored under the blake3 hash of a canonical JSON description of
 //! everything that determines it (parameters, seeds, solver and tolerance) together with

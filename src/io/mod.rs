@@ -1,4 +1,4 @@
-//! Exports a user can open elsewhere (issue 2, item 4) and safe file writing.
+//! Exports a user can open elsewhere and safe file writing.
 //!
 //! - [`lammps`]: a LAMMPS data file (units lj, atom_style angle, `bond_style harmonic`,
 //!   `angle_style harmonic`) and an input script whose `run 0` energy equals ours

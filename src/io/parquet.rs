@@ -1,4 +1,4 @@
-//! Tables of results as Parquet files (issue 4, item 1; DESIGN.md, "data/"): one row per
+//! Tables of results as Parquet files: one row per
 //! recorded strain of a sweep (or any other flat serde struct), one column per field, and the
 //! run's full parameter set in the file-level key-value metadata, so a table found on disk says
 //! how it was made.

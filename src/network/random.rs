@@ -39,7 +39,7 @@ use crate::error::{check_positive, Error};
 /// lies near `L / l_c ~ 6`), so there is nothing to shear.
 pub const ETA_MIN: f64 = 6.0;
 
-/// Largest accepted relative excess of the realised `eta` over the target (issue 2).
+/// Largest accepted relative excess of the realised `eta` over the target.
 pub const ETA_TOLERANCE: f64 = 0.02;
 
 /// Refuse networks whose expected raw cross-link count exceeds this (memory, not physics).

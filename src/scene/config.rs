@@ -1,4 +1,4 @@
-//! Figure configurations (issue 5, "How they run"): one committed TOML file per figure with a
+//! Figure configurations: one committed TOML file per figure with a
 //! table per preset (`[paper]`, `[quick]`), every parameter spelled out, unknown keys refused.
 //!
 //! Shared pieces of a configuration ([`Range`], [`SolverConfig`]) live here so every figure

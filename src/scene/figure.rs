@@ -1,4 +1,4 @@
-//! What every figure binary shares (issue 5): the command line, loading the preset, running
+//! What every figure binary shares: the command line, loading the preset, running
 //! the tasks through the cache, writing `<out>/<name>.{svg,png,json}` and printing the headline
 //! numbers. A figure itself only says which tasks it needs and how to draw their results.
 //!

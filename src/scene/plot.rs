@@ -1,4 +1,4 @@
-//! The shared plotting style (issue 5): every figure is drawn once as SVG and once as PNG from
+//! The shared plotting style: every figure is drawn once as SVG and once as PNG from
 //! the same description, axes labelled with symbols, legends, log scales where the paper has
 //! them.
 //!

@@ -1,4 +1,4 @@
-//! Runs a figure's tasks (issue 5, "How they run"): each task's result comes from the cache
+//! Runs a figure's tasks: each task's result comes from the cache
 //! (`data/`) when its key is there and is computed and stored otherwise; independent tasks run
 //! in parallel, each on its own rayon pool ([`for_each_isolated`]), a progress bar shows tasks
 //! done, the ETA and the strains reached.

@@ -1,4 +1,4 @@
-//! Tasks: the unit of work of a figure (issue 5, "How they run"). A task is one network
+//! Tasks: the unit of work of a figure. A task is one network
 //! realisation times one sweep or one threshold search, described completely by a serde value,
 //! so its cache key ([`crate::io::cache::Key`]) covers everything that determines its result.
 //!

@@ -1,5 +1,5 @@
 //! FIRE 2.0 (Guénin-Chaumont, Bitzek et al. 2020), one of the first-order alternatives to the
-//! paper's CG (docs/model.md, "Relaxation"; issue 3): damped unit-mass dynamics with semi-implicit
+//! paper's CG (docs/model.md, "Relaxation"): damped unit-mass dynamics with semi-implicit
 //! Euler steps, velocity mixing toward the force, an adaptive time step (grown after
 //! `n_delay` uphill-free steps, cut on `P = F.v <= 0`, bounded by `dt_max` and `dt_min`), and
 //! the half-step back on `P <= 0`.

@@ -1,5 +1,5 @@
 //! Limited-memory BFGS with a strong-Wolfe line search (`c2 = 0.9`), one of the first-order
-//! alternatives to the paper's CG (docs/model.md, "Relaxation"; issue 3).
+//! alternatives to the paper's CG (docs/model.md, "Relaxation").
 //!
 //! The direction is `-H g` by the two-loop recursion over the last `m` pairs
 //! `s = x_new - x_old`, `y = g_new - g_old`, with initial matrix `gamma I`,

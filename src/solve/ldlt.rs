@@ -1,17 +1,17 @@
 //! A sparse **modified** `LDL^T` / `LBL^T` factorisation for Newton steps on indefinite
-//! Hessians (docs/model.md leaves the minimiser open; issue 3 fixes the method).
+//! Hessians (docs/model.md leaves the minimiser open).
 //!
 //! faer factorises `H = P^T L B L^T P` (fill-reducing `P` from [`super::ordering`], see
 //! [`Ordering`]; `Par::Seq` so the bits do not depend on the thread count). Then every pivot of `B` is replaced by `max(|d|, floor)`, giving the
 //! positive definite `M`; `M^{-1} g` is a descent direction that along negative curvature moves
-//! *away* from a saddle by as far as the Newton step of the mirrored quadratic would (issue 3:
-//! this escaped saddles where a Levenberg shift `H + lambda I` crawled). Two ways of getting `B`
+//! *away* from a saddle by as far as the Newton step of the mirrored quadratic would
+//! (this escaped saddles where a Levenberg shift `H + lambda I` crawled). Two ways of getting `B`
 //! ([`PivotRule`]):
 //! - `BunchKaufman` (default): faer's supernodal `LBL^T` with Bunch-Kaufman pivoting inside each
 //!   supernode; 1x1 pivots flipped, 2x2 blocks replaced by `V max(|Lambda|, floor) V^T`.
 //!   Pivoting is only within supernodes, so growth of `L` is bounded there only; measured: half
 //!   the Newton iterations of `Flip` on triangular networks in 3D.
-//! - `Flip`: unpivoted `LDL^T` (what issue 3 did with CHOLMOD), pivots flipped afterwards;
+//! - `Flip`: unpivoted `LDL^T` (as an independent implementation did with CHOLMOD), pivots flipped afterwards;
 //!   pivots below the floor in magnitude, including exact zeros, are set to the floor inside the
 //!   factorisation by faer's dynamic regularisation (keeping their sign). About 25% cheaper
 //!   per factorisation, but small negative pivots let `L` grow and spoil the direction.
@@ -41,8 +41,9 @@ use super::ordering::{pivot_positions, symbolic_ref, Analysis};
 /// How the indefinite factorisation is made and modified.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum PivotRule {
-    /// Unpivoted `LDL^T`, pivots replaced by `max(|d|, floor)` afterwards (what issue 3
-    /// measured with CHOLMOD). Unstable when a pivot is small and negative: `L` grows.
+    /// Unpivoted `LDL^T`, pivots replaced by `max(|d|, floor)` afterwards (as an
+    /// independent implementation measured with CHOLMOD). Unstable when a pivot is small and
+    /// negative: `L` grows.
     Flip,
     /// faer's supernodal `L B L^T` with Bunch-Kaufman pivoting inside each supernode; every
     /// 1x1 and 2x2 block of `B` replaced by its eigen-decomposition with eigenvalues

@@ -131,7 +131,7 @@ pub struct Dissection {
 }
 
 impl Dissection {
-    /// [`Ordering::NestedDissection`], the default since issue 3 (every cached result used it).
+    /// [`Ordering::NestedDissection`], the default before `Auto` (every result cached before `wrinkling-9` used it).
     pub const COARSE: Dissection = Dissection {
         leaf: 64,
         balance: None,
