@@ -47,3 +47,26 @@ impl SymCsc {
         d
     }
 }
+
+/// Upper triangle of `tridiag(-1, d, -1)` of order `n` (eigenvalues `d - 2 cos(k pi/(n+1))`).
+#[cfg(test)]
+pub(crate) fn tridiag(n: usize, d: f64) -> SymCsc {
+    let mut col_ptr = vec![0];
+    let mut row_idx = Vec::new();
+    let mut values = Vec::new();
+    for c in 0..n {
+        if c > 0 {
+            row_idx.push(c - 1);
+            values.push(-1.0);
+        }
+        row_idx.push(c);
+        values.push(d);
+        col_ptr.push(row_idx.len());
+    }
+    SymCsc {
+        n,
+        col_ptr,
+        row_idx,
+        values,
+    }
+}

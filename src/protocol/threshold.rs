@@ -504,28 +504,7 @@ pub fn hessian_threshold(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn tridiag(n: usize, d: f64) -> SymCsc {
-        // Upper triangle of tridiag(-1, d, -1).
-        let mut col_ptr = vec![0];
-        let mut row_idx = Vec::new();
-        let mut values = Vec::new();
-        for c in 0..n {
-            if c > 0 {
-                row_idx.push(c - 1);
-                values.push(-1.0);
-            }
-            row_idx.push(c);
-            values.push(d);
-            col_ptr.push(row_idx.len());
-        }
-        SymCsc {
-            n,
-            col_ptr,
-            row_idx,
-            values,
-        }
-    }
+    use crate::sparse::tridiag;
 
     #[test]
     fn zz_block_picks_every_third_component() {

@@ -88,17 +88,23 @@ pub fn escape_saddle(
 }
 
 /// A step out of a saddle along the most negative curvature of the exact Hessian factorised
-/// in `solver.ldlt` at `x`; moves `x`, `g` and returns the new energy, or `None` where no such
-/// step lowers the energy.
+/// in `solver.ldlt` at `x`, where that Hessian has `negative_pivots > 0` and the run has
+/// escaped fewer than [`MAX_ESCAPES`] times (`escapes`, counted here). Moves `x`, `g` and
+/// returns the new energy and max force, or `None` where no such step is taken.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn escape(
     solver: &mut NewtonSolver,
     p: &mut dyn Problem,
     (x, g): (&mut [f64], &mut [f64]),
     e: f64,
     negative_pivots: usize,
+    escapes: &mut usize,
     out: &mut Outcome,
     observe: &mut dyn FnMut(&Iterate),
-) -> Option<f64> {
+) -> Option<(f64, f64)> {
+    if negative_pivots == 0 || *escapes >= MAX_ESCAPES {
+        return None;
+    }
     let ldlt = solver.ldlt.as_mut()?;
     let (mut xt, mut gt) = (vec![0.0; x.len()], vec![0.0; x.len()]);
     let (step, evals) = escape_saddle(p, ldlt, x, g, e, &mut xt, &mut gt);
@@ -106,10 +112,12 @@ pub(super) fn escape(
     let step = step?;
     out.iterations += 1;
     solver.stats.escapes += 1;
+    *escapes += 1;
+    let fmax = max_abs(g);
     observe(&Iterate {
         iteration: out.iterations,
         energy: step.energy,
-        max_force: max_abs(g),
+        max_force: fmax,
         alpha: step.alpha,
         kind: StepKind::Escape,
         negative_pivots,
@@ -117,5 +125,5 @@ pub(super) fn escape(
         step_dof: step.step_dof,
         evaluations: evals,
     });
-    Some(step.energy)
+    Some((step.energy, fmax))
 }

@@ -414,6 +414,29 @@ impl NewtonSolver {
     }
 }
 
+/// The energy and max force at the start `x` (gradient into `g`), reported as iterate 0.
+fn start(
+    p: &mut dyn Problem,
+    x: &[f64],
+    g: &mut [f64],
+    observe: &mut dyn FnMut(&Iterate),
+) -> (f64, f64) {
+    let e = p.gradient(x, g);
+    let fmax = max_abs(g);
+    observe(&Iterate {
+        iteration: 0,
+        energy: e,
+        max_force: fmax,
+        alpha: 0.0,
+        kind: StepKind::Start,
+        negative_pivots: 0,
+        step_max: 0.0,
+        step_dof: 0,
+        evaluations: 1,
+    });
+    (e, fmax)
+}
+
 /// Factorises `h` into `slot` (analysed first if the pattern, rule or ordering changed).
 fn factor(
     slot: &mut Option<ModifiedLdlt>,

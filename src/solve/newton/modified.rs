@@ -18,7 +18,7 @@
 //! [`super::projected`] replaced it as the default; it is kept as its fallback and for
 //! comparison.
 
-use super::escape::{escape, MAX_ESCAPES};
+use super::escape::escape;
 use super::search::{backtrack, expand, largest, resolution};
 use super::{Iterate, NewtonSolver, Outcome, Progress, Run, StepKind};
 use crate::numerics::{dot, max_abs};
@@ -41,19 +41,7 @@ pub(super) fn run(
     let (c1, max_backtracks) = (solver.options.c1, solver.options.max_backtracks);
     let n = x.len();
     let mut out = Outcome::new();
-    let mut e = p.gradient(x, g);
-    let mut fmax = max_abs(g);
-    observe(&Iterate {
-        iteration: 0,
-        energy: e,
-        max_force: fmax,
-        alpha: 0.0,
-        kind: StepKind::Start,
-        negative_pivots: 0,
-        step_max: 0.0,
-        step_dof: 0,
-        evaluations: 1,
-    });
+    let (mut e, mut fmax) = super::start(p, x, g, observe);
     let mut s = vec![0.0; n];
     let mut xt = vec![0.0; n];
     let mut gt = vec![0.0; n];
@@ -127,16 +115,22 @@ pub(super) fn run(
         let Some(mut acc) = found else {
             // On an indefinite Hessian where no change of the step is resolved: a saddle
             // within rounding, left along its most negative curvature.
-            let escaped = (inertia.negative > 0 && escapes < MAX_ESCAPES)
-                .then(|| escape(solver, p, (x, g), e, inertia.negative, &mut out, observe))
-                .flatten();
-            let Some(energy) = escaped else {
+            let negative = inertia.negative;
+            let escaped = escape(
+                solver,
+                p,
+                (x, g),
+                e,
+                negative,
+                &mut escapes,
+                &mut out,
+                observe,
+            );
+            let Some((energy, force)) = escaped else {
                 out.reason = StopReason::LineSearchFailed;
                 break;
             };
-            escapes += 1;
-            e = energy;
-            fmax = max_abs(g);
+            (e, fmax) = (energy, force);
             progress.reset(e, fmax);
             continue;
         };
@@ -184,16 +178,22 @@ pub(super) fn run(
             // Stalled on an indefinite Hessian: a saddle within rounding, which the modified
             // step leaves only by doubling the unstable component once per factorisation.
             // Step along the negative curvature instead.
-            let escaped = (inertia.negative > 0 && escapes < MAX_ESCAPES)
-                .then(|| escape(solver, p, (x, g), e, inertia.negative, &mut out, observe))
-                .flatten();
-            let Some(energy) = escaped else {
+            let negative = inertia.negative;
+            let escaped = escape(
+                solver,
+                p,
+                (x, g),
+                e,
+                negative,
+                &mut escapes,
+                &mut out,
+                observe,
+            );
+            let Some((energy, force)) = escaped else {
                 out.reason = StopReason::Stagnated;
                 break;
             };
-            escapes += 1;
-            e = energy;
-            fmax = max_abs(g);
+            (e, fmax) = (energy, force);
             progress.reset(e, fmax);
             continue;
         }

@@ -39,7 +39,7 @@
 //! [`NewtonOptions::step_fraction`]: super::NewtonOptions::step_fraction
 //! [`NewtonOptions::stall_iterations`]: super::NewtonOptions::stall_iterations
 
-use super::escape::{escape, MAX_ESCAPES};
+use super::escape::escape;
 use super::search::{backtrack, expand, largest, resolution, Accepted};
 use super::{ExactTest, Iterate, NewtonSolver, Outcome, Progress, Run, StepKind};
 use crate::numerics::{dot, max_abs};
@@ -167,19 +167,7 @@ pub(super) fn run(
     let ordering = settings.ordering.unwrap_or(opt.ordering);
     let n = x.len();
     let mut out = Outcome::new();
-    let mut e = p.gradient(x, g);
-    let mut fmax = max_abs(g);
-    observe(&Iterate {
-        iteration: 0,
-        energy: e,
-        max_force: fmax,
-        alpha: 0.0,
-        kind: StepKind::Start,
-        negative_pivots: 0,
-        step_max: 0.0,
-        step_dof: 0,
-        evaluations: 1,
-    });
+    let (mut e, mut fmax) = super::start(p, x, g, observe);
     let mut s = vec![0.0; n];
     let mut xt = vec![0.0; n];
     let mut gt = vec![0.0; n];
@@ -332,13 +320,19 @@ pub(super) fn run(
             // indefinite Hessian, no change of the stable components is resolved: a saddle
             // within rounding, left along its most negative curvature.
             if failed_here {
-                let escaped = (descends && negative_here > 0 && escapes < MAX_ESCAPES)
-                    .then(|| escape(solver, p, (x, g), e, negative_here, &mut out, observe))
-                    .flatten();
-                if let Some(energy) = escaped {
-                    escapes += 1;
-                    e = energy;
-                    fmax = max_abs(g);
+                let negative = if descends { negative_here } else { 0 };
+                let escaped = escape(
+                    solver,
+                    p,
+                    (x, g),
+                    e,
+                    negative,
+                    &mut escapes,
+                    &mut out,
+                    observe,
+                );
+                if let Some((energy, force)) = escaped {
+                    (e, fmax) = (energy, force);
                     pd_here = None;
                     negative_here = 0;
                     failed_here = false;
@@ -428,16 +422,22 @@ pub(super) fn run(
                 continue;
             }
             // The modified step stalled too: a saddle within rounding.
-            let escaped = (dir.negative_pivots > 0 && escapes < MAX_ESCAPES)
-                .then(|| escape(solver, p, (x, g), e, dir.negative_pivots, &mut out, observe))
-                .flatten();
-            let Some(energy) = escaped else {
+            let negative = dir.negative_pivots;
+            let escaped = escape(
+                solver,
+                p,
+                (x, g),
+                e,
+                negative,
+                &mut escapes,
+                &mut out,
+                observe,
+            );
+            let Some((energy, force)) = escaped else {
                 out.reason = StopReason::Stagnated;
                 break;
             };
-            escapes += 1;
-            e = energy;
-            fmax = max_abs(g);
+            (e, fmax) = (energy, force);
             pd_here = None;
             progress.reset(e, fmax);
             continue;
