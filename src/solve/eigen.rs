@@ -109,50 +109,93 @@ impl LowestEigen {
         Ok((lam, err))
     }
 
-    /// [`Self::lanczos`] with `steps`, doubled (up to 16x) until the estimate is resolved:
-    /// its error below `resolution` or 1e-3 of its magnitude.
+    /// Lanczos on `(a - sigma I)^{-1}` (factor in store) with `steps` steps, extended (up to
+    /// `16 steps`) by doublings until the estimate is resolved: its error below `resolution` or
+    /// 1e-3 of its magnitude. One run is extended rather than restarted: the first `m` steps of
+    /// a longer run are those of an `m`-step run, so each checkpoint's estimate is the `m`-step
+    /// estimate, at the cost of the longest run only.
     fn resolved_lanczos(&mut self, n: usize, sigma: f64) -> (f64, f64) {
+        let mut run = Lanczos::start(n);
         let mut m = self.steps.min(n);
         loop {
-            let (lam, err) = self.lanczos(n, sigma, m);
-            if err <= self.resolution.max(1e-3 * lam.abs()) || m >= n || m >= 16 * self.steps {
+            run.extend_to(&mut self.ldlt, m);
+            let (lam, err) = run.estimate(sigma);
+            if err <= self.resolution.max(1e-3 * lam.abs())
+                || m >= n
+                || m >= 16 * self.steps
+                || run.broke_down
+            {
                 return (lam, err);
             }
             m = (2 * m).min(n);
         }
     }
+}
 
-    /// `m` steps of Lanczos on `(a - sigma I)^{-1}` (factor in store) from a fixed start vector.
-    fn lanczos(&mut self, n: usize, sigma: f64, m: usize) -> (f64, f64) {
-        let mut q: Vec<Vec<f64>> = Vec::with_capacity(m + 1);
+/// A Lanczos run on the inverse of a factorised matrix, with full reorthogonalisation, from a
+/// fixed start vector.
+struct Lanczos {
+    /// The orthonormal basis so far.
+    q: Vec<Vec<f64>>,
+    alpha: Vec<f64>,
+    beta: Vec<f64>,
+    /// The last step's residual, not yet normalised into the next basis vector.
+    next: Option<Vec<f64>>,
+    /// The Krylov space is invariant (a residual below rounding): no further steps.
+    broke_down: bool,
+}
+
+impl Lanczos {
+    fn start(n: usize) -> Self {
         // Fixed start vector: smooth plus a deterministic irregular part, so it is not
         // orthogonal to the lowest mode by symmetry.
         let mut v: Vec<f64> = (0..n)
             .map(|i| 1.0 + 0.5 * ((i as f64) * 0.618_033_988_75).fract())
             .collect();
         normalize(&mut v);
-        q.push(v);
-        let (mut alpha, mut beta) = (Vec::with_capacity(m), Vec::with_capacity(m));
-        for j in 0..m {
-            let mut w = q[j].clone();
-            self.ldlt.solve_in_place(&mut w);
-            let aj = dot(&w, &q[j]);
-            alpha.push(aj);
+        Lanczos {
+            q: vec![v],
+            alpha: Vec::new(),
+            beta: Vec::new(),
+            next: None,
+            broke_down: false,
+        }
+    }
+
+    /// Steps until there are `m` (or the space is invariant).
+    fn extend_to(&mut self, ldlt: &mut ModifiedLdlt, m: usize) {
+        while self.alpha.len() < m && !self.broke_down {
+            if let Some(mut w) = self.next.take() {
+                let bj = *self.beta.last().expect("a residual follows a step");
+                w.iter_mut().for_each(|x| *x /= bj);
+                self.q.push(w);
+            }
+            let j = self.alpha.len();
+            let mut w = self.q[j].clone();
+            ldlt.solve_in_place(&mut w);
+            let aj = dot(&w, &self.q[j]);
+            self.alpha.push(aj);
             // Full reorthogonalisation (twice is enough).
             for _ in 0..2 {
-                for qi in &q {
+                for qi in &self.q {
                     let c = dot(&w, qi);
                     add_scaled(&mut w, -c, qi);
                 }
             }
             let bj = dot(&w, &w).sqrt();
-            beta.push(bj);
-            if j + 1 == m || bj <= 1e-14 * aj.abs() {
-                break;
+            self.beta.push(bj);
+            if bj <= 1e-14 * aj.abs() {
+                self.broke_down = true;
+            } else {
+                self.next = Some(w);
             }
-            w.iter_mut().for_each(|x| *x /= bj);
-            q.push(w);
         }
+    }
+
+    /// `(lambda_min, error)`: the largest Ritz value `theta` of the tridiagonal matrix maps to
+    /// `sigma + 1/theta`; the Ritz residual `|beta_m s_m|` maps to `|beta_m s_m| / theta^2`.
+    fn estimate(&self, sigma: f64) -> (f64, f64) {
+        let (alpha, beta) = (&self.alpha, &self.beta);
         let k = alpha.len();
         let t = nalgebra::DMatrix::from_fn(k, k, |i, j| {
             if i == j {
