@@ -39,6 +39,10 @@ pub enum Error {
         gamma: f64,
         max_force: f64,
     },
+    /// A batch scheduler that is missing or refused the work (`sbatch` not on PATH, a
+    /// submission it rejected); bad input like a wrong parameter.
+    #[error("{0}")]
+    Scheduler(String),
     #[error("{0}")]
     Other(String),
 }

@@ -11,7 +11,7 @@ use wrinkling::scene::task::{decode, Task};
 use wrinkling::Error;
 
 /// A figure with its configuration file and tasks.
-type Loaded = (&'static Entry, PathBuf, Vec<Task>);
+pub type Loaded = (&'static Entry, PathBuf, Vec<Task>);
 
 /// Which figures, from which configurations.
 #[derive(clap::Args)]
@@ -29,7 +29,7 @@ pub struct Selection {
 
 impl Selection {
     /// The selected figures, each with its configuration file and tasks.
-    fn load(&self) -> Result<Vec<Loaded>, Error> {
+    pub fn load(&self) -> Result<Vec<Loaded>, Error> {
         let entries: Vec<&'static Entry> = match &self.only {
             None => figures::ALL.iter().collect(),
             Some(names) => names
@@ -49,7 +49,8 @@ impl Selection {
             .collect()
     }
 
-    fn graph(&self) -> Result<(Vec<Loaded>, Graph), Error> {
+    /// The selected figures and the graph of their tasks.
+    pub fn graph(&self) -> Result<(Vec<Loaded>, Graph), Error> {
         let figs = self.load()?;
         let graph = Graph::of(figs.iter().map(|(_, _, t)| t.as_slice()))?;
         Ok((figs, graph))
@@ -86,7 +87,7 @@ pub struct Report {
 }
 
 /// The recorded costs given, or the committed table of the preset where there is one.
-fn table(given: &Option<PathBuf>, preset: &str) -> Result<Option<(CostTable, PathBuf)>, Error> {
+pub fn table(given: &Option<PathBuf>, preset: &str) -> Result<Option<(CostTable, PathBuf)>, Error> {
     let path = match given {
         Some(p) => p.clone(),
         None => {

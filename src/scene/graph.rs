@@ -90,6 +90,22 @@ impl Graph {
         (known.iter().map(|k| k.unwrap_or(fallback)).collect(), found)
     }
 
+    /// The level of every node of `include` (`None` for the others): 0 for a node whose parent
+    /// is not included (there is none, or its result exists already), else 1 + its parent's.
+    /// The nodes of one level depend only on nodes of lower levels.
+    pub fn levels(&self, include: &[bool]) -> Vec<Option<usize>> {
+        let mut level: Vec<Option<usize>> = vec![None; self.nodes.len()];
+        for (i, node) in self.nodes.iter().enumerate() {
+            if include[i] {
+                level[i] = Some(match node.parent {
+                    Some(p) if include[p] => level[p].expect("parents come first") + 1,
+                    _ => 0,
+                });
+            }
+        }
+        level
+    }
+
     /// Bottom level of every node: its cost plus the longest chain of costs below it.
     pub fn bottom_levels(&self, cost: &[f64]) -> Vec<f64> {
         let mut b = cost.to_vec();
