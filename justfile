@@ -58,6 +58,16 @@ build:
 test:
     cargo test --release
 
+# `wrinkling slurm` against a real Slurm on this machine: installs slurm-wlm and munge (apt, as
+# root or through sudo), starts munged, slurmctld and slurmd by hand in a temporary directory,
+# submits the quick preset and compares its figures with a local run (tests/slurm/run.sh).
+test-slurm:
+    tests/slurm/run.sh
+
+# Submit every figure of a preset to Slurm (see docs/cluster.md); `just slurm quick --dry-run`.
+slurm preset="paper" *args: build
+    ./target/release/wrinkling slurm --preset {{preset}} {{args}}
+
 # Formatting and lints, as CI checks them.
 lint:
     cargo fmt --all -- --check

@@ -245,5 +245,10 @@ fn plan_table(graph: &Graph, expected: &[f64], found: usize, path: &Path, cores:
             total / t.max(f64::MIN_POSITIVE)
         );
     }
-    s
+    let chain: Vec<String> = graph
+        .critical_chain(expected)
+        .into_iter()
+        .map(|i| format!("{} ({:.0} s)", graph.nodes[i].task.label(), expected[i]))
+        .collect();
+    s + &format!("\nThe critical path: {}.\n", chain.join(", then "))
 }

@@ -487,6 +487,16 @@ fn job_id(stdout: &str) -> Option<String> {
 
 /// Plans, writes the job directory and submits (or, with `--dry-run`, prints it all).
 pub fn submit(args: &SlurmArgs) -> Result<(), Error> {
+    let sbatch = if args.dry_run {
+        None
+    } else {
+        Some(on_path("sbatch").ok_or_else(|| {
+            Error::Scheduler(
+                "no `sbatch` on PATH: submit from a Slurm login node (--dry-run prints the jobs)"
+                    .into(),
+            )
+        })?)
+    };
     let plan = plan(args)?;
     let cwd =
         std::env::current_dir().map_err(|e| Error::Other(format!("current directory: {e}")))?;
@@ -519,7 +529,7 @@ pub fn submit(args: &SlurmArgs) -> Result<(), Error> {
     };
     let scripts = scripts(args, &plan, &ctx)?;
     let elements: usize = plan.levels.iter().map(|l| l.elements.len()).sum();
-    let wall: f64 = plan.levels.iter().map(Level::longest).sum();
+    let wall = plan.levels.iter().fold(0.0, |w, l| w + l.longest());
     let summary = format!(
         "{} preset: {} of {} tasks missing from {}, {} levels, {elements} array elements \
          ({wall:.0} s with a core for every element, queue waits not counted); {} of the \
@@ -536,10 +546,8 @@ pub fn submit(args: &SlurmArgs) -> Result<(), Error> {
             (None, _) => String::new(),
         }
     );
-    eprintln!("{summary}");
-
     if args.dry_run {
-        let mut out = String::new();
+        let mut out = format!("# {summary}\n");
         for s in &scripts {
             writeln!(out, "# ==> {} <==", job_dir.join(&s.name).display()).expect("string");
             out += &s.body;
@@ -560,12 +568,7 @@ pub fn submit(args: &SlurmArgs) -> Result<(), Error> {
         return Ok(());
     }
 
-    let sbatch = on_path("sbatch").ok_or_else(|| {
-        Error::Scheduler(
-            "no `sbatch` on PATH: submit from a Slurm login node (--dry-run prints the jobs)"
-                .into(),
-        )
-    })?;
+    let sbatch = sbatch.expect("found before planning unless this is a dry run");
     std::fs::create_dir_all(job_dir.join("logs")).map_err(|e| Error::write(&job_dir, e))?;
     let mut tsv = String::from("level\telement\tkey\texpected_seconds\tlabel\n");
     for (l, level) in plan.levels.iter().enumerate() {
@@ -598,6 +601,7 @@ pub fn submit(args: &SlurmArgs) -> Result<(), Error> {
         error: None,
     };
     state.write(&job_dir)?;
+    println!("{summary}");
     let mut prev: Option<String> = None;
     for s in &scripts {
         let path = job_dir.join(&s.name);

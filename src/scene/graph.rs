@@ -125,6 +125,29 @@ impl Graph {
         self.bottom_levels(cost).into_iter().fold(0.0, f64::max)
     }
 
+    /// The nodes of the longest chain of dependent tasks, root first (the first of equal
+    /// chains in graph order).
+    pub fn critical_chain(&self, cost: &[f64]) -> Vec<usize> {
+        let b = self.bottom_levels(cost);
+        let best = |items: &mut dyn Iterator<Item = usize>| -> Option<usize> {
+            let mut best: Option<usize> = None;
+            for i in items {
+                if best.is_none_or(|j| b[i] > b[j]) {
+                    best = Some(i);
+                }
+            }
+            best
+        };
+        let mut chain = Vec::new();
+        let n = self.nodes.len();
+        let mut next = best(&mut (0..n).filter(|&i| self.nodes[i].parent.is_none()));
+        while let Some(i) = next {
+            chain.push(i);
+            next = best(&mut self.nodes[i].children.iter().copied());
+        }
+        chain
+    }
+
     /// Wall time of the critical-path-first list schedule on `cores` (one task per core, each
     /// taking its `cost`).
     pub fn makespan(&self, cost: &[f64], cores: usize) -> f64 {
