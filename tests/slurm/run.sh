@@ -14,7 +14,9 @@
 # Stops the daemons it started and exits non-zero on any difference. Run by `just test-slurm`.
 # WRINKLING_SLURM_TIMEOUT (seconds, default 3600) bounds the wait; KEEP=1 keeps the
 # temporary directory; WRINKLING_SLURM_REFERENCE=DIR takes the reference's tasks from a copy
-# of the cache DIR (one holding the quick preset, computed locally) instead of computing them.
+# of the cache DIR (one holding the quick preset, computed locally) instead of computing them;
+# WRINKLING_SLURM_ONLY=FIG,.. runs only those figures (both runs); WRINKLING_BIN=PATH tests that
+# binary instead of building target/release/wrinkling.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 repo=$(pwd)
@@ -38,8 +40,13 @@ elif command -v python3 >/dev/null; then
     json_sans_cost() { python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); d.pop("cost"); print(json.dumps(d, sort_keys=True, indent=1))' "$1"; }
 else say "needs jq or python3 to compare the figures' JSON"; exit 2
 fi
-nice -n 19 cargo build --release --bins -q
-bin="$repo/target/release/wrinkling"
+if [ -n "${WRINKLING_BIN:-}" ]; then bin=$WRINKLING_BIN
+else
+    nice -n 19 cargo build --release --bins -q
+    bin="$repo/target/release/wrinkling"
+fi
+only=()
+[ -z "${WRINKLING_SLURM_ONLY:-}" ] || only=(--only "$WRINKLING_SLURM_ONLY")
 
 work=$(mktemp -d /tmp/wrinkling-slurm.XXXXXX)
 chmod 755 "$work"
@@ -119,24 +126,25 @@ if [ -n "${WRINKLING_SLURM_REFERENCE:-}" ]; then
     cp -r "$WRINKLING_SLURM_REFERENCE" "$work/ref-data"
     say "the reference's tasks come from a copy of $WRINKLING_SLURM_REFERENCE"
 fi
-nice -n 19 "$bin" figures --preset quick --data "$work/ref-data" --out "$work/ref" --quiet >"$work/ref.out"
+nice -n 19 "$bin" figures --preset quick "${only[@]}" --data "$work/ref-data" --out "$work/ref" --quiet >"$work/ref.out"
 say "local run: $(( $(date +%s) - t0 )) s"
-"$bin" costs --preset quick --data "$work/ref-data" --out "$work/quick-costs.json" >/dev/null
+"$bin" costs --preset quick "${only[@]}" --data "$work/ref-data" --out "$work/quick-costs.json" >/dev/null
 
-# 2. An unknown partition: sbatch's error, one line, exit 2.
+# 2. An unknown partition: one error line quoting sbatch's, exit 2.
 set +e
-"$bin" slurm --preset quick --data "$work/data" --partition nope >/dev/null 2>"$work/nope.err"
+"$bin" slurm --preset quick "${only[@]}" --data "$work/data" --partition nope >/dev/null 2>"$work/nope.err"
 rc=$?
 set -e
-if [ $rc -ne 2 ] || [ "$(wc -l <"$work/nope.err")" -ne 1 ] || ! grep -q "invalid partition" "$work/nope.err"; then
+if [ $rc -ne 2 ] || [ "$(grep -c '^error: ' "$work/nope.err")" -ne 1 ] \
+    || ! grep -q "^error: .*invalid partition specified: nope" "$work/nope.err"; then
     say "an unknown partition gave exit $rc and:"; cat "$work/nope.err" >&2; exit 1
 fi
 
-# 3. The Slurm run, packed by the recorded costs (elements of up to 60 recorded seconds; a
-# wide margin, as the jobs share two cores with whatever else runs here).
+# 3. The Slurm run, packed by the recorded costs. The time limits get a wide margin: at nice
+# 19 on two cores shared with other work, a task was seen taking 15 times its recorded seconds.
 t0=$(date +%s)
-"$bin" slurm --preset quick --data "$work/data" --out "$work/figures" \
-    --costs "$work/quick-costs.json" --pack-seconds 60 --margin 10 --job-dir "$work/jobs" \
+"$bin" slurm --preset quick "${only[@]}" --data "$work/data" --out "$work/figures" \
+    --costs "$work/quick-costs.json" --margin 100 --job-dir "$work/jobs" \
     | tee "$work/submit.out"
 ids=$(sed -n 's/^.*\.sh: job \([0-9]*\)$/\1/p' "$work/submit.out" | paste -sd, -)
 [ -n "$ids" ] || { say "no job ids in $work/jobs/state.json"; exit 1; }
@@ -168,6 +176,8 @@ for ref in "$work"/ref/*.json; do
     done
 done
 figures=$(ls "$work"/ref/*.json | wc -l)
-[ "$figures" -ge 7 ] || { say "only $figures figures in the reference"; exit 1; }
+want=7
+[ -z "${WRINKLING_SLURM_ONLY:-}" ] || want=$(tr ',' '\n' <<<"$WRINKLING_SLURM_ONLY" | grep -c .)
+[ "$figures" -eq "$want" ] || { say "$figures figures in the reference, not $want"; exit 1; }
 if [ $diffs -gt 0 ]; then say "$diffs differences"; exit 1; fi
 say "all $figures figures equal the local run's (JSON but cost, SVG, PNG); Slurm wall time $wall s"
