@@ -496,7 +496,15 @@ fn the_jobs_fill_the_cache_to_the_figures_of_a_local_run_and_resume() {
     // Two tasks cached already: left out of the submission.
     for (k, _) in &keys[..2] {
         let o = Command::new(FIG2A)
-            .args(["--config", TINY, "--preset", "tiny", "--quiet", "--task", k.as_str()])
+            .args([
+                "--config",
+                TINY,
+                "--preset",
+                "tiny",
+                "--quiet",
+                "--task",
+                k.as_str(),
+            ])
             .arg("--data")
             .arg(&data)
             .output()
