@@ -90,6 +90,22 @@ impl Graph {
         (known.iter().map(|k| k.unwrap_or(fallback)).collect(), found)
     }
 
+    /// The level of every node of `include` (`None` for the others): 0 for a node whose parent
+    /// is not included (there is none, or its result exists already), else 1 + its parent's.
+    /// The nodes of one level depend only on nodes of lower levels.
+    pub fn levels(&self, include: &[bool]) -> Vec<Option<usize>> {
+        let mut level: Vec<Option<usize>> = vec![None; self.nodes.len()];
+        for (i, node) in self.nodes.iter().enumerate() {
+            if include[i] {
+                level[i] = Some(match node.parent {
+                    Some(p) if include[p] => level[p].expect("parents come first") + 1,
+                    _ => 0,
+                });
+            }
+        }
+        level
+    }
+
     /// Bottom level of every node: its cost plus the longest chain of costs below it.
     pub fn bottom_levels(&self, cost: &[f64]) -> Vec<f64> {
         let mut b = cost.to_vec();
@@ -107,6 +123,29 @@ impl Graph {
     /// The longest chain of dependent tasks, in the units of `cost`.
     pub fn critical_path(&self, cost: &[f64]) -> f64 {
         self.bottom_levels(cost).into_iter().fold(0.0, f64::max)
+    }
+
+    /// The nodes of the longest chain of dependent tasks, root first (the first of equal
+    /// chains in graph order).
+    pub fn critical_chain(&self, cost: &[f64]) -> Vec<usize> {
+        let b = self.bottom_levels(cost);
+        let best = |items: &mut dyn Iterator<Item = usize>| -> Option<usize> {
+            let mut best: Option<usize> = None;
+            for i in items {
+                if best.is_none_or(|j| b[i] > b[j]) {
+                    best = Some(i);
+                }
+            }
+            best
+        };
+        let mut chain = Vec::new();
+        let n = self.nodes.len();
+        let mut next = best(&mut (0..n).filter(|&i| self.nodes[i].parent.is_none()));
+        while let Some(i) = next {
+            chain.push(i);
+            next = best(&mut self.nodes[i].children.iter().copied());
+        }
+        chain
     }
 
     /// Wall time of the critical-path-first list schedule on `cores` (one task per core, each
