@@ -3,12 +3,27 @@
 //! compile error in the figure and a parse error (naming the key) in verify, never a claim
 //! silently "not computed".
 //!
-//! Only what the claims read is typed; a figure's remaining plotting data sits in `extra`.
-//! Numbers that can be undefined (a fit of too few points, a mean over nothing) are `Option`:
-//! JSON has no NaN.
+//! Only what the claims read is typed; a figure's remaining plotting data sits in `extra`
+//! (built with [`extra`]). Numbers that can be undefined (a fit of too few points, a mean over
+//! nothing) are `Option` ([`finite`]): JSON has no NaN.
 
+use crate::network::NetworkKind;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
+
+/// `x` when it is a number, `None` for NaN and infinities (written as `null`).
+pub fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// The `extra` fields of a headline from a `json!({ ... })` object literal (anything else
+/// is no field at all).
+pub fn extra(v: Value) -> Map<String, Value> {
+    match v {
+        Value::Object(m) => m,
+        _ => Map::new(),
+    }
+}
 
 /// Fig. 1: a random network at its snapshot strains.
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
@@ -40,10 +55,10 @@ pub struct CriticalShear {
     pub extra: Map<String, Value>,
 }
 
-/// A family of networks (`kind` "random" or "triangular") at one density and cell.
+/// A family of networks of one kind at one density and cell.
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct Family {
-    pub kind: String,
+    pub kind: NetworkKind,
     pub eta: f64,
     pub realisations: usize,
     /// Exponent of gamma_c ~ l_b^alpha (extrapolated thresholds) and its standard error.

@@ -9,7 +9,11 @@
 //! decide it, is `not computed` (never a pass).
 
 use crate::error::Error;
-use crate::headlines::{Headline, Onset};
+use crate::headlines::{
+    CollapseRandom, CollapseRegular, CriticalShear, Crossover, Density, EnergyRatio, Family,
+    Headline, Hysteresis, Onset, Snapshots,
+};
+use crate::network::NetworkKind;
 use crate::scene::figure::Record;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -57,6 +61,11 @@ pub struct Claim {
 }
 
 impl Claim {
+    /// The tolerance, unbounded when the claim has none.
+    fn tol(&self) -> [f64; 2] {
+        self.tolerance.unwrap_or([f64::NEG_INFINITY, f64::INFINITY])
+    }
+
     fn criterion(&self, name: &str) -> Result<f64, String> {
         self.criteria
             .get(name)
@@ -248,13 +257,11 @@ impl Measurement {
             Outcome::Holds(true) => Verdict::Reproduced,
             Outcome::Holds(false) => Verdict::Differs,
             Outcome::Graded(v) => *v,
-            Outcome::Values(v) => {
-                let t = c.tolerance.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
-                v.iter()
-                    .map(|m| grade(m, t))
-                    .max()
-                    .unwrap_or(Verdict::NotComputed)
-            }
+            Outcome::Values(v) => v
+                .iter()
+                .map(|m| grade(m, c.tol()))
+                .max()
+                .unwrap_or(Verdict::NotComputed),
         }
     }
 }
@@ -300,133 +307,153 @@ fn brackets(o: &Onset) -> Result<Vec<(f64, Option<f64>)>, String> {
     Ok(b)
 }
 
+/// A measurement graded value by value, one value per item; `Err` (`no {what}`) when there
+/// are no items.
+fn each<T>(
+    items: impl IntoIterator<Item = T>,
+    what: &str,
+    value: impl FnMut(T) -> Measured,
+) -> Result<Measurement, String> {
+    let v: Vec<Measured> = items.into_iter().map(value).collect();
+    if v.is_empty() {
+        Err(format!("no {what}"))
+    } else {
+        Ok(Measurement::values(v))
+    }
+}
+
+/// A measurement the arm grades itself.
+fn graded(text: String, v: Verdict) -> Measurement {
+    Measurement {
+        text,
+        outcome: Outcome::Graded(v),
+        vars: BTreeMap::new(),
+    }
+}
+
+fn unknown(c: &Claim) -> String {
+    format!(
+        "no measurement is implemented for claim id `{}` on figure {}",
+        c.id, c.figure
+    )
+}
+
 /// The measurement of claim `c` on its figure's headline `h`. `Err` says what is missing.
 pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
-    let wrong = || format!("claim {} does not read figure {}", c.id, c.figure);
-    let tol = c.tolerance.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
-    match c.id.as_str() {
-        "alpha_regular" | "alpha_plate" | "alpha_random" => {
-            let Headline::CriticalShear(h) = h else {
-                return Err(wrong());
-            };
-            let kind = if c.id == "alpha_random" {
-                "random"
-            } else {
-                "triangular"
-            };
-            let v: Vec<Measured> = h
-                .families
-                .iter()
-                .filter(|f| f.kind == kind)
-                .map(|f| {
-                    let (label, key) = eta_label("eta", f.eta);
-                    Measured {
-                        label,
-                        key,
-                        value: f.alpha,
-                        uncertainty: f.alpha_se,
-                    }
-                })
-                .collect();
-            nonempty(v, "families")
-        }
-        "regular_eq1" | "exact_vs_plate" => {
-            let Headline::CriticalShear(h) = h else {
-                return Err(wrong());
-            };
-            let v: Vec<Measured> = h
-                .families
-                .iter()
-                .filter(|f| f.kind == "triangular")
-                .map(|f| {
-                    let (label, key) = eta_label("eta'", f.eta);
-                    let r = if c.id == "regular_eq1" {
-                        f.ratio_to_eq1.0
-                    } else {
-                        f.ratio_hessian_to_plate.0
-                    };
-                    Measured {
-                        label,
-                        key,
-                        value: r,
-                        uncertainty: None,
-                    }
-                })
-                .collect();
-            nonempty(v, "triangular families")
-        }
+    match h {
+        Headline::Snapshots(h) => snapshots(c, h),
+        Headline::CriticalShear(h) => critical_shear(c, h),
+        Headline::Hysteresis(h) => hysteresis(c, h),
+        Headline::EnergyRatio(h) => energy_ratio(c, h),
+        Headline::CollapseRegular(h) => collapse_regular(c, h),
+        Headline::CollapseRandom(h) => collapse_random(c, h),
+        Headline::Crossover(h) => crossover(c, h),
+    }
+}
+
+/// Fig. 1: the fitted mode, its amplitude and how well the 45-degree mode describes `z`.
+fn snapshots(c: &Claim, h: &Snapshots) -> Result<Measurement, String> {
+    let s = &h.snapshots;
+    let tol = c.tol();
+    let m = match c.id.as_str() {
         "wrinkles_45" => {
-            let Headline::Snapshots(h) = h else {
-                return Err(wrong());
-            };
-            if h.snapshots.is_empty() {
+            if s.is_empty() {
                 return Err("no snapshots".into());
             }
             let ratio = c.criterion("r2_plus_over_minus_max")?;
-            let mut ok = true;
-            let mut text = Vec::new();
-            for s in &h.snapshots {
-                ok &=
-                    s.r2_minus >= tol[0] && s.r2_minus <= tol[1] && s.r2_plus <= ratio * s.r2_minus;
-                text.push(format!(
-                    "R2- {}, R2+ {} at gamma {}",
-                    sig(s.r2_minus),
-                    sig(s.r2_plus),
-                    s.gamma
-                ));
-            }
-            Ok(Measurement::holds(text.join("; "), ok))
+            let ok = s.iter().all(|s| {
+                s.r2_minus >= tol[0] && s.r2_minus <= tol[1] && s.r2_plus <= ratio * s.r2_minus
+            });
+            let text = s
+                .iter()
+                .map(|s| {
+                    format!(
+                        "R2- {}, R2+ {} at gamma {}",
+                        sig(s.r2_minus),
+                        sig(s.r2_plus),
+                        s.gamma
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join("; ");
+            return Ok(Measurement::holds(text, ok));
         }
-        "fig1_mode" | "amplitude_grows" => {
-            let Headline::Snapshots(h) = h else {
-                return Err(wrong());
-            };
-            if h.snapshots.len() < 2 {
-                return Err("fewer than two snapshots".into());
-            }
-            let mut m = if c.id == "fig1_mode" {
-                Measurement::values(
-                    h.snapshots
-                        .iter()
-                        .enumerate()
-                        .map(|(i, s)| Measured {
-                            label: format!("gamma {}; eq. (2) gives n = {}", s.gamma, s.mode_eq2),
-                            key: format!("n_{i}"),
-                            value: Some(f64::from(s.mode_n)),
-                            uncertainty: None,
-                        })
-                        .collect(),
-                )
-            } else {
-                let a: Vec<f64> = h.snapshots.iter().map(|s| s.amplitude).collect();
-                let text = h
-                    .snapshots
-                    .iter()
-                    .map(|s| format!("A {} at gamma {}", sig(s.amplitude), s.gamma))
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                Measurement::holds(text, a.windows(2).all(|w| w[1] > w[0]))
-            };
-            for (i, s) in h.snapshots.iter().enumerate() {
-                m = m
-                    .with(&format!("gamma_{i}"), s.gamma.to_string())
-                    .with(&format!("n_{i}"), s.mode_n.to_string())
-                    .with(&format!("n_eq2_{i}"), s.mode_eq2.to_string())
-                    .with(&format!("lambda_{i}"), sig(s.wavelength))
-                    .with(&format!("lambda_eq2_{i}"), sig(s.wavelength_eq2))
-                    .with(&format!("a_{i}"), sig(s.amplitude))
-                    .with(&format!("r2_{i}"), sig(s.r2_minus))
-                    .with(&format!("zl_{i}"), sig(s.max_z_over_lambda));
-            }
-            Ok(m)
+        _ if s.len() < 2 && ["fig1_mode", "amplitude_grows"].contains(&c.id.as_str()) => {
+            return Err("fewer than two snapshots".into())
         }
+        "fig1_mode" => Measurement::values(
+            s.iter()
+                .enumerate()
+                .map(|(i, s)| Measured {
+                    label: format!("gamma {}; eq. (2) gives n = {}", s.gamma, s.mode_eq2),
+                    key: format!("n_{i}"),
+                    value: Some(f64::from(s.mode_n)),
+                    uncertainty: None,
+                })
+                .collect(),
+        ),
+        "amplitude_grows" => {
+            let text = s
+                .iter()
+                .map(|s| format!("A {} at gamma {}", sig(s.amplitude), s.gamma))
+                .collect::<Vec<_>>()
+                .join(", ");
+            Measurement::holds(text, s.windows(2).all(|w| w[1].amplitude > w[0].amplitude))
+        }
+        _ => return Err(unknown(c)),
+    };
+    // Every snapshot's numbers, for the explanations.
+    Ok(s.iter().enumerate().fold(m, |m, (i, s)| {
+        m.with(&format!("gamma_{i}"), s.gamma.to_string())
+            .with(&format!("n_{i}"), s.mode_n.to_string())
+            .with(&format!("n_eq2_{i}"), s.mode_eq2.to_string())
+            .with(&format!("lambda_{i}"), sig(s.wavelength))
+            .with(&format!("lambda_eq2_{i}"), sig(s.wavelength_eq2))
+            .with(&format!("a_{i}"), sig(s.amplitude))
+            .with(&format!("r2_{i}"), sig(s.r2_minus))
+            .with(&format!("zl_{i}"), sig(s.max_z_over_lambda))
+    }))
+}
+
+/// Fig. 2(a): exponents and threshold ratios, one value per family of the claim's kind.
+fn critical_shear(c: &Claim, h: &CriticalShear) -> Result<Measurement, String> {
+    let triangular = |f: &&Family| f.kind == NetworkKind::Triangular;
+    let random = |f: &&Family| f.kind == NetworkKind::Random;
+    let value = |prefix: &str, f: &Family, (value, uncertainty)| {
+        let (label, key) = eta_label(prefix, f.eta);
+        Measured {
+            label,
+            key,
+            value,
+            uncertainty,
+        }
+    };
+    let fams = h.families.iter();
+    match c.id.as_str() {
+        "alpha_random" => each(fams.filter(random), "families", |f| {
+            value("eta", f, (f.alpha, f.alpha_se))
+        }),
+        "alpha_regular" | "alpha_plate" => each(fams.filter(triangular), "families", |f| {
+            value("eta", f, (f.alpha, f.alpha_se))
+        }),
+        "regular_eq1" => each(fams.filter(triangular), "triangular families", |f| {
+            value("eta'", f, (f.ratio_to_eq1.0, None))
+        }),
+        "exact_vs_plate" => each(fams.filter(triangular), "triangular families", |f| {
+            value("eta'", f, (f.ratio_hessian_to_plate.0, None))
+        }),
+        _ => Err(unknown(c)),
+    }
+}
+
+/// Fig. 2(b): the onset under random kicks, the hysteresis loop and preconditioning.
+fn hysteresis(c: &Claim, h: &Hysteresis) -> Result<Measurement, String> {
+    let tol = c.tol();
+    match c.id.as_str() {
         "random_later" => {
             // Each realisation's bracket (last flat, first wrinkled strain] / plate threshold,
             // for the smallest kick: later is certain when every lower end reaches the
             // tolerance's lower bound; an upper end must exist and lie below its upper bound.
-            let Headline::Hysteresis(h) = h else {
-                return Err(wrong());
-            };
             let o = h.onset.first().ok_or("no onset sweeps")?;
             let b = brackets(o)?;
             let lo: Vec<f64> = b.iter().map(|x| x.0).collect();
@@ -448,9 +475,6 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
         }
         "larger_kick_earlier" => {
             // The mean upper end of the brackets must fall as the kick grows.
-            let Headline::Hysteresis(h) = h else {
-                return Err(wrong());
-            };
             let mut means = Vec::new();
             for o in &h.onset {
                 let b = brackets(o)?;
@@ -479,9 +503,6 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
             Ok(Measurement::holds(text.join("; "), ok))
         }
         "hysteresis" => {
-            let Headline::Hysteresis(h) = h else {
-                return Err(wrong());
-            };
             let k = c.criterion("standard_errors")?;
             let with_se: Vec<_> = h
                 .paired
@@ -526,56 +547,88 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
             } else {
                 Verdict::Differs
             };
-            Ok(Measurement {
-                text,
-                outcome: Outcome::Graded(v),
-                vars: BTreeMap::new(),
+            Ok(graded(text, v)
+                .with("largest", sig(largest.mean))
+                .with("largest_se", sig(se))
+                .with("largest_gamma", largest.gamma.to_string())
+                .with("loops", loops.len().to_string())
+                .with("realisations", h.realisations.to_string()))
+        }
+        "preconditioned_lower" => {
+            if h.preconditioned.is_empty() {
+                return Err("no preconditioned sweeps".into());
             }
-            .with("largest", sig(largest.mean))
-            .with("largest_se", sig(se))
-            .with("largest_gamma", largest.gamma.to_string())
-            .with("loops", loops.len().to_string())
-            .with("realisations", h.realisations.to_string()))
-        }
-        "max_gain" => {
-            let Headline::EnergyRatio(h) = h else {
-                return Err(wrong());
-            };
-            let v: Vec<Measured> = h
-                .densities
+            let ok = h.preconditioned.iter().all(|p| {
+                p.fraction_lower_than_up >= tol[0]
+                    && p.fraction_lower_than_up <= tol[1]
+                    && p.lower_at_highest_strain == Some(true)
+            });
+            let text = h
+                .preconditioned
                 .iter()
-                .map(|d| {
-                    let (label, key) = eta_label("eta", d.eta);
-                    Measured {
-                        label: format!(
-                            "{label} at gamma {}",
-                            d.gamma_of_max_gain.map_or("?".into(), |g| g.to_string())
-                        ),
-                        key,
-                        value: d.max_gain,
-                        uncertainty: d
-                            .max_gain_spread
-                            .filter(|_| d.realisations >= 2)
-                            .map(|s| s / (d.realisations as f64).sqrt()),
-                    }
+                .map(|p| {
+                    format!(
+                        "lower at {} of the strains, {} at the highest (gamma_0 {})",
+                        sig(p.fraction_lower_than_up),
+                        match p.lower_at_highest_strain {
+                            Some(true) => "lower",
+                            Some(false) => "not lower",
+                            None => "unknown",
+                        },
+                        p.gamma0
+                    )
                 })
-                .collect();
-            nonempty(v, "densities")
+                .collect::<Vec<_>>()
+                .join("; ");
+            Ok(Measurement::holds(text, ok))
         }
-        "denser_gain_more" => {
-            let Headline::EnergyRatio(h) = h else {
-                return Err(wrong());
+        _ => Err(unknown(c)),
+    }
+}
+
+/// Fig. 2(c): the energy gain, its order in density, its decay, and the moduli.
+fn energy_ratio(c: &Claim, h: &EnergyRatio) -> Result<Measurement, String> {
+    // Standard error of the maximal gain: none from one realisation.
+    let se = |d: &Density| {
+        d.max_gain_spread
+            .filter(|_| d.realisations >= 2)
+            .map(|s| s / (d.realisations as f64).sqrt())
+    };
+    let at = |g: Option<f64>| g.map_or("?".into(), |g| g.to_string());
+    match c.id.as_str() {
+        "max_gain" | "ratio_to_one" | "moduli" => each(&h.densities, "densities", |d| {
+            let (label, key) = eta_label("eta", d.eta);
+            let (label, value, uncertainty) = match c.id.as_str() {
+                "max_gain" => (
+                    format!("{label} at gamma {}", at(d.gamma_of_max_gain)),
+                    d.max_gain,
+                    se(d),
+                ),
+                "ratio_to_one" => (
+                    format!("{label} at gamma {}", at(d.gamma_last)),
+                    d.ratio_at_last_strain,
+                    None,
+                ),
+                _ => (format!("{label}: G/G_affine"), d.shear_modulus_ratio, None),
             };
+            Measured {
+                label,
+                key,
+                value,
+                uncertainty,
+            }
+        }),
+        "denser_gain_more" => {
+            // One realisation has no standard error: NaN, which no comparison meets.
             let g: Vec<(f64, f64, f64)> = h
                 .densities
                 .iter()
                 .map(|d| {
-                    // One realisation has no standard error: NaN, which no comparison meets.
-                    let se = match d.max_gain_spread {
-                        Some(s) if d.realisations >= 2 => s / (d.realisations as f64).sqrt(),
-                        _ => f64::NAN,
-                    };
-                    (d.eta, d.max_gain.unwrap_or(f64::NAN), se)
+                    (
+                        d.eta,
+                        d.max_gain.unwrap_or(f64::NAN),
+                        se(d).unwrap_or(f64::NAN),
+                    )
                 })
                 .collect();
             if g.len() < 2 {
@@ -611,178 +664,97 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
                 .map(|(eta, m, se)| format!("{} +- {} (eta {eta})", sig(*m), sig(*se)))
                 .collect::<Vec<_>>()
                 .join(", ");
-            Ok(Measurement {
-                text: format!(
-                    "gains {text}; mean E_wr/E_pl ordered by density at {ordered} of {} strains",
-                    strains.len()
-                ),
-                outcome: Outcome::Graded(v),
-                vars: BTreeMap::new(),
-            }
-            .with("ordered", ordered.to_string())
-            .with("strains", strains.len().to_string()))
+            let text = format!(
+                "gains {text}; mean E_wr/E_pl ordered by density at {ordered} of {} strains",
+                strains.len()
+            );
+            Ok(graded(text, v)
+                .with("ordered", ordered.to_string())
+                .with("strains", strains.len().to_string()))
         }
-        "ratio_to_one" | "moduli" => {
-            let Headline::EnergyRatio(h) = h else {
-                return Err(wrong());
-            };
-            let v: Vec<Measured> = h
-                .densities
-                .iter()
-                .map(|d| {
-                    let (label, key) = eta_label("eta", d.eta);
-                    if c.id == "moduli" {
-                        Measured {
-                            label: format!("{label}: G/G_affine"),
-                            key,
-                            value: d.shear_modulus_ratio,
-                            uncertainty: None,
-                        }
-                    } else {
-                        Measured {
-                            label: format!(
-                                "{label} at gamma {}",
-                                d.gamma_last.map_or("?".into(), |g| g.to_string())
-                            ),
-                            key,
-                            value: d.ratio_at_last_strain,
-                            uncertainty: None,
-                        }
-                    }
-                })
-                .collect();
-            nonempty(v, "densities")
-        }
-        "preconditioned_lower" => {
-            let Headline::Hysteresis(h) = h else {
-                return Err(wrong());
-            };
-            if h.preconditioned.is_empty() {
-                return Err("no preconditioned sweeps".into());
-            }
-            let ok = h.preconditioned.iter().all(|p| {
-                p.fraction_lower_than_up >= tol[0]
-                    && p.fraction_lower_than_up <= tol[1]
-                    && p.lower_at_highest_strain == Some(true)
-            });
-            let text = h
-                .preconditioned
-                .iter()
-                .map(|p| {
-                    format!(
-                        "lower at {} of the strains, {} at the highest (gamma_0 {})",
-                        sig(p.fraction_lower_than_up),
-                        match p.lower_at_highest_strain {
-                            Some(true) => "lower",
-                            Some(false) => "not lower",
-                            None => "unknown",
-                        },
-                        p.gamma0
-                    )
-                })
-                .collect::<Vec<_>>()
-                .join("; ");
-            Ok(Measurement::holds(text, ok))
-        }
+        _ => Err(unknown(c)),
+    }
+}
+
+/// Fig. 3(a): wavelengths against eq. (2), the collapse maximum and the range of `xi`.
+fn collapse_regular(c: &Claim, h: &CollapseRegular) -> Result<Measurement, String> {
+    let one = |label: String, key: &str, value, uncertainty| Measured {
+        label,
+        key: key.into(),
+        value,
+        uncertainty,
+    };
+    match c.id.as_str() {
         "wavelength_eq2" => {
-            let Headline::CollapseRegular(h) = h else {
-                return Err(wrong());
-            };
             if h.modes_total == 0 {
                 return Err("no wrinkled states".into());
             }
             let f = h.modes_within_one_of_eq2 as f64 / h.modes_total as f64;
             let label = format!("{} of {} states", h.modes_within_one_of_eq2, h.modes_total);
-            Ok(Measurement::values(vec![Measured {
+            Ok(Measurement::values(vec![one(
                 label,
-                key: "fraction".into(),
-                value: Some(f),
-                uncertainty: None,
-            }]))
+                "fraction",
+                Some(f),
+                None,
+            )]))
         }
         "collapse_max" => {
-            let Headline::CollapseRegular(h) = h else {
-                return Err(wrong());
-            };
             let n = h.curves_with_interior_maximum;
             if n == 0 {
                 return Err("no curve with an interior maximum".into());
             }
             let spread = h.sqrt_gamma_t_max_spread.unwrap_or(f64::NAN);
-            Ok(Measurement::values(vec![Measured {
-                label: format!("{n} curves with an interior maximum"),
-                key: "mean".into(),
-                value: h.sqrt_gamma_t_max_mean,
-                uncertainty: Some(spread / (n as f64).sqrt()),
-            }])
+            Ok(Measurement::values(vec![one(
+                format!("{n} curves with an interior maximum"),
+                "mean",
+                h.sqrt_gamma_t_max_mean,
+                Some(spread / (n as f64).sqrt()),
+            )])
             .with("spread", sig(spread))
             .with("curves", n.to_string()))
         }
         "xi_range" => {
-            let Headline::CollapseRegular(h) = h else {
-                return Err(wrong());
-            };
             let (a, b) = (
                 h.xi_range.0.ok_or("no xi range")?,
                 h.xi_range.1.ok_or("no xi range")?,
             );
-            let m = Measurement::values(vec![
-                Measured {
-                    label: "smallest".into(),
-                    key: "lo".into(),
-                    value: Some(a),
-                    uncertainty: None,
-                },
-                Measured {
-                    label: "largest".into(),
-                    key: "hi".into(),
-                    value: Some(b),
-                    uncertainty: None,
-                },
-            ]);
-            Ok(m.with("lo_x4", sig(4.0 * a)).with("hi_x4", sig(4.0 * b)))
+            Ok(Measurement::values(vec![
+                one("smallest".into(), "lo", Some(a), None),
+                one("largest".into(), "hi", Some(b), None),
+            ])
+            .with("lo_x4", sig(4.0 * a))
+            .with("hi_x4", sig(4.0 * b)))
         }
-        "precondition_no_collapse" => {
-            let Headline::CollapseRandom(h) = h else {
-                return Err(wrong());
-            };
-            Ok(Measurement::values(vec![Measured {
-                label: "largest relative spread".into(),
-                key: "spread".into(),
-                value: Some(h.max_relative_spread_between_gamma0),
-                uncertainty: None,
-            }]))
-        }
-        "stretching_dominated" => {
-            let Headline::Crossover(h) = h else {
-                return Err(wrong());
-            };
-            let v: Vec<Measured> = h
-                .densities
-                .iter()
-                .map(|d| {
-                    let (label, key) = eta_label("eta", d.eta);
-                    Measured {
-                        label,
-                        key,
-                        value: d.fraction_wrinkled_less_bending,
-                        uncertainty: None,
-                    }
-                })
-                .collect();
-            nonempty(v, "densities")
-        }
-        other => Err(format!(
-            "no measurement is implemented for claim id `{other}`"
-        )),
+        _ => Err(unknown(c)),
     }
 }
 
-fn nonempty(v: Vec<Measured>, what: &str) -> Result<Measurement, String> {
-    if v.is_empty() {
-        Err(format!("no {what}"))
-    } else {
-        Ok(Measurement::values(v))
+/// Fig. 3(b): how far apart the preconditioned amplitudes stay.
+fn collapse_random(c: &Claim, h: &CollapseRandom) -> Result<Measurement, String> {
+    match c.id.as_str() {
+        "precondition_no_collapse" => Ok(Measurement::values(vec![Measured {
+            label: "largest relative spread".into(),
+            key: "spread".into(),
+            value: Some(h.max_relative_spread_between_gamma0),
+            uncertainty: None,
+        }])),
+        _ => Err(unknown(c)),
+    }
+}
+
+/// Supplement: where the wrinkled network bends less than the planar one, per density.
+fn crossover(c: &Claim, h: &Crossover) -> Result<Measurement, String> {
+    match c.id.as_str() {
+        "stretching_dominated" => each(&h.densities, "densities", |d| {
+            let (label, key) = eta_label("eta", d.eta);
+            Measured {
+                label,
+                key,
+                value: d.fraction_wrinkled_less_bending,
+                uncertainty: None,
+            }
+        }),
+        _ => Err(unknown(c)),
     }
 }
 

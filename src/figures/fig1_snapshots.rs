@@ -1,16 +1,17 @@
 //! Fig. 1: a wrinkled random network seen from above at two strains, the out-of-plane
 //! displacement `z/lambda` colour-coded, with a colour bar.
 
+use crate::headlines::{self, extra, Snapshots};
 use crate::model::{Dims, Material, Model};
 use crate::scene::continuum::Continuum;
-use crate::scene::figure::Figure;
+use crate::scene::figure::{Data, Figure};
 use crate::scene::plot::{self, colormap, plot_err, Drawing};
-use crate::scene::task::{NetworkSpec, Output, Start, SweepConfig, Task};
+use crate::scene::task::{NetworkSpec, Start, SweepConfig, Task};
 use crate::{theory, Error};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
+use serde_json::json;
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -114,6 +115,7 @@ impl Drawing for Snapshot {
 impl Figure for Fig {
     const NAME: &'static str = "fig1_snapshots";
     type Config = Config;
+    type Headline = Snapshots;
 
     fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
         let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, cfg.seed);
@@ -121,27 +123,17 @@ impl Figure for Fig {
         let a = cfg
             .sweep
             .task(&net, Dims::Spatial, first, Start::Reference)?;
-        let b = cfg.sweep.task(
-            &net,
-            Dims::Spatial,
-            second,
-            Start::Continue(Box::new(a.clone())),
-        )?;
+        let b = cfg.sweep.continued(&net, second, &a)?;
         Ok(vec![Task::Sweep(a), Task::Sweep(b)])
     }
 
-    fn render(
-        cfg: &Config,
-        tasks: &[Task],
-        outputs: &[Arc<Output>],
-        canvas: &plot::Canvas,
-    ) -> Result<serde_json::Value, Error> {
-        let spec = tasks[0].network();
+    fn render(cfg: &Config, data: &Data) -> Result<Snapshots, Error> {
+        let spec = data.tasks[0].network();
         let net = spec.build()?;
         let cet = Continuum::of(spec, cfg.sweep.lb)?;
         let mut panels = Vec::new();
         let mut heads = Vec::new();
-        for out in outputs {
+        for out in data.outputs {
             let end = out.end()?;
             let row = out
                 .rows()?
@@ -179,27 +171,23 @@ impl Figure for Fig {
             });
             // What eq. (2) expects in this cell: its wavelength and the closest allowed mode.
             let lambda_eq2 = theory::wavelength_eq2(cet.ly, cet.b, cet.y, row.gamma)?;
-            heads.push(serde_json::json!({
-                "gamma": row.gamma,
-                "mode_n": row.mode_n,
-                "mode_eq2": theory::closest_mode(cet.lx, lambda_eq2)?,
-                "wavelength": row.wavelength,
-                "wavelength_eq2": lambda_eq2,
-                "amplitude": row.amplitude,
-                "r2_minus": row.r2,
-                "r2_plus": row.r2_plus,
-                "max_z_over_lambda": zmax,
-            }));
+            heads.push(headlines::Snapshot {
+                gamma: row.gamma,
+                mode_n: row.mode_n,
+                mode_eq2: theory::closest_mode(cet.lx, lambda_eq2)?,
+                wavelength: row.wavelength,
+                wavelength_eq2: lambda_eq2,
+                amplitude: row.amplitude,
+                r2_minus: row.r2,
+                r2_plus: row.r2_plus,
+                max_z_over_lambda: zmax,
+            });
         }
-        let amps: Vec<f64> = heads
-            .iter()
-            .map(|h| h["amplitude"].as_f64().unwrap_or(0.0))
-            .collect();
-        plot::save(&plot::Row(&panels), canvas, (1500, 700))?;
-        Ok(serde_json::json!({
-            "eta_realised": net.stats().eta,
-            "snapshots": heads,
-            "amplitude_grows": amps.windows(2).all(|w| w[1] > w[0]),
-        }))
+        let grows = heads.windows(2).all(|w| w[1].amplitude > w[0].amplitude);
+        plot::save(&plot::Row(&panels), data.canvas, (1500, 700))?;
+        Ok(Snapshots {
+            snapshots: heads,
+            extra: extra(json!({ "eta_realised": net.stats().eta, "amplitude_grows": grows })),
+        })
     }
 }

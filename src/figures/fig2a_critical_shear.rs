@@ -3,18 +3,19 @@
 //! the discrete network (lowest eigenvalue of `H_zz`), with power-law fits and eq. (1).
 
 use crate::analysis::fits::{extrapolate_gamma_c, power_law_fit, OnsetWindow};
+use crate::headlines::{self, extra, finite, CriticalShear};
 use crate::model::Dims;
 use crate::network::NetworkKind;
 use crate::protocol::threshold::HessianSearch;
 use crate::scene::config::{sweep_spec, SolverConfig};
 use crate::scene::continuum::Continuum;
-use crate::scene::figure::Figure;
+use crate::scene::figure::{Data, Figure};
 use crate::scene::plot::{self, Chart, Series, Style};
 use crate::scene::stats::mean_std;
-use crate::scene::task::{HessianTask, NetworkSpec, Output, Start, SweepTask, Task};
+use crate::scene::task::{HessianTask, NetworkSpec, Start, SweepTask, Task};
 use crate::Error;
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
+use serde_json::json;
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -72,6 +73,7 @@ impl Fig {
 impl Figure for Fig {
     const NAME: &'static str = "fig2a_critical_shear";
     type Config = Config;
+    type Headline = CriticalShear;
 
     fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
         let ordered = cfg.path_to.partial_cmp(&cfg.path_from) == Some(std::cmp::Ordering::Greater);
@@ -118,12 +120,8 @@ impl Figure for Fig {
         Ok(tasks)
     }
 
-    fn render(
-        cfg: &Config,
-        _tasks: &[Task],
-        outputs: &[Arc<Output>],
-        canvas: &plot::Canvas,
-    ) -> Result<serde_json::Value, Error> {
+    fn render(cfg: &Config, data: &Data) -> Result<CriticalShear, Error> {
+        let outputs = data.outputs;
         let window = OnsetWindow::relative_to_perturbation(
             cfg.sine_eps,
             cfg.onset_factor,
@@ -204,26 +202,26 @@ impl Figure for Fig {
                 NetworkKind::Triangular => format!("regular η'={}", f.eta),
             };
             let alpha = fit.as_ref().map(|p| p.exponent);
-            chart.series.push(
-                Series::new(
-                    match alpha {
-                        Some(a) => format!("{name}: α = {a:.3}"),
-                        None => name.clone(),
-                    },
-                    ext_pts.clone(),
-                    Style::Points,
-                    fi,
-                )
-                .with_err(ext_err),
-            );
+            // The extrapolated thresholds and their power-law fit: one legend entry.
+            let mut ext = Series::new(
+                match alpha {
+                    Some(a) => format!("{name}: A² → 0, fit α = {a:.3}"),
+                    None => format!("{name}: A² → 0"),
+                },
+                ext_pts.clone(),
+                Style::Points,
+                fi,
+            )
+            .with_err(ext_err);
             if let Some(p) = &fit {
-                let line = cfg
-                    .lb
-                    .iter()
-                    .map(|&l| (l, p.prefactor * l.powf(p.exponent)))
-                    .collect();
-                chart.series.push(Series::new("", line, Style::Line, fi));
+                ext = ext.with_fit(
+                    cfg.lb
+                        .iter()
+                        .map(|&l| (l, p.prefactor * l.powf(p.exponent)))
+                        .collect(),
+                );
             }
+            chart.series.push(ext);
             if !hes_pts.is_empty() {
                 chart.series.push(Series::new(
                     format!("{name}: exact (Hessian)"),
@@ -233,35 +231,46 @@ impl Figure for Fig {
                 ));
             }
             let key = (f.ly.to_bits(), f.lx.to_bits());
+            // One continuum line per cell, each cell's in its own dash pattern.
             if !cet_drawn.contains(&key) {
+                let style = [Style::Dashed, Style::Dotted][cet_drawn.len() % 2];
                 cet_drawn.push(key);
                 chart.series.push(Series::new(
                     format!("continuum eq. (1), L_y = {}", f.ly),
                     cet,
-                    Style::Dashed,
+                    style,
                     6,
                 ));
             }
-            families.push(serde_json::json!({
-                "kind": f.kind,
-                "eta": f.eta,
-                "lx": f.lx,
-                "ly": f.ly,
-                "realisations": f.seeds.len(),
-                "points": ext_pts,
-                "hessian_points": hes_pts,
-                "alpha": alpha,
-                "alpha_se": fit.as_ref().map(|p| p.se_exponent),
-                "alpha_hessian": fit_h.as_ref().map(|p| p.exponent),
-                "alpha_hessian_se": fit_h.as_ref().map(|p| p.se_exponent),
-                "ratio_to_eq1": mean_std(&ratio_eq1),
-                "ratio_hessian_to_plate": mean_std(&ratio_plate),
-                "ratio_extrapolated_to_hessian": mean_std(&ratio_ext_hess),
-                "failed_extrapolations": failures,
-            }));
+            let pair = |v: &[f64]| {
+                let (m, s) = mean_std(v);
+                (finite(m), finite(s))
+            };
+            families.push(headlines::Family {
+                kind: f.kind,
+                eta: f.eta,
+                realisations: f.seeds.len(),
+                alpha,
+                alpha_se: fit.as_ref().map(|p| p.se_exponent),
+                ratio_to_eq1: pair(&ratio_eq1),
+                ratio_hessian_to_plate: pair(&ratio_plate),
+                extra: extra(json!({
+                    "lx": f.lx,
+                    "ly": f.ly,
+                    "points": ext_pts,
+                    "hessian_points": hes_pts,
+                    "alpha_hessian": fit_h.as_ref().map(|p| p.exponent),
+                    "alpha_hessian_se": fit_h.as_ref().map(|p| p.se_exponent),
+                    "ratio_extrapolated_to_hessian": mean_std(&ratio_ext_hess),
+                    "failed_extrapolations": failures,
+                })),
+            });
         }
-        plot::save(&chart, canvas, plot::SIZE)?;
-        Ok(serde_json::json!({ "families": families }))
+        plot::save(&chart, data.canvas, plot::SIZE)?;
+        Ok(CriticalShear {
+            families,
+            extra: Default::default(),
+        })
     }
 }
 

@@ -4,19 +4,19 @@
 //! `gamma_c,r` of wrinkling under random kicks of several sizes, on a fine strain grid.
 
 use crate::headlines::{
-    paired_difference, Hysteresis, Onset as OnsetBrackets, Paired, Preconditioned,
+    extra, paired_difference, Hysteresis, Onset as OnsetBrackets, Paired, Preconditioned,
 };
 use crate::model::Dims;
 use crate::protocol::perturb::Perturbation;
-use crate::protocol::sweep::SweepRow;
 use crate::protocol::threshold::WrinkleCriterion;
 use crate::scene::continuum::Continuum;
-use crate::scene::figure::Figure;
+use crate::scene::figure::{Data, Figure};
 use crate::scene::plot::{self, Chart, Series, Style};
-use crate::scene::stats::{check_converged, energy_ratio, mean_curve};
+use crate::scene::stats::{converged, energy_ratio, mean_curve, mean_std};
 use crate::scene::task::{NetworkSpec, Output, Precondition, Start, SweepConfig, Task};
 use crate::Error;
 use serde::{Deserialize, Serialize};
+use serde_json::json;
 use std::sync::Arc;
 
 #[derive(Serialize, Deserialize)]
@@ -53,6 +53,7 @@ fn per_seed(cfg: &Config) -> usize {
 impl Figure for Fig {
     const NAME: &'static str = "fig2b_hysteresis";
     type Config = Config;
+    type Headline = Hysteresis;
 
     fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
         let path = cfg.sweep.gammas.values()?;
@@ -67,12 +68,7 @@ impl Figure for Fig {
             if down_path.is_empty() {
                 down_path.push(path[0]);
             }
-            let down = cfg.sweep.task(
-                &net,
-                Dims::Spatial,
-                down_path,
-                Start::Continue(Box::new(up_t.clone())),
-            )?;
+            let down = cfg.sweep.continued(&net, down_path, up_t)?;
             v.extend([up, planar, Task::Sweep(down)]);
             v.extend(cfg.precondition.tasks(&net, &cfg.sweep)?);
         }
@@ -95,34 +91,21 @@ impl Figure for Fig {
         Ok(v)
     }
 
-    fn render(
-        cfg: &Config,
-        _tasks: &[Task],
-        outputs: &[Arc<Output>],
-        canvas: &plot::Canvas,
-    ) -> Result<serde_json::Value, Error> {
-        let n = per_seed(cfg);
+    fn render(cfg: &Config, data: &Data) -> Result<Hysteresis, Error> {
+        let (outputs, n) = (data.outputs, per_seed(cfg));
         let (mut up, mut down) = (Vec::new(), Vec::new());
         let mut pre: Vec<Vec<Vec<(f64, f64)>>> = vec![Vec::new(); cfg.precondition.gamma0.len()];
         let mut failed = Vec::new();
         for (s, &seed) in cfg.seeds.iter().enumerate() {
             let o = &outputs[s * n..(s + 1) * n];
-            let planar = match converged_rows(&o[1]) {
+            let planar = match converged(&o[1], "planar") {
                 Ok(p) => p,
                 Err(e) => {
-                    failed.push(format!("seed {seed} planar: {e}"));
+                    failed.push(format!("seed {seed}: {e}"));
                     continue;
                 }
             };
-            let ud = o[0]
-                .rows()
-                .and_then(|u| Ok((u, o[2].rows()?)))
-                .map_err(|e| e.to_string());
-            match ud.and_then(|(u, d)| {
-                check_converged(u).map_err(|e| format!("up {e}"))?;
-                check_converged(d).map_err(|e| format!("down {e}"))?;
-                Ok((u, d))
-            }) {
+            match converged(&o[0], "up").and_then(|u| Ok((u, converged(&o[2], "down")?))) {
                 Ok((u, d)) => {
                     up.push(energy_ratio(u, planar)?);
                     let mut d = energy_ratio(d, planar)?;
@@ -132,60 +115,53 @@ impl Figure for Fig {
                 Err(e) => failed.push(format!("seed {seed}: {e}")),
             }
             for (k, out) in o[3..].iter().enumerate() {
-                match converged_rows(out) {
+                match converged(out, "preconditioned") {
                     Ok(r) => pre[k].push(energy_ratio(r, planar)?),
-                    Err(e) => failed.push(format!("seed {seed} preconditioned: {e}")),
+                    Err(e) => failed.push(format!("seed {seed}: {e}")),
                 }
             }
         }
         let onset = onset_brackets(cfg, &outputs[cfg.seeds.len() * n..], &mut failed)?;
         let (mu, md) = (mean_curve(&up), mean_curve(&down));
-        let pts = |m: &[(f64, f64, f64)]| m.iter().map(|&(g, v, _)| (g, v)).collect::<Vec<_>>();
-        let errs = |m: &[(f64, f64, f64)]| m.iter().map(|&(_, v, s)| (v - s, v + s)).collect();
         let mut chart = Chart {
             title: format!("hysteresis and preconditioning, random η = {}", cfg.eta),
             x_label: "γ".into(),
             y_label: "E_wr / E_pl".into(),
             ..Chart::default()
         };
-        chart.series.push(
-            Series::new("up (random perturbation) →", pts(&mu), Style::LinePoints, 1)
-                .with_err(errs(&mu)),
-        );
-        chart.series.push(
-            Series::new("down from the wrinkled state ←", pts(&md), Style::Dashed, 1)
-                .with_err(errs(&md)),
-        );
+        chart.series.push(Series::mean(
+            "up (random perturbation) →",
+            &mu,
+            Style::LinePoints,
+            1,
+        ));
+        chart.series.push(Series::mean(
+            "down from the wrinkled state ←",
+            &md,
+            Style::Dashed,
+            1,
+        ));
         // Hysteresis: the paired difference up - down of each realisation, per strain.
         let paired = paired_difference(&up, &down);
         let mut pre_json = Vec::new();
         for (k, &g0) in cfg.precondition.gamma0.iter().enumerate() {
             let mp = mean_curve(&pre[k]);
-            chart.series.push(
-                Series::new(
-                    format!("preconditioned at γ_0 = {g0}"),
-                    pts(&mp),
-                    Style::LinePoints,
-                    2 + k,
-                )
-                .with_err(errs(&mp)),
-            );
+            chart.series.push(Series::mean(
+                format!("preconditioned at γ_0 = {g0}"),
+                &mp,
+                Style::LinePoints,
+                2 + k,
+            ));
             let diffs: Vec<f64> = mp
                 .iter()
                 .filter_map(|p| mu.iter().find(|u| u.0 == p.0).map(|u| p.1 - u.1))
                 .collect();
-            let mut extra = serde_json::Map::new();
-            extra.insert("curve".into(), serde_json::json!(mp));
-            extra.insert(
-                "mean_ratio_minus_up".into(),
-                serde_json::json!(crate::scene::stats::mean_std(&diffs).0),
-            );
             pre_json.push(Preconditioned {
                 gamma0: g0,
                 fraction_lower_than_up: diffs.iter().filter(|d| **d < 0.0).count() as f64
                     / diffs.len().max(1) as f64,
                 lower_at_highest_strain: diffs.last().map(|d| *d < 0.0),
-                extra,
+                extra: extra(json!({ "curve": mp, "mean_ratio_minus_up": mean_std(&diffs).0 })),
             });
         }
         // The paired difference with its standard error: a loop is where it stands clear of 0.
@@ -221,20 +197,14 @@ impl Figure for Fig {
                 0,
             ));
         }
-        plot::save(&plot::Row(&[chart, diff]), canvas, (1500, 700))?;
-        let mut extra = serde_json::Map::new();
-        extra.insert("eta".into(), serde_json::json!(cfg.eta));
-        extra.insert("failed".into(), serde_json::json!(failed));
-        extra.insert("up".into(), serde_json::json!(mu));
-        extra.insert("down".into(), serde_json::json!(md));
-        serde_json::to_value(Hysteresis {
+        plot::save(&plot::Row(&[chart, diff]), data.canvas, (1500, 700))?;
+        Ok(Hysteresis {
             realisations: up.len(),
             onset,
             preconditioned: pre_json,
             paired,
-            extra,
+            extra: extra(json!({ "eta": cfg.eta, "failed": failed, "up": mu, "down": md })),
         })
-        .map_err(|e| Error::Other(e.to_string()))
     }
 }
 
@@ -261,10 +231,10 @@ fn onset_brackets(
         let eps = Perturbation::parse(p)?.eps();
         let mut brackets = Vec::new();
         for (s, &seed) in cfg.onset.seeds.iter().enumerate() {
-            let rows = match converged_rows(&outputs[s * kinds + k]) {
+            let rows = match converged(&outputs[s * kinds + k], &format!("onset {p}")) {
                 Ok(r) => r,
                 Err(e) => {
-                    failed.push(format!("seed {seed} onset {p}: {e}"));
+                    failed.push(format!("seed {seed}: {e}"));
                     continue;
                 }
             };
@@ -287,11 +257,4 @@ fn onset_brackets(
         });
     }
     Ok(v)
-}
-
-/// The rows of a sweep that converged at every strain, or why not.
-fn converged_rows(out: &Output) -> Result<&[SweepRow], String> {
-    let rows = out.rows().map_err(|e| e.to_string())?;
-    check_converged(rows)?;
-    Ok(rows)
 }

@@ -3,17 +3,18 @@
 //! eq. (3); also the selected wavelength against eq. (2).
 
 use crate::analysis::collapse::{collapse, collapse_maximum};
+use crate::headlines::{extra, finite, CollapseRegular};
 use crate::model::Dims;
 use crate::scene::config::Range;
 use crate::scene::continuum::Continuum;
-use crate::scene::figure::Figure;
+use crate::scene::figure::{Data, Figure};
 use crate::scene::plot::{self, Chart, Series, Style};
 use crate::scene::stats::mean_std;
-use crate::scene::task::{NetworkSpec, Output, Start, SweepConfig, Task};
+use crate::scene::task::{NetworkSpec, Start, SweepConfig, Task};
 use crate::theory;
 use crate::Error;
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
+use serde_json::json;
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -47,6 +48,7 @@ fn sweep_cfg(cfg: &Config, lb: f64) -> SweepConfig {
 impl Figure for Fig {
     const NAME: &'static str = "fig3a_collapse_regular";
     type Config = Config;
+    type Headline = CollapseRegular;
 
     fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
         let mut v = Vec::new();
@@ -68,12 +70,7 @@ impl Figure for Fig {
         Ok(v)
     }
 
-    fn render(
-        cfg: &Config,
-        tasks: &[Task],
-        outputs: &[Arc<Output>],
-        canvas: &plot::Canvas,
-    ) -> Result<serde_json::Value, Error> {
+    fn render(cfg: &Config, data: &Data) -> Result<CollapseRegular, Error> {
         let eps = crate::protocol::perturb::Perturbation::parse(&cfg.perturb)?.eps();
         let mut chart = Chart {
             title: "amplitude collapse, regular networks".into(),
@@ -87,12 +84,12 @@ impl Figure for Fig {
         let (mut modes_ok, mut modes_total) = (0usize, 0usize);
         let mut x_end = 0.0f64;
         let mut labelled = vec![false; cfg.eta_primes.len()];
-        for (i, (task, out)) in tasks.iter().zip(outputs).enumerate() {
+        for (i, (task, out)) in data.tasks.iter().zip(data.outputs).enumerate() {
             let Task::Sweep(t) = task else { continue };
             let rows = match out.rows() {
                 Ok(r) => r,
                 Err(e) => {
-                    curves.push(serde_json::json!({ "network": t.network.label(), "lb": t.lb, "failed": e.to_string() }));
+                    curves.push(json!({ "network": t.network.label(), "lb": t.lb, "failed": e.to_string() }));
                     continue;
                 }
             };
@@ -147,11 +144,11 @@ impl Figure for Fig {
                 Style::LinePoints,
                 i / nl,
             ));
-            curves.push(serde_json::json!({
+            curves.push(json!({
                 "eta_prime": t.network.eta,
                 "lb": t.lb,
                 "points": pts.iter().map(|p| (p.sqrt_gamma_t, p.amp_t_over_lambda)).collect::<Vec<_>>(),
-                "maximum": m.map(|m| serde_json::json!({"sqrt_gamma_t": m.x, "amp_t_over_lambda": m.y, "interior": m.interior})),
+                "maximum": m.map(|m| json!({"sqrt_gamma_t": m.x, "amp_t_over_lambda": m.y, "interior": m.interior})),
                 "modes": w.iter().map(|r| r.mode_n).collect::<Vec<_>>(),
             }));
         }
@@ -163,17 +160,16 @@ impl Figure for Fig {
             Style::Dashed,
             6,
         ));
-        plot::save(&chart, canvas, plot::SIZE)?;
+        plot::save(&chart, data.canvas, plot::SIZE)?;
         let (m, s) = mean_std(&maxima);
-        Ok(serde_json::json!({
-            "curves": curves,
-            "sqrt_gamma_t_max_mean": if maxima.is_empty() { None } else { Some(m) },
-            "sqrt_gamma_t_max_spread": if maxima.is_empty() { None } else { Some(s) },
-            "curves_with_interior_maximum": maxima.len(),
-            "xi_range": [xi_min, xi_max],
-            "eq3_slope": slope,
-            "modes_within_one_of_eq2": modes_ok,
-            "modes_total": modes_total,
-        }))
+        Ok(CollapseRegular {
+            curves_with_interior_maximum: maxima.len(),
+            sqrt_gamma_t_max_mean: finite(m),
+            sqrt_gamma_t_max_spread: finite(s),
+            xi_range: (finite(xi_min), finite(xi_max)),
+            modes_within_one_of_eq2: modes_ok,
+            modes_total,
+            extra: extra(json!({ "curves": curves, "eq3_slope": slope })),
+        })
     }
 }

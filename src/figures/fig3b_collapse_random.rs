@@ -2,13 +2,14 @@
 //! several strains `gamma_0` (the wrinkled field of a matched regular network transferred).
 
 use crate::analysis::collapse::collapse;
+use crate::headlines::{extra, CollapseRandom};
 use crate::scene::continuum::Continuum;
-use crate::scene::figure::Figure;
+use crate::scene::figure::{Data, Figure};
 use crate::scene::plot::{self, Chart, Series, Style};
-use crate::scene::task::{NetworkSpec, Output, Precondition, SweepConfig, Task};
+use crate::scene::task::{NetworkSpec, Precondition, SweepConfig, Task};
 use crate::Error;
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
+use serde_json::json;
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -26,19 +27,15 @@ pub struct Fig;
 impl Figure for Fig {
     const NAME: &'static str = "fig3b_collapse_random";
     type Config = Config;
+    type Headline = CollapseRandom;
 
     fn tasks(cfg: &Config) -> Result<Vec<Task>, Error> {
         let net = NetworkSpec::random(cfg.eta, cfg.lx, cfg.ly, cfg.seed);
         cfg.precondition.tasks(&net, &cfg.sweep)
     }
 
-    fn render(
-        cfg: &Config,
-        tasks: &[Task],
-        outputs: &[Arc<Output>],
-        canvas: &plot::Canvas,
-    ) -> Result<serde_json::Value, Error> {
-        let c = Continuum::of(tasks[0].network(), cfg.sweep.lb)?;
+    fn render(cfg: &Config, data: &Data) -> Result<CollapseRandom, Error> {
+        let c = Continuum::of(data.tasks[0].network(), cfg.sweep.lb)?;
         let mut chart = Chart {
             title: format!("amplitude collapse, preconditioned random η = {}", cfg.eta),
             x_label: "(γ/ξ)^1/2".into(),
@@ -47,11 +44,11 @@ impl Figure for Fig {
         };
         let mut curves: Vec<Vec<(f64, f64)>> = Vec::new();
         let mut json = Vec::new();
-        for (k, (&g0, out)) in cfg.precondition.gamma0.iter().zip(outputs).enumerate() {
+        for (k, (&g0, out)) in cfg.precondition.gamma0.iter().zip(data.outputs).enumerate() {
             let rows = match out.rows() {
                 Ok(r) => r,
                 Err(e) => {
-                    json.push(serde_json::json!({"gamma0": g0, "failed": e.to_string()}));
+                    json.push(json!({"gamma0": g0, "failed": e.to_string()}));
                     curves.push(Vec::new());
                     continue;
                 }
@@ -70,7 +67,7 @@ impl Figure for Fig {
                 Style::LinePoints,
                 k,
             ));
-            json.push(serde_json::json!({
+            json.push(json!({
                 "gamma0": g0,
                 "points": xy,
                 "modes": rows.iter().map(|r| r.mode_n).collect::<Vec<_>>(),
@@ -100,13 +97,15 @@ impl Figure for Fig {
                 }
             }
         }
-        plot::save(&chart, canvas, plot::SIZE)?;
-        Ok(serde_json::json!({
-            "eta": cfg.eta,
-            "eta_realised": c.eta,
-            "l_c": c.l_c,
-            "curves": json,
-            "max_relative_spread_between_gamma0": spread,
-        }))
+        plot::save(&chart, data.canvas, plot::SIZE)?;
+        Ok(CollapseRandom {
+            max_relative_spread_between_gamma0: spread,
+            extra: extra(json!({
+                "eta": cfg.eta,
+                "eta_realised": c.eta,
+                "l_c": c.l_c,
+                "curves": json,
+            })),
+        })
     }
 }

@@ -48,16 +48,23 @@ pub trait Figure {
     /// File stem: `fig2a_critical_shear`.
     const NAME: &'static str;
     type Config: DeserializeOwned + Serialize;
+    /// Its headline numbers, one of the typed structs of [`crate::headlines`] that
+    /// `wrinkling verify` reads back.
+    type Headline: Serialize;
     /// Every task the figure draws from.
     fn tasks(cfg: &Self::Config) -> Result<Vec<Task>, Error>;
-    /// Draws the figure on `canvas` (with [`super::plot::save`]) from the outputs (`outputs[i]` of
-    /// `tasks[i]`) and returns its headline numbers.
-    fn render(
-        cfg: &Self::Config,
-        tasks: &[Task],
-        outputs: &[Arc<Output>],
-        canvas: &Canvas,
-    ) -> Result<serde_json::Value, Error>;
+    /// Draws the figure from `data` (with [`super::plot::save`] on `data.canvas`) and returns
+    /// its headline numbers.
+    fn render(cfg: &Self::Config, data: &Data) -> Result<Self::Headline, Error>;
+}
+
+/// What a figure is drawn from, and where.
+pub struct Data<'a> {
+    /// The figure's tasks, in the order [`Figure::tasks`] gave them.
+    pub tasks: &'a [Task],
+    /// Their outputs: `outputs[i]` of `tasks[i]`.
+    pub outputs: &'a [Arc<Output>],
+    pub canvas: &'a Canvas,
 }
 
 /// The figure's JSON file.
@@ -99,12 +106,17 @@ pub fn draw<F: Figure>(
         stem: out.join(F::NAME),
         footer: footer(F::NAME, preset, cost),
     };
-    let headline = F::render(&cfg, &tasks, outputs, &canvas)?;
+    let data = Data {
+        tasks: &tasks,
+        outputs,
+        canvas: &canvas,
+    };
+    let headline = F::render(&cfg, &data)?;
     let record = Record {
         figure: F::NAME.into(),
         preset: preset.into(),
-        config: serde_json::to_value(&cfg).map_err(|e| Error::Other(e.to_string()))?,
-        headline,
+        config: to_json(&cfg)?,
+        headline: to_json(&headline)?,
         cost: cost.clone(),
         files: ["svg", "png"]
             .iter()
@@ -114,6 +126,10 @@ pub fn draw<F: Figure>(
     };
     crate::io::write_json_atomic(&canvas.stem.with_extension("json"), &record)?;
     Ok(record)
+}
+
+fn to_json<T: Serialize>(v: &T) -> Result<serde_json::Value, Error> {
+    serde_json::to_value(v).map_err(|e| Error::Other(e.to_string()))
 }
 
 /// Runs figure `F` with `args`; returns the record written.

@@ -6,7 +6,10 @@
 //! it): `WRINKLING_FONT`, else DejaVu Sans where Debian puts it (`fonts-dejavu-core`).
 
 use crate::error::Error;
+use plotters::chart::SeriesAnno;
+use plotters::coord::combinators::BindKeyPoints;
 use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -68,14 +71,18 @@ pub enum Style {
     Hollow,
     LinePoints,
     Dashed,
+    /// Short dashes (a second reference line beside a `Dashed` one).
+    Dotted,
 }
 
-/// One data series; `err` holds `(low, high)` error bars per point.
+/// One data series; `err` holds `(low, high)` error bars per point, `fit` a line drawn in the
+/// same colour under the points (a fit to them, shown in the same legend entry).
 #[derive(Clone, Debug)]
 pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64)>,
     pub err: Option<Vec<(f64, f64)>>,
+    pub fit: Option<Vec<(f64, f64)>>,
     pub style: Style,
     pub color: RGBColor,
 }
@@ -86,14 +93,57 @@ impl Series {
             label: label.into(),
             points,
             err: None,
+            fit: None,
             style,
             color: color(c),
         }
     }
 
+    /// A mean curve `(x, mean, spread)`: the means, with error bars of one spread.
+    pub fn mean(
+        label: impl Into<String>,
+        curve: &[(f64, f64, f64)],
+        style: Style,
+        c: usize,
+    ) -> Self {
+        Series::new(label, means(curve), style, c)
+            .with_err(curve.iter().map(|&(_, m, s)| (m - s, m + s)).collect())
+    }
+
     pub fn with_err(mut self, err: Vec<(f64, f64)>) -> Self {
         self.err = Some(err);
         self
+    }
+
+    pub fn with_fit(mut self, line: Vec<(f64, f64)>) -> Self {
+        self.fit = Some(line);
+        self
+    }
+}
+
+/// The points `(x, mean)` of a mean curve `(x, mean, spread)`.
+pub fn means(curve: &[(f64, f64, f64)]) -> Vec<(f64, f64)> {
+    curve.iter().map(|&(x, m, _)| (x, m)).collect()
+}
+
+/// Where the legend sits in the plot area.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Corner {
+    #[default]
+    UpperLeft,
+    UpperRight,
+    LowerLeft,
+    LowerRight,
+}
+
+impl Corner {
+    fn position(self) -> SeriesLabelPosition {
+        match self {
+            Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+            Corner::UpperRight => SeriesLabelPosition::UpperRight,
+            Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+            Corner::LowerRight => SeriesLabelPosition::LowerRight,
+        }
     }
 }
 
@@ -109,6 +159,7 @@ pub struct Chart {
     /// Explicit ranges; default: the data's, padded.
     pub x_range: Option<(f64, f64)>,
     pub y_range: Option<(f64, f64)>,
+    pub legend: Corner,
 }
 
 impl Chart {
@@ -176,24 +227,27 @@ impl Chart {
                     .map_err(plot_err)?;
                 for s in &self.series {
                     let c = s.color;
-                    let pts: Vec<(f64, f64)> = s
-                        .points
-                        .iter()
-                        .copied()
-                        .filter(|p| p.0.is_finite() && p.1.is_finite())
-                        .collect();
+                    if let Some(fit) = &s.fit {
+                        chart
+                            .draw_series(LineSeries::new(finite(fit), c.stroke_width(2)))
+                            .map_err(plot_err)?;
+                    }
+                    let pts = finite(&s.points);
                     let anno = match s.style {
                         Style::Line | Style::LinePoints => chart
                             .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
                             .map_err(plot_err)?,
-                        Style::Dashed => chart
-                            .draw_series(DashedLineSeries::new(
-                                pts.clone(),
-                                8,
-                                5,
-                                c.stroke_width(2),
-                            ))
-                            .map_err(plot_err)?,
+                        Style::Dashed | Style::Dotted => {
+                            let (dash, gap) = dashes(s.style);
+                            chart
+                                .draw_series(DashedLineSeries::new(
+                                    pts.clone(),
+                                    dash,
+                                    gap,
+                                    c.stroke_width(2),
+                                ))
+                                .map_err(plot_err)?
+                        }
                         Style::Points => chart
                             .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
                             .map_err(plot_err)?,
@@ -202,9 +256,7 @@ impl Chart {
                             .map_err(plot_err)?,
                     };
                     if !s.label.is_empty() {
-                        anno.label(&s.label).legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3))
-                        });
+                        legend(anno.label(&s.label), s);
                     }
                     if s.style == Style::LinePoints {
                         chart
@@ -239,29 +291,100 @@ impl Chart {
                     .label_font(("sans-serif", 15))
                     .background_style(WHITE.mix(0.85))
                     .border_style(BLACK)
-                    .position(SeriesLabelPosition::UpperLeft)
+                    .position(self.legend.position())
                     .draw()
                     .map_err(plot_err)?;
             }};
         }
+        let xl = || (x0..x1).log_scale().with_key_points(log_ticks(x0, x1));
+        let yl = || (y0..y1).log_scale().with_key_points(log_ticks(y0, y1));
         match (self.x_log, self.y_log) {
             (false, false) => body!(x0..x1, y0..y1),
-            (true, false) => body!((x0..x1).log_scale(), y0..y1),
-            (false, true) => body!(x0..x1, (y0..y1).log_scale()),
-            (true, true) => body!((x0..x1).log_scale(), (y0..y1).log_scale()),
+            (true, false) => body!(xl(), y0..y1),
+            (false, true) => body!(x0..x1, yl()),
+            (true, true) => body!(xl(), yl()),
         }
         Ok(())
     }
 }
 
-/// Tick labels: plain for moderate magnitudes, scientific otherwise, never a long float
-/// representation.
+/// The points of `v` with both coordinates finite.
+fn finite(v: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    v.iter()
+        .copied()
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .collect()
+}
+
+/// Dash and gap lengths in pixels of a dashed style.
+fn dashes(style: Style) -> (u32, u32) {
+    if style == Style::Dotted {
+        (3, 4)
+    } else {
+        (8, 5)
+    }
+}
+
+/// The legend entry of series `s`: a sample drawn as the series is (line, dashes, points,
+/// open circles; points on a line for a fit), so that every entry can be told apart as its
+/// curve can.
+fn legend<'a, DB: DrawingBackend + 'a>(anno: &mut SeriesAnno<'a, DB>, s: &Series) {
+    let c = s.color;
+    let line = c.stroke_width(2);
+    let at = |(x, y): (i32, i32)| EmptyElement::at((x, y));
+    let segment = move || PathElement::new(vec![(0, 0), (20, 0)], line);
+    match (s.style, s.fit.is_some()) {
+        (Style::Line, false) => {
+            anno.legend(move |p| at(p) + segment());
+        }
+        (Style::Line | Style::LinePoints, _) => {
+            anno.legend(move |p| at(p) + segment() + Circle::new((10, 0), 3, c.filled()));
+        }
+        (Style::Points, true) => {
+            anno.legend(move |p| at(p) + segment() + Circle::new((10, 0), 4, c.filled()));
+        }
+        (Style::Points, false) => {
+            anno.legend(move |p| at(p) + Circle::new((10, 0), 4, c.filled()));
+        }
+        (Style::Hollow, _) => {
+            anno.legend(move |p| at(p) + Circle::new((10, 0), 6, line));
+        }
+        (Style::Dashed | Style::Dotted, _) => {
+            let (dash, gap) = dashes(s.style);
+            anno.legend(move |(x, y)| {
+                DashedPathElement::new(vec![(x, y), (x + 24, y)], dash, gap, line)
+            });
+        }
+    }
+}
+
+/// Ticks of a log axis over `[lo, hi]`: the decades inside it, and 2 and 5 (and 3 when
+/// less than a decade is inside) times them when there are fewer than three decades.
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let (e0, e1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let inside = |v: &f64| *v >= lo && *v <= hi;
+    let decades = (e0..=e1).map(|e| 10f64.powi(e)).filter(inside).count();
+    let mantissas: &[f64] = match decades {
+        0 | 1 => &[1.0, 2.0, 3.0, 5.0],
+        2 => &[1.0, 2.0, 5.0],
+        _ => &[1.0],
+    };
+    (e0..=e1)
+        .flat_map(|e| mantissas.iter().map(move |m| m * 10f64.powi(e)))
+        .filter(inside)
+        .collect()
+}
+
+/// Tick labels: plain for moderate magnitudes, otherwise a short scientific form (`1e-4`,
+/// `2.5e-3`), never a long float representation.
 fn tick(v: f64) -> String {
     let a = v.abs();
     if v == 0.0 {
         "0".into()
     } else if !(1e-2..1e4).contains(&a) {
-        format!("{v:.1e}")
+        let s = format!("{v:.2e}");
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
     } else {
         let s = format!("{v:.3}");
         s.trim_end_matches('0').trim_end_matches('.').to_string()
@@ -370,4 +493,36 @@ pub fn colormap(t: f64) -> RGBColor {
     let (a, b) = (A[i], A[i + 1]);
     let mix = |p: f64, q: f64| (p + f * (q - p)).round() as u8;
     RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_short() {
+        let t: Vec<String> = [1e-4, 2.5e-3, 1.0e-3, 0.2, 0.05, 12.5, 3e5, -2e-5, 0.0]
+            .into_iter()
+            .map(tick)
+            .collect();
+        assert_eq!(
+            t,
+            ["1e-4", "2.5e-3", "1e-3", "0.2", "0.05", "12.5", "3e5", "-2e-5", "0"]
+        );
+    }
+
+    #[test]
+    fn log_ticks_label_decades_and_fill_a_narrow_range() {
+        let labels = |lo, hi| log_ticks(lo, hi).into_iter().map(tick).collect::<Vec<_>>();
+        // Over three decades and more: the decades only.
+        assert_eq!(labels(2e-6, 1.3e-3), ["1e-5", "1e-4", "1e-3"]);
+        // One decade inside: 1, 2, 3 and 5 times the decades.
+        assert_eq!(
+            labels(1.9e-4, 3.3e-3),
+            ["2e-4", "3e-4", "5e-4", "1e-3", "2e-3", "3e-3"]
+        );
+        assert_eq!(labels(0.04, 0.45), ["0.05", "0.1", "0.2", "0.3"]);
+        // Two decades: 1, 2 and 5 times them.
+        assert_eq!(labels(0.5, 60.0), ["0.5", "1", "2", "5", "10", "20", "50"]);
+    }
 }

@@ -1,6 +1,7 @@
 //! Small statistics of figure data: means and spreads over realisations, energy ratios of
 //! matched sweeps.
 
+use super::task::Output;
 use crate::error::Error;
 use crate::protocol::sweep::SweepRow;
 
@@ -63,4 +64,12 @@ pub fn check_converged(rows: &[SweepRow]) -> Result<(), String> {
     } else {
         Err(format!("not converged at gamma = {}", bad.join(", ")))
     }
+}
+
+/// The rows of sweep output `out` when its minimiser converged at every strain; else why not,
+/// the sweep named `what` (`"wrinkled"`, `"up"`, ...).
+pub fn converged<'a>(out: &'a Output, what: &str) -> Result<&'a [SweepRow], String> {
+    let rows = out.rows().map_err(|e| format!("{what}: {e}"))?;
+    check_converged(rows).map_err(|e| format!("{what} {e}"))?;
+    Ok(rows)
 }

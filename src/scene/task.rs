@@ -15,6 +15,7 @@ use crate::protocol::relax::State;
 use crate::protocol::sweep::{self, SweepRow, SweepSpec};
 use crate::protocol::threshold::{self, HessianSearch, HessianThreshold};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// A network realisation: a pure function of these fields (docs/model.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -388,6 +389,21 @@ impl SweepConfig {
         })
     }
 
+    /// The wrinkled (3D) sweep of `network` over `path` from the end state of `from`.
+    pub fn continued(
+        &self,
+        network: &NetworkSpec,
+        path: Vec<f64>,
+        from: &SweepTask,
+    ) -> Result<SweepTask, Error> {
+        self.task(
+            network,
+            Dims::Spatial,
+            path,
+            Start::Continue(Box::new(from.clone())),
+        )
+    }
+
     /// Wrinkled and planar up-sweeps of `network` over the configured strains.
     pub fn pair(&self, network: &NetworkSpec) -> Result<[Task; 2], Error> {
         let path = self.gammas.values()?;
@@ -423,6 +439,26 @@ impl Ensemble {
             }
         }
         Ok(v)
+    }
+
+    /// Per seed of density `densities[di]`, from the outputs of [`Ensemble::tasks`]: the seed
+    /// and its wrinkled and planar rows, or why the pair is left out (a failed task, a strain
+    /// at which the minimiser did not converge).
+    pub fn pairs<'a>(
+        &self,
+        outputs: &'a [Arc<Output>],
+        di: usize,
+    ) -> Vec<(u64, Result<[&'a [SweepRow]; 2], String>)> {
+        let first = 2 * di * self.seeds.len();
+        self.seeds
+            .iter()
+            .zip(outputs[first..].chunks(2))
+            .map(|(&seed, o)| {
+                let pair = super::stats::converged(&o[0], "wrinkled")
+                    .and_then(|w| Ok([w, super::stats::converged(&o[1], "planar")?]));
+                (seed, pair)
+            })
+            .collect()
     }
 }
 
