@@ -414,6 +414,9 @@ impl SweepConfig {
     }
 }
 
+/// A seed and its wrinkled and planar rows, or why the pair is left out.
+pub type SeedPair<'a> = (u64, Result<[&'a [SweepRow]; 2], String>);
+
 /// Random networks of several densities and realisations, each swept up wrinkled and planar
 /// over the same strains: the configuration of Figs. 2(c) and S, which share these tasks.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -444,11 +447,7 @@ impl Ensemble {
     /// Per seed of density `densities[di]`, from the outputs of [`Ensemble::tasks`]: the seed
     /// and its wrinkled and planar rows, or why the pair is left out (a failed task, a strain
     /// at which the minimiser did not converge).
-    pub fn pairs<'a>(
-        &self,
-        outputs: &'a [Arc<Output>],
-        di: usize,
-    ) -> Vec<(u64, Result<[&'a [SweepRow]; 2], String>)> {
+    pub fn pairs<'a>(&self, outputs: &'a [Arc<Output>], di: usize) -> Vec<SeedPair<'a>> {
         let first = 2 * di * self.seeds.len();
         self.seeds
             .iter()
