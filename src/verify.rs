@@ -1010,11 +1010,8 @@ fn results_block(
             .join("<br>");
         let cost = rec.as_ref().map_or("not run".into(), |r| {
             format!(
-                "{:.0} s wall, {:.0} s in minimisers for its data, {} factorisations ({})",
-                r.cost.wall_seconds,
-                r.cost.data_solver_seconds,
-                r.cost.data_factorizations,
-                r.model_version
+                "{:.0} minimiser seconds, {} factorisations for its data ({})",
+                r.cost.data_solver_seconds, r.cost.data_factorizations, r.model_version
             )
         });
         let _ = writeln!(s, "| {name} | {shows} | {heads} | {verdicts} | {cost} |");
