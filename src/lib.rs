@@ -23,5 +23,6 @@ pub mod solve;
 pub mod sparse;
 pub mod theory;
 pub mod verify;
+pub mod verify_replay;
 
 pub use error::Error;

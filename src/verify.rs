@@ -772,6 +772,13 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
                 .collect();
             nonempty(v, "densities")
         }
+        // The same claims measured under every method of the minimiser replay.
+        id if id.ends_with("_replay") => {
+            let Headline::CgReplay(h) = h else {
+                return Err(wrong());
+            };
+            crate::verify_replay::measure(c, h)
+        }
         other => Err(format!(
             "no measurement is implemented for claim id `{other}`"
         )),

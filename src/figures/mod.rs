@@ -11,6 +11,9 @@ pub mod fig3b_collapse_random;
 // Named after its file stem and binary, as the paper's supplement figure.
 #[allow(non_snake_case)]
 pub mod figS_crossover;
+// Named after its file stem and binary, as figS_crossover.
+#[allow(non_snake_case)]
+pub mod figR_cg_replay;
 
 use crate::error::Error;
 use crate::scene::figure::{self, Figure, Record};
@@ -40,7 +43,7 @@ const fn entry<F: Figure>() -> Entry {
     }
 }
 
-/// Every figure of the paper, in the paper's order.
+/// Every figure of the paper, in the paper's order, then the replay of its minimiser.
 pub const ALL: &[Entry] = &[
     entry::<fig1_snapshots::Fig>(),
     entry::<fig2a_critical_shear::Fig>(),
@@ -49,6 +52,8 @@ pub const ALL: &[Entry] = &[
     entry::<fig3a_collapse_regular::Fig>(),
     entry::<fig3b_collapse_random::Fig>(),
     entry::<figS_crossover::Fig>(),
+    // Not a figure of the paper: its protocol replayed with the paper's minimiser.
+    entry::<figR_cg_replay::Fig>(),
 ];
 
 /// The figure named `name`.

@@ -1,0 +1,261 @@
+//! The claims measured on the conjugate-gradient replay (figR_cg_replay): each claim the
+//! converged runs do not reproduce is measured again under every method of the replay, by the
+//! same rule as the original claim, and graded on the nominal CG point fixed in the figure's
+//! configuration. The text lists every method's value and verdict and which methods reproduce
+//! the published value, so the report says from computed numbers which method does.
+
+use crate::headlines::{CgReplay, ReplayMethod};
+use crate::verify::{grade, sig, Claim, Measured, Measurement, Outcome, Verdict};
+use std::collections::BTreeMap;
+
+/// The legend name of a method: `newton (converged) kick 1e-10`, `CG f 1e-4 cap 1000 kick 1e-10`.
+pub fn label(m: &ReplayMethod) -> String {
+    crate::figures::figR_cg_replay::method_label(m)
+}
+
+/// One method's measurement: its text and verdict, or `None` when the method has no data for
+/// the claim (e.g. no down-sweeps).
+type PerMethod = Option<(String, Verdict)>;
+
+/// The measurement of replay claim `c` (`<original id>_replay`) on `h`.
+pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
+    let tol = c.tolerance.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+    let nominal = h
+        .methods
+        .get(h.nominal)
+        .ok_or("the nominal point is not among the methods")?;
+    let per: Vec<PerMethod> = match c.id.as_str() {
+        "max_gain_replay" => h
+            .methods
+            .iter()
+            .map(|m| {
+                let v: Vec<Measured> = m
+                    .densities
+                    .iter()
+                    .map(|d| Measured {
+                        label: format!("eta {}", d.eta),
+                        key: format!("eta{}", d.eta),
+                        value: d.max_gain,
+                        uncertainty: d.max_gain_se,
+                    })
+                    .collect();
+                let verdict = v.iter().map(|x| grade(x, tol)).max()?;
+                let text = m
+                    .densities
+                    .iter()
+                    .map(|d| {
+                        format!(
+                            "{}{} (eta {} at gamma {}; planar E {} above converged)",
+                            d.max_gain.map_or("none".into(), sig),
+                            d.max_gain_se
+                                .map_or(String::new(), |s| format!(" +- {}", sig(s))),
+                            d.eta,
+                            d.gamma_of_max_gain.map_or("?".into(), |g| g.to_string()),
+                            d.planar_excess
+                                .map_or("?".into(), |x| format!("{}%", sig(100.0 * x)))
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                Some((text, verdict))
+            })
+            .collect(),
+        "random_later_replay" => h
+            .methods
+            .iter()
+            .map(|m| {
+                let b = &m.onset.brackets_over_plate;
+                if b.is_empty() {
+                    return None;
+                }
+                let lo: Vec<f64> = b.iter().map(|x| x.0.unwrap_or(f64::NAN)).collect();
+                let hi: Vec<f64> = b.iter().filter_map(|x| x.1).collect();
+                let flat = b.len() - hi.len();
+                let ok = flat == 0
+                    && lo.iter().all(|&x| x >= tol[0])
+                    && hi.iter().all(|&x| x <= tol[1]);
+                let text = format!(
+                    "onset / gamma_c,plate in ({}, {}]{}",
+                    list(&lo),
+                    list(&hi),
+                    if flat > 0 {
+                        format!(", {flat} of {} flat over the whole grid", b.len())
+                    } else {
+                        String::new()
+                    }
+                );
+                Some((text, holds(ok)))
+            })
+            .collect(),
+        "larger_kick_earlier_replay" => h
+            .methods
+            .iter()
+            .map(|m| {
+                // The methods of the same minimiser setting, by kick: the mean first wrinkled
+                // strain (over the plate threshold; a realisation flat over the whole grid
+                // counts as beyond it, +inf) must fall from each kick to the next larger one.
+                let mut same: Vec<&ReplayMethod> = h
+                    .methods
+                    .iter()
+                    .filter(|o| o.solver == m.solver && o.ftol == m.ftol && o.max_iter == m.max_iter)
+                    .collect();
+                same.sort_by(|a, b| a.eps.total_cmp(&b.eps));
+                // Reported once per setting, on its smallest kick.
+                if same.len() < 2 || !std::ptr::eq(same[0], m) {
+                    return None;
+                }
+                let means: Vec<(f64, f64)> = same
+                    .iter()
+                    .map(|o| {
+                        let b = &o.onset.brackets_over_plate;
+                        let s: f64 = b.iter().map(|x| x.1.unwrap_or(f64::INFINITY)).sum();
+                        (o.eps, s / b.len().max(1) as f64)
+                    })
+                    .collect();
+                let ok = means.windows(2).all(|w| w[1].1 < w[0].1);
+                let text = means
+                    .iter()
+                    .map(|(e, x)| {
+                        format!(
+                            "eps {e:e}: {}",
+                            if x.is_finite() {
+                                format!("mean first wrinkled strain {} gamma_c,plate", sig(*x))
+                            } else {
+                                "not every realisation wrinkled on the grid".into()
+                            }
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join("; ");
+                Some((text, holds(ok)))
+            })
+            .collect(),
+        "hysteresis_replay" => {
+            let k = c
+                .criteria
+                .get("standard_errors")
+                .copied()
+                .ok_or("claim hysteresis_replay needs criteria.standard_errors")?;
+            h.methods
+                .iter()
+                .map(|m| {
+                    let with_se: Vec<(f64, f64, f64)> = m
+                        .paired
+                        .iter()
+                        .filter_map(|p| Some((p.gamma, p.mean, p.se.filter(|s| s.is_finite())?)))
+                        .collect();
+                    if with_se.is_empty() {
+                        return None;
+                    }
+                    let loops: Vec<f64> = with_se
+                        .iter()
+                        .filter(|p| p.1 > k * p.2)
+                        .map(|p| p.0)
+                        .collect();
+                    let largest = with_se
+                        .iter()
+                        .max_by(|a, b| a.1.total_cmp(&b.1))
+                        .copied()
+                        .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+                    let n = loops.len() as f64;
+                    let text = format!(
+                        "up - down > {k} se at {} of {} strains{}; largest {} +- {} at gamma {}",
+                        loops.len(),
+                        with_se.len(),
+                        if loops.is_empty() {
+                            String::new()
+                        } else {
+                            format!(" (gamma {})", list(&loops))
+                        },
+                        sig(largest.1),
+                        sig(largest.2),
+                        largest.0
+                    );
+                    Some((text, holds(n >= tol[0] && n <= tol[1])))
+                })
+                .collect()
+        }
+        "fig1_mode_replay" => h
+            .methods
+            .iter()
+            .map(|m| {
+                if m.fig1_modes.is_empty() {
+                    return None;
+                }
+                let v: Vec<Measured> = m
+                    .fig1_modes
+                    .iter()
+                    .map(|&(g, n)| Measured {
+                        label: format!("gamma {g}"),
+                        key: format!("n_{g}"),
+                        value: n.map(f64::from),
+                        uncertainty: None,
+                    })
+                    .collect();
+                let verdict = v.iter().map(|x| grade(x, tol)).max()?;
+                let text = m
+                    .fig1_modes
+                    .iter()
+                    .map(|&(g, n)| match n {
+                        Some(n) => format!("n = {n} at gamma {g}"),
+                        None => format!("flat at gamma {g}"),
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                Some((text, verdict))
+            })
+            .collect(),
+        other => return Err(format!("no replay measurement for claim id `{other}`")),
+    };
+    let Some((_, verdict)) = per.get(h.nominal).cloned().flatten() else {
+        return Err(format!(
+            "the nominal point ({}) has no data for {}",
+            label(nominal),
+            c.id
+        ));
+    };
+    let mut text = Vec::new();
+    let mut by = Vec::new();
+    for (m, p) in h.methods.iter().zip(&per) {
+        if let Some((t, v)) = p {
+            let name = label(m);
+            text.push(format!("{name}: {t} [{}]", v.label()));
+            if *v == Verdict::Reproduced {
+                by.push(name);
+            }
+        }
+    }
+    let reproduced_by = if by.is_empty() {
+        "none".to_string()
+    } else {
+        by.join("; ")
+    };
+    let mut vars = BTreeMap::new();
+    vars.insert("reproduced_by".to_string(), reproduced_by.clone());
+    vars.insert("nominal".to_string(), label(nominal));
+    Ok(Measurement {
+        text: format!(
+            "{}; reproduced by: {reproduced_by}",
+            text.join("; ")
+        ),
+        outcome: Outcome::Graded(verdict),
+        vars,
+    })
+}
+
+/// A qualitative rule's verdict.
+fn holds(ok: bool) -> Verdict {
+    if ok {
+        Verdict::Reproduced
+    } else {
+        Verdict::Differs
+    }
+}
+
+/// The values of `v` to three digits, comma-separated.
+fn list(v: &[f64]) -> String {
+    if v.is_empty() {
+        return "-".into();
+    }
+    v.iter().map(|&x| sig(x)).collect::<Vec<_>>().join(", ")
+}
