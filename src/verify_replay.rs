@@ -71,9 +71,8 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
                 let lo: Vec<f64> = b.iter().map(|x| x.0.unwrap_or(f64::NAN)).collect();
                 let hi: Vec<f64> = b.iter().filter_map(|x| x.1).collect();
                 let flat = b.len() - hi.len();
-                let ok = flat == 0
-                    && lo.iter().all(|&x| x >= tol[0])
-                    && hi.iter().all(|&x| x <= tol[1]);
+                let ok =
+                    flat == 0 && lo.iter().all(|&x| x >= tol[0]) && hi.iter().all(|&x| x <= tol[1]);
                 let text = format!(
                     "onset / gamma_c,plate in ({}, {}]{}",
                     list(&lo),
@@ -97,7 +96,9 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
                 let mut same: Vec<&ReplayMethod> = h
                     .methods
                     .iter()
-                    .filter(|o| o.solver == m.solver && o.ftol == m.ftol && o.max_iter == m.max_iter)
+                    .filter(|o| {
+                        o.solver == m.solver && o.ftol == m.ftol && o.max_iter == m.max_iter
+                    })
                     .collect();
                 same.sort_by(|a, b| a.eps.total_cmp(&b.eps));
                 // Reported once per setting, on its smallest kick.
@@ -144,8 +145,14 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
                         .iter()
                         .filter_map(|p| Some((p.gamma, p.mean, p.se.filter(|s| s.is_finite())?)))
                         .collect();
-                    if with_se.is_empty() {
+                    if m.paired.is_empty() {
                         return None;
+                    }
+                    if with_se.is_empty() {
+                        return Some((
+                            "one realisation: no standard error of the paired difference".into(),
+                            Verdict::NotComputed,
+                        ));
                     }
                     let loops: Vec<f64> = with_se
                         .iter()
@@ -234,10 +241,7 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
     vars.insert("reproduced_by".to_string(), reproduced_by.clone());
     vars.insert("nominal".to_string(), label(nominal));
     Ok(Measurement {
-        text: format!(
-            "{}; reproduced by: {reproduced_by}",
-            text.join("; ")
-        ),
+        text: format!("{}; reproduced by: {reproduced_by}", text.join("; ")),
         outcome: Outcome::Graded(verdict),
         vars,
     })

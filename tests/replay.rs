@@ -54,7 +54,11 @@ fn the_converged_tasks_are_fig2c_tasks() {
     let keys: Vec<String> = replay.iter().map(|t| Key::of(t).unwrap().hex()).collect();
     // eta 32 seed 1 is the first network of both: wrinkled and planar up.
     assert_eq!(keys[..2], fig2c[..2]);
-    let cg: Vec<&Task> = replay.iter().filter(|t| is_cg(t)).collect();
+    // Up-sweeps start at the grid's first strain; down-sweeps continue them.
+    let cg: Vec<&Task> = replay
+        .iter()
+        .filter(|t| is_cg(t) && t.parent().is_none())
+        .collect();
     assert!(cg.len() >= 8, "{} CG tasks", cg.len());
     for t in cg {
         let Task::Sweep(s) = t else { unreachable!() };
@@ -73,7 +77,11 @@ fn a_cg_replay_task_repeats_bit_for_bit() {
     let replay = quick_tasks("figR_cg_replay");
     let t = replay
         .iter()
-        .find(|t| is_cg(t) && t.parent().is_none())
+        .find(|t| {
+            matches!(t, Task::Sweep(s) if s.sweep.solver == SolverKind::Cg
+                && s.sweep.settings.ftol == 1e-4 && s.sweep.dims == Dims::Spatial
+                && t.parent().is_none())
+        })
         .unwrap();
     let Task::Sweep(s) = t else { unreachable!() };
     // A shortened path keeps the test short; the stepping is the task's own.
@@ -97,12 +105,22 @@ fn a_cg_replay_task_repeats_bit_for_bit() {
         ea.x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
         eb.x.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
     );
-    // The cap binds here: CG does not reach its tolerance on this network in 100-300
-    // iterations, which is what the replay measures.
-    assert!(a.iter().any(|r| !r.converged), "{a:?}");
+    // The cap binds here: at a tolerance of 1e-4 CG does not converge on this network in
+    // 100-300 iterations per increment, which is what the replay measures.
+    assert!(a.iter().all(|r| !r.converged), "{a:?}");
+    assert!(
+        a.iter().all(|r| r.iterations == s.sweep.settings.max_iter),
+        "{a:?}"
+    );
 }
 
-fn method(solver: &str, ftol: f64, eps: f64, gain: f64, onset_hi: Option<f64>) -> serde_json::Value {
+fn method(
+    solver: &str,
+    ftol: f64,
+    eps: f64,
+    gain: f64,
+    onset_hi: Option<f64>,
+) -> serde_json::Value {
     serde_json::json!({
         "solver": solver, "ftol": ftol, "max_iter": 1000,
         "perturb": format!("random:{eps:e}"), "eps": eps, "converged_fraction": 0.5,

@@ -465,8 +465,13 @@ fn draw(
             method_label(m)
         };
         ratio.series.push(
-            Series::new(label, d.curve.iter().map(|c| (c.0, c.1)).collect(), style, i)
-                .with_err(d.curve.iter().map(|c| (c.1 - c.2, c.1 + c.2)).collect()),
+            Series::new(
+                label,
+                d.curve.iter().map(|c| (c.0, c.1)).collect(),
+                style,
+                i,
+            )
+            .with_err(d.curve.iter().map(|c| (c.1 - c.2, c.1 + c.2)).collect()),
         );
     }
     let mut scan = Chart {
@@ -490,12 +495,8 @@ fn draw(
     }
     let n = methods.len().max(1) as f64 - 1.0;
     for (g, label) in [(0.1, "published 10%"), (0.2, "published 20%")] {
-        scan.series.push(Series::new(
-            label,
-            vec![(0.0, g), (n, g)],
-            Style::Dashed,
-            7,
-        ));
+        scan.series
+            .push(Series::new(label, vec![(0.0, g), (n, g)], Style::Dashed, 7));
     }
     let mut excess = Chart {
         title: "planar energy above the converged one".into(),
