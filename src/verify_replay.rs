@@ -73,10 +73,16 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
                 let flat = b.len() - hi.len();
                 let ok =
                     flat == 0 && lo.iter().all(|&x| x >= tol[0]) && hi.iter().all(|&x| x <= tol[1]);
+                let per: Vec<String> = b
+                    .iter()
+                    .map(|x| match x {
+                        (Some(a), Some(c)) => format!("({}, {}]", sig(*a), sig(*c)),
+                        (a, _) => format!("flat to {}", a.map_or("?".into(), sig)),
+                    })
+                    .collect();
                 let text = format!(
-                    "onset / gamma_c,plate in ({}, {}]{}",
-                    list(&lo),
-                    list(&hi),
+                    "onset / gamma_c,plate per realisation {}{}",
+                    per.join(", "),
                     if flat > 0 {
                         format!(", {flat} of {} flat over the whole grid", b.len())
                     } else {
