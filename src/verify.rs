@@ -348,6 +348,7 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
         Headline::CollapseRegular(h) => collapse_regular(c, h),
         Headline::CollapseRandom(h) => collapse_random(c, h),
         Headline::Crossover(h) => crossover(c, h),
+        Headline::CgReplay(h) => crate::verify_replay::measure(c, h),
     }
 }
 
