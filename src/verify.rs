@@ -1001,7 +1001,7 @@ fn results_block(
             .collect();
         let heads = mine
             .iter()
-            .map(|(c, k)| format!("**{}**: {} vs {}", c.id, k.reproduced, c.published))
+            .map(|(c, k)| format!("**{}**: {} vs {}", c.id, brief(&k.reproduced), c.published))
             .collect::<Vec<_>>()
             .join("<br>");
         let verdicts = mine
@@ -1019,6 +1019,27 @@ fn results_block(
     }
     s
 }
+
+/// A measurement cut to about [`BRIEF`] characters at a `; ` for the README table (the report
+/// has it in full), keeping a closing `reproduced by: ...`.
+fn brief(text: &str) -> String {
+    let (body, tail) = match text.rfind("; reproduced by: ") {
+        Some(i) => text.split_at(i),
+        None => (text, ""),
+    };
+    if body.len() <= BRIEF {
+        return text.into();
+    }
+    let end = (0..=BRIEF)
+        .rev()
+        .find(|&i| body.is_char_boundary(i))
+        .unwrap_or(0);
+    let cut = body[..end].rfind("; ").unwrap_or(end);
+    format!("{}; ... (in full in the report){tail}", &body[..cut])
+}
+
+/// Length of a measurement in the README table.
+const BRIEF: usize = 240;
 
 /// The README markers between which [`Report::readme_block`] goes.
 pub const RESULTS_BEGIN: &str = "<!-- results:begin -->";
@@ -1086,6 +1107,19 @@ mod tests {
 
     fn hysteresis(v: serde_json::Value) -> Headline {
         Headline::parse("fig2b_hysteresis", &v).unwrap()
+    }
+
+    #[test]
+    fn a_long_measurement_is_cut_at_a_separator_keeping_its_verdict_summary() {
+        let long = format!("{}; reproduced by: none", vec!["m 0.123"; 80].join("; "));
+        let b = brief(&long);
+        assert!(b.len() < 300, "{b}");
+        assert!(
+            b.ends_with("; ... (in full in the report); reproduced by: none"),
+            "{b}"
+        );
+        assert!(b.starts_with("m 0.123; m 0.123"));
+        assert_eq!(brief("short; reproduced by: x"), "short; reproduced by: x");
     }
 
     #[test]
