@@ -176,7 +176,8 @@ for ref in "$work"/ref/*.json; do
     done
 done
 figures=$(ls "$work"/ref/*.json | wc -l)
-want=7
+# One figure per configuration file (figures/<fig>.toml).
+want=$(ls figures/*.toml | wc -l)
 [ -z "${WRINKLING_SLURM_ONLY:-}" ] || want=$(tr ',' '\n' <<<"$WRINKLING_SLURM_ONLY" | grep -c .)
 [ "$figures" -eq "$want" ] || { say "$figures figures in the reference, not $want"; exit 1; }
 if [ $diffs -gt 0 ]; then say "$diffs differences"; exit 1; fi
