@@ -248,6 +248,49 @@ pub struct ReplayDensity {
     pub curve: Vec<(f64, f64, f64)>,
 }
 
+/// Fig. B: whether the wrinkled state outlives the planar state's instability on the way
+/// down, i.e. whether both are minima in a window of strains (where a barrier would separate
+/// them).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Barrier {
+    pub realisations: Vec<Bistability>,
+    /// Strain step of the reverse sweep: the resolution of every strain below.
+    pub down_step: f64,
+    /// A state is flat when its max|z| is at most this.
+    pub flat_z: f64,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// One realisation's reverse sweep against its planar state's exact threshold.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Bistability {
+    pub seed: u64,
+    /// The planar state's exact (Hessian) threshold: a minimum below, a saddle above.
+    pub gamma_c: f64,
+    /// First strain of the up-sweep out of plane (`None`: flat at every strain).
+    #[serde(deserialize_with = "required")]
+    pub first_wrinkled_up: Option<f64>,
+    /// Lowest strain of the reverse sweep with an out-of-plane minimum (`None`: flat at
+    /// every strain).
+    #[serde(deserialize_with = "required")]
+    pub lowest_wrinkled: Option<f64>,
+    /// Highest strain of the reverse sweep where it is flat (`None`: out of plane down to its
+    /// last strain).
+    #[serde(deserialize_with = "required")]
+    pub highest_flat: Option<f64>,
+    /// `(gamma_c - lowest_wrinkled) / down_step`: how many grid steps below the planar
+    /// state's instability the wrinkled state survives (negative: it flattens above it).
+    #[serde(deserialize_with = "required")]
+    pub window_steps: Option<f64>,
+    /// Where the reverse sweep's `A^2`, linear just above its onset, extrapolates to zero,
+    /// over `gamma_c`, and its standard error: 1 for a continuous (supercritical) onset.
+    #[serde(deserialize_with = "required")]
+    pub a2_zero_over_gamma_c: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub a2_zero_se: Option<f64>,
+}
+
 /// An `Option` field that must be present (as `null` when undefined): serde would otherwise
 /// read a missing, e.g. renamed, key as `None`.
 fn required<'de, D, T>(d: D) -> Result<T, D::Error>
@@ -269,6 +312,7 @@ pub enum Headline {
     CollapseRandom(CollapseRandom),
     Crossover(Crossover),
     CgReplay(CgReplay),
+    Barrier(Barrier),
 }
 
 impl Headline {
@@ -287,6 +331,7 @@ impl Headline {
             "fig3b_collapse_random" => Headline::CollapseRandom(p(figure, v)?),
             "figS_crossover" => Headline::Crossover(p(figure, v)?),
             "figR_cg_replay" => Headline::CgReplay(p(figure, v)?),
+            "figB_barrier" => Headline::Barrier(p(figure, v)?),
             other => return Err(format!("no headline type for figure `{other}`")),
         })
     }

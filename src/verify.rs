@@ -10,8 +10,8 @@
 
 use crate::error::Error;
 use crate::headlines::{
-    CollapseRandom, CollapseRegular, CriticalShear, Crossover, Density, EnergyRatio, Family,
-    Headline, Hysteresis, Onset, Snapshots,
+    Barrier, CollapseRandom, CollapseRegular, CriticalShear, Crossover, Density, EnergyRatio,
+    Family, Headline, Hysteresis, Onset, Snapshots,
 };
 use crate::network::NetworkKind;
 use crate::scene::figure::Record;
@@ -349,6 +349,7 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
         Headline::CollapseRandom(h) => collapse_random(c, h),
         Headline::Crossover(h) => crossover(c, h),
         Headline::CgReplay(h) => crate::verify_replay::measure(c, h),
+        Headline::Barrier(h) => barrier(c, h),
     }
 }
 
@@ -755,6 +756,67 @@ fn crossover(c: &Claim, h: &Crossover) -> Result<Measurement, String> {
                 uncertainty: None,
             }
         }),
+        _ => Err(unknown(c)),
+    }
+}
+
+/// Fig. B: a window below the planar state's instability where the wrinkled state is still a
+/// minimum, the precondition of any barrier between the two.
+fn barrier(c: &Claim, h: &Barrier) -> Result<Measurement, String> {
+    match c.id.as_str() {
+        "barrier" => {
+            let steps = c.criterion("grid_steps")?;
+            if h.realisations.is_empty() {
+                return Err("no realisation has its threshold and both sweeps".into());
+            }
+            let mut parts = Vec::new();
+            let (mut widest, mut zeros, mut ups) = (f64::NEG_INFINITY, Vec::new(), Vec::new());
+            for b in &h.realisations {
+                let low = b.lowest_wrinkled.map_or("never".into(), |g| {
+                    format!("{} gamma_c", sig(g / b.gamma_c))
+                });
+                let flat = b.highest_flat.map_or("never".into(), |g| {
+                    format!("{} gamma_c", sig(g / b.gamma_c))
+                });
+                let zero = match (b.a2_zero_over_gamma_c, b.a2_zero_se) {
+                    (Some(z), Some(se)) => {
+                        zeros.push(z);
+                        format!("{} +- {}", sig(z), sig(se))
+                    }
+                    _ => "none".into(),
+                };
+                let up = b.first_wrinkled_up.map(|g| g / b.gamma_c);
+                ups.extend(up);
+                parts.push(format!(
+                    "seed {} (gamma_c {}): up-sweep out of plane from {} gamma_c; down out of plane to {low}, flat from {flat}, A^2 -> 0 at {zero} gamma_c",
+                    b.seed,
+                    sig(b.gamma_c),
+                    up.map_or("never".into(), sig),
+                ));
+                // Out of plane down to the grid's end counts as the widest window it can show.
+                widest = widest.max(b.window_steps.unwrap_or(f64::NEG_INFINITY));
+            }
+            let window = widest > steps;
+            let text = format!(
+                "{}; widest window {} grid steps of {} below gamma_c",
+                parts.join("; "),
+                sig(widest),
+                sig(h.down_step)
+            );
+            let m = if window {
+                // A window exists, but its barrier needs a path method this figure lacks.
+                graded(
+                    format!("{text}; the barrier across the window is not measured"),
+                    Verdict::NotComputed,
+                )
+            } else {
+                Measurement::holds(text, false)
+            };
+            Ok(m.with("widest_steps", sig(widest))
+                .with("zeros", span(&zeros))
+                .with("ups", span(&ups))
+                .with("realisations", h.realisations.len().to_string()))
+        }
         _ => Err(unknown(c)),
     }
 }
@@ -1190,6 +1252,53 @@ mod tests {
         assert!(measure(&c, &yes)
             .unwrap_err()
             .contains("criteria.standard_errors"));
+    }
+
+    /// A window needs a wrinkled minimum more than `grid_steps` down-grid steps below the
+    /// planar state's threshold; one within a step is the grid's resolution, not a window.
+    #[test]
+    fn a_barrier_window_must_exceed_the_grid_resolution() {
+        let mut c = claim("barrier", "figB_barrier", None);
+        c.criteria.insert("grid_steps".into(), 1.0);
+        let h = |steps: f64| {
+            let gamma_c = 1e-3;
+            Headline::parse(
+                "figB_barrier",
+                &serde_json::json!({
+                    "down_step": 5e-5, "flat_z": 1e-6,
+                    "realisations": [{
+                        "seed": 1, "gamma_c": gamma_c, "first_wrinkled_up": 1.1e-3,
+                        "lowest_wrinkled": gamma_c - steps * 5e-5, "highest_flat": 9e-4,
+                        "window_steps": steps, "a2_zero_over_gamma_c": 0.99, "a2_zero_se": 0.01,
+                    }],
+                }),
+            )
+            .unwrap()
+        };
+        let m = measure(&c, &h(-0.6)).unwrap();
+        assert_eq!(m.verdict(&c), Verdict::Differs, "{}", m.text);
+        assert!(
+            m.text.contains("down out of plane to 1.03 gamma_c"),
+            "{}",
+            m.text
+        );
+        assert_eq!(measure(&c, &h(0.9)).unwrap().verdict(&c), Verdict::Differs);
+        // A window: the barrier across it is not measured, so the claim is not decided.
+        let m = measure(&c, &h(3.0)).unwrap();
+        assert_eq!(m.verdict(&c), Verdict::NotComputed, "{}", m.text);
+        c.criteria.clear();
+        assert!(measure(&c, &h(3.0))
+            .unwrap_err()
+            .contains("criteria.grid_steps"));
+        // A renamed key is a parse error, not a missing window.
+        assert!(Headline::parse(
+            "figB_barrier",
+            &serde_json::json!({ "down_step": 5e-5, "flat_z": 1e-6, "realisations": [{
+                "seed": 1, "gamma_c": 1e-3, "first_wrinkled_up": null, "lowest": null,
+                "highest_flat": null, "window_steps": null, "a2_zero_over_gamma_c": null,
+                "a2_zero_se": null }] }),
+        )
+        .is_err());
     }
 
     /// A wrinkling onset is "later" only when the whole grid bracket lies above the plate

@@ -383,7 +383,7 @@ fn round(v: &Value, digits: i32) -> Value {
     }
 }
 
-const FIGURES: [&str; 7] = [
+const FIGURES: [&str; 8] = [
     "fig2a_critical_shear",
     "fig2c_energy_ratio",
     "figS_crossover",
@@ -391,6 +391,7 @@ const FIGURES: [&str; 7] = [
     "fig3a_collapse_regular",
     "fig3b_collapse_random",
     "fig1_snapshots",
+    "figB_barrier",
 ];
 
 fn bin(name: &str) -> &'static str {
@@ -402,6 +403,7 @@ fn bin(name: &str) -> &'static str {
         "fig3a_collapse_regular" => env!("CARGO_BIN_EXE_fig3a_collapse_regular"),
         "fig3b_collapse_random" => env!("CARGO_BIN_EXE_fig3b_collapse_random"),
         "figS_crossover" => env!("CARGO_BIN_EXE_figS_crossover"),
+        "figB_barrier" => env!("CARGO_BIN_EXE_figB_barrier"),
         _ => unreachable!(),
     }
 }
@@ -462,6 +464,15 @@ fn quick_preset_headlines_and_invariants() {
             let a = f["alpha"].as_f64().unwrap();
             assert!((1.8..=2.1).contains(&a), "regular alpha {a}");
         }
+    }
+    // Fig. B: the reverse sweep flattens where the planar state becomes a minimum, and its
+    // A^2 extrapolates to the planar state's threshold (a continuous onset).
+    let h = headline(&out, "figB_barrier");
+    for b in h["realisations"].as_array().unwrap() {
+        let steps = b["window_steps"].as_f64().unwrap();
+        assert!(steps <= 1.0, "no wrinkled minimum below gamma_c: {b}");
+        let zero = b["a2_zero_over_gamma_c"].as_f64().unwrap();
+        assert!((zero - 1.0).abs() < 0.05, "A^2 -> 0 at gamma_c: {b}");
     }
     // Every figure as one graph in one process, from the same cache: the same figures, and
     // the report beside them.

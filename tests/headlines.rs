@@ -7,7 +7,7 @@ use std::path::Path;
 use wrinkling::headlines::Headline;
 use wrinkling::verify;
 
-const FIGURES: [&str; 7] = [
+const FIGURES: [&str; 8] = [
     "fig1_snapshots",
     "fig2a_critical_shear",
     "fig2b_hysteresis",
@@ -15,6 +15,7 @@ const FIGURES: [&str; 7] = [
     "fig3a_collapse_regular",
     "fig3b_collapse_random",
     "figS_crossover",
+    "figB_barrier",
 ];
 
 /// Every committed paper figure parses into its typed headline.

@@ -6,7 +6,6 @@ use crate::analysis::fits::{extrapolate_gamma_c, power_law_fit, OnsetWindow};
 use crate::headlines::{self, extra, finite, CriticalShear};
 use crate::model::Dims;
 use crate::network::NetworkKind;
-use crate::protocol::threshold::HessianSearch;
 use crate::scene::config::{sweep_spec, SolverConfig};
 use crate::scene::continuum::Continuum;
 use crate::scene::figure::{Data, Figure};
@@ -104,17 +103,11 @@ impl Figure for Fig {
                 start: Start::Reference,
             }));
             if cfg.hessian {
-                let mut search = HessianSearch::around(guess);
-                // At zero strain H_zz of a random network can be singular (unstressed rods
-                // with free tilts): start one march step in.
-                search.gamma_start = search.gamma_step;
-                search.solver = cfg.solver.kind;
-                search.settings = cfg.solver.settings()?;
-                tasks.push(Task::Hessian(HessianTask {
-                    network: spec,
+                tasks.push(Task::Hessian(HessianTask::around_plate(
+                    spec,
                     lb,
-                    search,
-                }));
+                    &cfg.solver,
+                )?));
             }
         }
         Ok(tasks)

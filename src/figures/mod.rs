@@ -14,6 +14,9 @@ pub mod figS_crossover;
 // Named after its file stem and binary, as figS_crossover.
 #[allow(non_snake_case)]
 pub mod figR_cg_replay;
+// Named after its file stem and binary, as figS_crossover.
+#[allow(non_snake_case)]
+pub mod figB_barrier;
 
 use crate::error::Error;
 use crate::scene::figure::{self, Figure, Record};
@@ -43,7 +46,8 @@ const fn entry<F: Figure>() -> Entry {
     }
 }
 
-/// Every figure of the paper, in the paper's order, then the replay of its minimiser.
+/// Every figure of the paper, in the paper's order, then the replay of its minimiser and
+/// the search for the barrier behind hysteresis.
 pub const ALL: &[Entry] = &[
     entry::<fig1_snapshots::Fig>(),
     entry::<fig2a_critical_shear::Fig>(),
@@ -54,6 +58,8 @@ pub const ALL: &[Entry] = &[
     entry::<figS_crossover::Fig>(),
     // Not a figure of the paper: its protocol replayed with the paper's minimiser.
     entry::<figR_cg_replay::Fig>(),
+    // Not a figure of the paper: the barrier its explanation of hysteresis needs.
+    entry::<figB_barrier::Fig>(),
 ];
 
 /// The figure named `name`.

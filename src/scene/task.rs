@@ -100,6 +100,29 @@ pub struct HessianTask {
     pub search: HessianSearch,
 }
 
+impl HessianTask {
+    /// The exact threshold search of `network` at `lb`, marching around its continuum plate
+    /// threshold with `solver`'s minimiser and settings for the planar equilibria.
+    pub fn around_plate(
+        network: NetworkSpec,
+        lb: f64,
+        solver: &super::config::SolverConfig,
+    ) -> Result<Self, Error> {
+        let guess = super::continuum::Continuum::of(&network, lb)?.gamma_c_plate;
+        let mut search = HessianSearch::around(guess);
+        // At zero strain H_zz of a random network can be singular (unstressed rods with free
+        // tilts): start one march step in.
+        search.gamma_start = search.gamma_step;
+        search.solver = solver.kind;
+        search.settings = solver.settings()?;
+        Ok(HessianTask {
+            network,
+            lb,
+            search,
+        })
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Task {
