@@ -11,7 +11,7 @@
 use crate::error::Error;
 use crate::headlines::{
     Barrier, CollapseRandom, CollapseRegular, CriticalShear, Crossover, Density, EnergyRatio,
-    Family, Headline, Hysteresis, Onset, Snapshots,
+    Family, Headline, Hysteresis, Onset, Paired, Snapshots,
 };
 use crate::network::NetworkKind;
 use crate::scene::figure::Record;
@@ -187,6 +187,58 @@ fn span(v: &[f64]) -> String {
         sig(a)
     } else {
         format!("{} .. {}", sig(a), sig(b))
+    }
+}
+
+/// The strains where the paired difference up - down of a hysteresis loop exceeds `k`
+/// standard errors, among those with a standard error.
+pub struct Loops {
+    /// Strains with a standard error (two or more realisations).
+    pub strains: usize,
+    /// The strains beyond `k` standard errors.
+    pub at: Vec<f64>,
+    /// The largest paired difference with a standard error.
+    pub largest: Paired,
+}
+
+impl Loops {
+    /// `None` where no paired difference has a finite standard error.
+    pub fn find(paired: &[Paired], k: f64) -> Option<Loops> {
+        let with_se: Vec<(&Paired, f64)> = paired
+            .iter()
+            .filter_map(|p| Some((p, p.se.filter(|s| s.is_finite())?)))
+            .collect();
+        let largest = *with_se
+            .iter()
+            .max_by(|a, b| a.0.mean.total_cmp(&b.0.mean))?
+            .0;
+        let at = with_se
+            .iter()
+            .filter(|(p, se)| p.mean > k * se)
+            .map(|(p, _)| p.gamma)
+            .collect();
+        Some(Loops {
+            strains: with_se.len(),
+            at,
+            largest,
+        })
+    }
+
+    /// One line: how many strains show a loop, where, and the largest difference.
+    pub fn text(&self, k: f64) -> String {
+        format!(
+            "up - down exceeds {k} standard errors at {} of {} strains{}; largest {} +- {} at gamma {}",
+            self.at.len(),
+            self.strains,
+            if self.at.is_empty() {
+                String::new()
+            } else {
+                format!(" (gamma {})", span(&self.at))
+            },
+            sig(self.largest.mean),
+            sig(self.largest.se.unwrap_or(f64::NAN)),
+            self.largest.gamma
+        )
     }
 }
 
@@ -506,43 +558,15 @@ fn hysteresis(c: &Claim, h: &Hysteresis) -> Result<Measurement, String> {
         }
         "hysteresis" => {
             let k = c.criterion("standard_errors")?;
-            let with_se: Vec<_> = h
-                .paired
-                .iter()
-                .filter_map(|p| Some((p, p.se.filter(|s| s.is_finite())?)))
-                .collect();
-            if with_se.is_empty() {
+            let Some(l) = Loops::find(&h.paired, k) else {
                 return Err(if h.paired.is_empty() {
                     "no paired differences up - down in fig2b_hysteresis (rerun the figure)".into()
                 } else {
                     "one realisation: no standard error of the paired difference".into()
                 });
-            }
-            let loops: Vec<f64> = with_se
-                .iter()
-                .filter(|(p, se)| p.mean > k * se)
-                .map(|(p, _)| p.gamma)
-                .collect();
-            let (largest, se) = with_se
-                .iter()
-                .max_by(|a, b| {
-                    (a.0.mean / a.1.max(1e-300)).total_cmp(&(b.0.mean / b.1.max(1e-300)))
-                })
-                .map(|(p, se)| (**p, *se))
-                .ok_or("no paired differences")?;
-            let text = format!(
-                "up - down exceeds {k} standard errors at {} of {} strains{}; largest {} +- {} at gamma {}",
-                loops.len(),
-                with_se.len(),
-                if loops.is_empty() {
-                    String::new()
-                } else {
-                    format!(" (gamma {})", span(&loops))
-                },
-                sig(largest.mean),
-                sig(se),
-                largest.gamma
-            );
+            };
+            let text = l.text(k);
+            let (loops, largest) = (l.at, l.largest);
             let n = loops.len() as f64;
             let v = if n >= tol[0] && n <= tol[1] {
                 Verdict::Reproduced
@@ -551,7 +575,7 @@ fn hysteresis(c: &Claim, h: &Hysteresis) -> Result<Measurement, String> {
             };
             Ok(graded(text, v)
                 .with("largest", sig(largest.mean))
-                .with("largest_se", sig(se))
+                .with("largest_se", sig(largest.se.unwrap_or(f64::NAN)))
                 .with("largest_gamma", largest.gamma.to_string())
                 .with("loops", loops.len().to_string())
                 .with("realisations", h.realisations.to_string()))

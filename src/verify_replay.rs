@@ -5,7 +5,7 @@
 //! the published value, so the report says from computed numbers which method does.
 
 use crate::headlines::{CgReplay, ReplayMethod};
-use crate::verify::{grade, sig, Claim, Measured, Measurement, Outcome, Verdict};
+use crate::verify::{grade, sig, Claim, Loops, Measured, Measurement, Outcome, Verdict};
 use std::collections::BTreeMap;
 
 /// The legend name of a method: `newton (converged) kick 1e-10`, `CG f 1e-4 cap 1000 kick 1e-10`.
@@ -146,45 +146,17 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
             h.methods
                 .iter()
                 .map(|m| {
-                    let with_se: Vec<(f64, f64, f64)> = m
-                        .paired
-                        .iter()
-                        .filter_map(|p| Some((p.gamma, p.mean, p.se.filter(|s| s.is_finite())?)))
-                        .collect();
                     if m.paired.is_empty() {
                         return None;
                     }
-                    if with_se.is_empty() {
+                    let Some(l) = Loops::find(&m.paired, k) else {
                         return Some((
                             "one realisation: no standard error of the paired difference".into(),
                             Verdict::NotComputed,
                         ));
-                    }
-                    let loops: Vec<f64> = with_se
-                        .iter()
-                        .filter(|p| p.1 > k * p.2)
-                        .map(|p| p.0)
-                        .collect();
-                    let largest = with_se
-                        .iter()
-                        .max_by(|a, b| a.1.total_cmp(&b.1))
-                        .copied()
-                        .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
-                    let n = loops.len() as f64;
-                    let text = format!(
-                        "up - down > {k} se at {} of {} strains{}; largest {} +- {} at gamma {}",
-                        loops.len(),
-                        with_se.len(),
-                        if loops.is_empty() {
-                            String::new()
-                        } else {
-                            format!(" (gamma {})", list(&loops))
-                        },
-                        sig(largest.1),
-                        sig(largest.2),
-                        largest.0
-                    );
-                    Some((text, holds(n >= tol[0] && n <= tol[1])))
+                    };
+                    let n = l.at.len() as f64;
+                    Some((l.text(k), holds(n >= tol[0] && n <= tol[1])))
                 })
                 .collect()
         }
@@ -260,12 +232,4 @@ fn holds(ok: bool) -> Verdict {
     } else {
         Verdict::Differs
     }
-}
-
-/// The values of `v` to three digits, comma-separated.
-fn list(v: &[f64]) -> String {
-    if v.is_empty() {
-        return "-".into();
-    }
-    v.iter().map(|&x| sig(x)).collect::<Vec<_>>().join(", ")
 }

@@ -6,7 +6,7 @@
 //! (linear just above a continuous onset) to zero: at `gamma_c` for a supercritical
 //! bifurcation, where the wrinkled branch is born from the planar state and no window exists.
 
-use crate::analysis::fits::{extrapolate_gamma_c, OnsetWindow};
+use crate::analysis::fits::{extrapolate_gamma_c, GammaCFit, OnsetWindow};
 use crate::headlines::{extra, finite, Barrier, Bistability};
 use crate::model::Dims;
 use crate::protocol::sweep::SweepRow;
@@ -136,7 +136,8 @@ impl Figure for Fig {
                         continue;
                     }
                 };
-            let b = bistability(seed, gamma_c, up, down, cfg, window);
+            let fit = a2_fit(down, window);
+            let b = bistability(seed, gamma_c, up, down, cfg, fit);
             let drawn = |rows: &[SweepRow]| -> Vec<(f64, f64)> {
                 rows.iter()
                     .filter(|r| r.max_z >= 1e-12 && r.gamma <= 2.5 * gamma_c)
@@ -161,7 +162,7 @@ impl Figure for Fig {
                 .map(|r| (r.gamma / gamma_c, r.amplitude * r.amplitude))
                 .collect();
             let mut series = Series::new(format!("seed {seed}"), near, Style::Points, s + 1);
-            if let Some(fit) = a2_fit(down, window) {
+            if let Some(fit) = fit {
                 let at = |g: f64| fit.fit.intercept + fit.fit.slope * g;
                 let (g0, g1) = (fit.gamma_c, fit.window.1);
                 series = series.with_fit(vec![(g0 / gamma_c, at(g0)), (g1 / gamma_c, at(g1))]);
@@ -194,7 +195,7 @@ impl Figure for Fig {
 }
 
 /// The `A^2` extrapolation over the lowest out-of-plane strains of a reverse sweep.
-fn a2_fit(down: &[SweepRow], window: OnsetWindow) -> Option<crate::analysis::fits::GammaCFit> {
+fn a2_fit(down: &[SweepRow], window: OnsetWindow) -> Option<GammaCFit> {
     let (g, a): (Vec<f64>, Vec<f64>) = down
         .iter()
         .map(|r| {
@@ -211,13 +212,15 @@ fn a2_fit(down: &[SweepRow], window: OnsetWindow) -> Option<crate::analysis::fit
     extrapolate_gamma_c(&g, &a, window).ok()
 }
 
+/// Where the planar and the out-of-plane states of one realisation are minima, from its sweeps
+/// and the reverse sweep's `A^2` fit.
 fn bistability(
     seed: u64,
     gamma_c: f64,
     up: &[SweepRow],
     down: &[SweepRow],
     cfg: &Config,
-    window: OnsetWindow,
+    fit: Option<GammaCFit>,
 ) -> Bistability {
     let out_of_plane = |r: &&SweepRow| r.max_z > cfg.flat_z;
     let lowest_wrinkled = down
@@ -230,7 +233,6 @@ fn bistability(
         .filter(|r| !out_of_plane(r))
         .map(|r| r.gamma)
         .reduce(f64::max);
-    let fit = a2_fit(down, window);
     Bistability {
         seed,
         gamma_c,

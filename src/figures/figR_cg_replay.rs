@@ -475,19 +475,7 @@ fn draw(
         y_label: "max gain".into(),
         ..Chart::default()
     };
-    for (di, r) in cfg.networks.iter().enumerate() {
-        let pts: Vec<(f64, f64)> = methods
-            .iter()
-            .enumerate()
-            .filter_map(|(i, m)| Some((i as f64, m.densities.get(di)?.max_gain?)))
-            .collect();
-        scan.series.push(Series::new(
-            format!("η = {}", r.eta),
-            pts,
-            Style::Points,
-            di,
-        ));
-    }
+    scan.series = per_density(cfg, methods, |d| d.max_gain);
     let n = methods.len().max(1) as f64 - 1.0;
     for (g, label) in [(0.1, "published 10%"), (0.2, "published 20%")] {
         scan.series
@@ -499,21 +487,30 @@ fn draw(
         y_label: "mean E_pl / E_pl,converged − 1".into(),
         ..Chart::default()
     };
-    for (di, r) in cfg.networks.iter().enumerate() {
-        let pts: Vec<(f64, f64)> = methods
-            .iter()
-            .enumerate()
-            .filter_map(|(i, m)| Some((i as f64, m.densities.get(di)?.planar_excess?)))
-            .collect();
-        excess.series.push(Series::new(
-            format!("η = {}", r.eta),
-            pts,
-            Style::Points,
-            di,
-        ));
-    }
+    excess.series = per_density(cfg, methods, |d| d.planar_excess);
     plot::save(&plot::Row(&[ratio, scan, excess]), canvas, (2100, 700))?;
     Ok(())
+}
+
+/// One series of points per density: `field` of that density under each method, against the
+/// method's index.
+fn per_density(
+    cfg: &Config,
+    methods: &[ReplayMethod],
+    field: impl Fn(&ReplayDensity) -> Option<f64>,
+) -> Vec<Series> {
+    cfg.networks
+        .iter()
+        .enumerate()
+        .map(|(di, r)| {
+            let pts = methods
+                .iter()
+                .enumerate()
+                .filter_map(|(i, m)| Some((i as f64, field(m.densities.get(di)?)?)))
+                .collect();
+            Series::new(format!("η = {}", r.eta), pts, Style::Points, di)
+        })
+        .collect()
 }
 
 /// The configuration's scan, for tests: `(ftol, max_iter)` of every CG setting.
