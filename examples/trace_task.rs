@@ -5,7 +5,10 @@
 //! cached row's `iterations`. Sweeps that start from the reference state, one step per
 //! recorded strain (every figure's fixed stepping).
 //!
-//! `cargo run --release --example trace_task -- data/<key> INDEX`
+//! `cargo run --release --example trace_task -- data/<key> INDEX [OPTION=VALUE ...]`
+//!
+//! Options change the projected Newton's knobs for the traced increment only (the sweep up to
+//! it runs as the task did): `chord_steps`, `chord_gain`, `chord_memory`.
 //!
 //! Columns: iteration, energy, max force, step length, negative pivots of the factorisation
 //! that made the step, largest step component and its degree of freedom, energy evaluations.
@@ -20,8 +23,8 @@ use wrinkling::solve::{Settings, SolverKind};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let [dir, index] = &args[..] else {
-        bail!("usage: trace_task DATA/KEY INDEX");
+    let [dir, index, options @ ..] = &args[..] else {
+        bail!("usage: trace_task DATA/KEY INDEX [OPTION=VALUE ...]");
     };
     let k: usize = index.parse().context("INDEX")?;
     let file = Path::new(dir).join("MANIFEST.json");
@@ -90,10 +93,20 @@ fn main() -> anyhow::Result<()> {
         confirm_minimum: spec.tangent_predictor || spec.settings.confirm_minimum,
         ..spec.settings.clone()
     };
-    let mut solver = NewtonSolver::new(match spec.solver {
+    let mut opt = match spec.solver {
         SolverKind::NewtonLdlt => NewtonOptions::modified(),
         _ => NewtonOptions::default(),
-    });
+    };
+    for o in options {
+        let (key, value) = o.split_once('=').context("an option is KEY=VALUE")?;
+        match key {
+            "chord_steps" => opt.chord_steps = value.parse().context("chord_steps")?,
+            "chord_gain" => opt.chord_gain = value.parse().context("chord_gain")?,
+            "chord_memory" => opt.chord_memory = value.parse().context("chord_memory")?,
+            _ => bail!("unknown option {key}"),
+        }
+    }
+    let mut solver = NewtonSolver::new(opt);
     println!("it E fmax alpha kind neg step_max step_dof evals");
     let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| {
         println!(

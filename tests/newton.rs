@@ -447,6 +447,38 @@ fn both_methods_reach_a_wrinkled_minimum() {
     );
 }
 
+/// Quasi-Newton chords (the factorisation updated by the curvature pairs of the steps since it
+/// was made) reach the minimum plain chords reach, with chord steps taken, the energy never
+/// raised and no more factorisations.
+#[test]
+fn quasi_newton_chords_reach_the_minimum_of_plain_chords() {
+    let net = triangular::generate(10, 1.5, 1.5).unwrap();
+    let settings = Settings {
+        confirm_minimum: true,
+        ..tight()
+    };
+    let mut runs = Vec::new();
+    for memory in [0, 8] {
+        let mut model = Model::new(&net, Material::from_lb(5e-3), Dims::Spatial);
+        model.gamma = 0.05;
+        let mut x = pseudo_random_z(&model);
+        let mut solver = NewtonSolver::new(NewtonOptions {
+            chord_memory: memory,
+            ..NewtonOptions::default()
+        });
+        let mut seen = Vec::new();
+        let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| seen.push(*it));
+        assert!(r.converged, "memory {memory}: {r:?}");
+        assert!(monotone(&seen), "memory {memory}");
+        assert!(solver.stats.chords > 0, "memory {memory}: no chord step");
+        assert_eq!(negative_pivots(&mut model, &x), 0, "memory {memory}");
+        runs.push((r.energy, r.factorizations));
+    }
+    let (plain, quasi) = (runs[0], runs[1]);
+    assert!((plain.0 - quasi.0).abs() <= 1e-12 * plain.0, "{runs:?}");
+    assert!(quasi.1 <= plain.1, "factorisations {runs:?}");
+}
+
 /// Relaxes the triangular `eta' = 12` network at `gamma = 0.05`, `l_b = 0.003`: planar from
 /// the affine state, spatial from a `1e-3` sine in `z`.
 fn triangular_states(method: Method) -> (f64, f64, f64) {

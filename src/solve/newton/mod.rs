@@ -12,6 +12,7 @@
 //! path (it decides which pivots are modified, and the rounding), so it is part of a task's key.
 
 mod escape;
+mod memory;
 pub mod modified;
 pub mod projected;
 pub mod search;
@@ -87,6 +88,10 @@ pub struct NewtonOptions {
     /// least `chord_gain` times what the factorised step did.
     pub chord_steps: usize,
     pub chord_gain: f64,
+    /// Projected method: curvature pairs of the steps since the last factorisation that turn
+    /// a chord step into a quasi-Newton step with that factorisation as its initial Hessian
+    /// ([`memory`]); 0: plain chords.
+    pub chord_memory: usize,
     /// Projected method: a tested Hessian with at most this many negative pivots gives a
     /// modified step (a few unstable modes, which the flipped pivots leave fast); with more, a
     /// projected step (many local instabilities, where flipped pivots scale the step badly).
@@ -112,6 +117,7 @@ impl Default for NewtonOptions {
             refine: true,
             chord_steps: 16,
             chord_gain: 0.1,
+            chord_memory: 8,
         }
     }
 }

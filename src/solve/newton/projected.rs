@@ -40,6 +40,7 @@
 //! [`NewtonOptions::stall_iterations`]: super::NewtonOptions::stall_iterations
 
 use super::escape::escape;
+use super::memory::Memory;
 use super::search::{backtrack, expand, largest, resolution, Accepted};
 use super::{ExactTest, Iterate, NewtonSolver, Outcome, Progress, Run, StepKind};
 use crate::numerics::{dot, max_abs};
@@ -185,6 +186,8 @@ pub(super) fn run(
     // The previous direction failed (no descent, or no acceptable length) at this `x`.
     let mut failed_here = false;
     let mut chord: Option<Chord> = None;
+    let mut memory = Memory::new(opt.chord_memory);
+    let (mut x_prev, mut g_prev) = (vec![0.0; n], vec![0.0; n]);
     loop {
         let within_ftol = fmax <= settings.ftol;
         if within_ftol && (!settings.confirm_minimum || pd_here == Some(true)) {
@@ -212,7 +215,8 @@ pub(super) fn run(
             } else {
                 &mut solver.ldlt
             };
-            super::solve(slot, &mut solver.stats, g, &mut s);
+            let stats = &mut solver.stats;
+            memory.direction(g, &mut s, |q, s| super::solve(slot, stats, q, s));
             dir = Some(Direction {
                 kind: c.kind,
                 slope: dot(&s, g),
@@ -355,6 +359,8 @@ pub(super) fn run(
             continue;
         };
         failed_here = false;
+        x_prev.copy_from_slice(x);
+        g_prev.copy_from_slice(g);
         x.copy_from_slice(&xt);
         g.copy_from_slice(&gt);
         let expand_max = match dir.kind {
@@ -380,6 +386,10 @@ pub(super) fn run(
         }
         pd_here = None;
         out.iterations += 1;
+        if !dir.chord {
+            memory.clear();
+        }
+        memory.record(&x_prev, x, &g_prev, g);
         let gain = e - acc.energy;
         if dir.chord {
             solver.stats.chords += 1;
