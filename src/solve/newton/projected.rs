@@ -23,7 +23,10 @@
 //! each factorised step, **chord steps** reuse the factorisation with the new gradient (a solve
 //! instead of a factorisation) while each gains at least [`NewtonOptions::chord_gain`] of what
 //! the factorised step gained: on the long shallow descents of an increment (a wrinkle pattern
-//! sliding, segments snapping one by one) the Hessian hardly changes between iterates.
+//! sliding, segments snapping one by one) the Hessian changes slowly between iterates. Each
+//! chord is a quasi-Newton step: the factorisation updated by the curvature pairs of the steps
+//! since it was made ([`super::memory`], [`NewtonOptions::chord_memory`] of them), which
+//! follows that drift where a plain chord shrinks.
 //!
 //! Every line search starts at the largest length that changes no bond vector by more than
 //! [`NewtonOptions::step_fraction`] of its length, so no short segment is folded through zero
@@ -36,6 +39,7 @@
 //!
 //! [`NewtonOptions::few_negative`]: super::NewtonOptions::few_negative
 //! [`NewtonOptions::chord_gain`]: super::NewtonOptions::chord_gain
+//! [`NewtonOptions::chord_memory`]: super::NewtonOptions::chord_memory
 //! [`NewtonOptions::step_fraction`]: super::NewtonOptions::step_fraction
 //! [`NewtonOptions::stall_iterations`]: super::NewtonOptions::stall_iterations
 
