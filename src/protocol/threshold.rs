@@ -280,6 +280,10 @@ pub struct HessianThreshold {
     /// Every evaluation, in order.
     pub points: Vec<HzzPoint>,
     pub seconds: f64,
+    /// Sparse factorisations of the search: the planar relaxations' and those of `H_zz`
+    /// (inertia and shift-invert Lanczos). Absent (0) in entries recorded before it was counted.
+    #[serde(default)]
+    pub factorizations: u64,
 }
 
 /// `D^{-1/2} A D^{-1/2}` with `D = |diag A|` (1 where a diagonal entry is zero): congruent to
@@ -342,6 +346,8 @@ struct PlanarPath<'a> {
     eigen: Option<LowestEigen>,
     search: &'a HessianSearch,
     points: Vec<HzzPoint>,
+    /// Factorisations of the planar relaxations so far.
+    relax_factorizations: u64,
 }
 
 impl PlanarPath<'_> {
@@ -352,6 +358,7 @@ impl PlanarPath<'_> {
             .search
             .solver
             .minimize(&mut self.planar, x, &self.search.settings);
+        self.relax_factorizations += report.factorizations as u64;
         self.spatial.gamma = gamma;
         let xs = Model::convert(x, Dims::Planar, Dims::Spatial);
         let hzz = jacobi_scaled(&zz_block(self.spatial.hessian(&xs)));
@@ -399,6 +406,7 @@ pub fn hessian_threshold(
         eigen: None,
         search,
         points: Vec::new(),
+        relax_factorizations: 0,
     };
     let mut x_lo = vec![0.0; path.planar.dim()];
     let mut lo = path.eval(search.gamma_start, &mut x_lo)?;
@@ -496,6 +504,8 @@ pub fn hessian_threshold(
         bracket: (a.gamma, b.gamma),
         lambda_below: a.lambda_min,
         lambda_above: b.lambda_min,
+        factorizations: path.relax_factorizations
+            + path.eigen.as_ref().map_or(0, |e| e.factorizations as u64),
         points: path.points,
         seconds: t0.elapsed().as_secs_f64(),
     })

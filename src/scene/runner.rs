@@ -135,12 +135,16 @@ impl Runner {
         let seconds = recorded_seconds(&out);
         let mut w = work.lock().unwrap();
         w.solver_seconds += seconds;
-        if let Output::Sweep { rows, .. } = &out {
-            for r in rows {
-                w.iterations += r.iterations as u64;
-                w.evaluations += r.evaluations as u64;
-                w.factorizations += r.factorizations as u64;
+        match &out {
+            Output::Sweep { rows, .. } => {
+                for r in rows {
+                    w.iterations += r.iterations as u64;
+                    w.evaluations += r.evaluations as u64;
+                    w.factorizations += r.factorizations as u64;
+                }
             }
+            Output::Hessian(t) => w.factorizations += t.factorizations,
+            Output::Failed(_) => {}
         }
         drop(w);
         Ok((out, true))
@@ -281,11 +285,12 @@ pub(super) fn add_data_cost(
     }
 }
 
-/// The factorisations an output records (sweeps only; a Hessian threshold search records none).
+/// The factorisations an output records.
 pub(super) fn recorded_factorizations(out: &Output) -> u64 {
     match out {
         Output::Sweep { rows, .. } => rows.iter().map(|r| r.factorizations as u64).sum(),
-        Output::Hessian(_) | Output::Failed(_) => 0,
+        Output::Hessian(t) => t.factorizations,
+        Output::Failed(_) => 0,
     }
 }
 

@@ -599,6 +599,7 @@ mod tests {
                 })
                 .collect(),
             seconds: 0.1,
+            factorizations: 17,
         };
         let files = encode(&Output::Hessian(t.clone()), &serde_json::json!({})).unwrap();
         let Output::Hessian(back) = decode(&Entry { files }).unwrap() else {
@@ -618,6 +619,12 @@ mod tests {
             b.into_iter().map(f64::to_bits).collect::<Vec<_>>()
         };
         assert_eq!(bits(&back), bits(&t));
+        assert_eq!(back.factorizations, 17);
+        // An entry recorded before the count decodes with none.
+        let mut old = serde_json::to_value(&t).unwrap();
+        old.as_object_mut().unwrap().remove("factorizations");
+        let old: HessianThreshold = serde_json::from_value(old).unwrap();
+        assert_eq!((old.factorizations, old.gamma_c), (0, t.gamma_c));
 
         let end = State {
             dims: Dims::Spatial,

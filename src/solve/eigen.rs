@@ -16,6 +16,8 @@ pub struct LowestEigen {
     diag_at: Vec<usize>,
     steps: usize,
     resolution: f64,
+    /// Numeric factorisations made so far (inertia counts and shift-invert).
+    pub factorizations: usize,
 }
 
 impl LowestEigen {
@@ -41,6 +43,7 @@ impl LowestEigen {
             diag_at,
             steps: steps.max(2),
             resolution,
+            factorizations: 0,
         })
     }
 
@@ -52,6 +55,7 @@ impl LowestEigen {
             self.shifted.values[k] -= sigma;
         }
         let inertia = self.ldlt.factorize(&self.shifted)?;
+        self.factorizations += 1;
         Ok(if inertia.floored > 0 {
             usize::MAX
         } else {
