@@ -135,16 +135,12 @@ impl Runner {
         let seconds = recorded_seconds(&out);
         let mut w = work.lock().unwrap();
         w.solver_seconds += seconds;
-        match &out {
-            Output::Sweep { rows, .. } => {
-                for r in rows {
-                    w.iterations += r.iterations as u64;
-                    w.evaluations += r.evaluations as u64;
-                    w.factorizations += r.factorizations as u64;
-                }
+        w.factorizations += recorded_factorizations(&out);
+        if let Output::Sweep { rows, .. } = &out {
+            for r in rows {
+                w.iterations += r.iterations as u64;
+                w.evaluations += r.evaluations as u64;
             }
-            Output::Hessian(t) => w.factorizations += t.factorizations,
-            Output::Failed(_) => {}
         }
         drop(w);
         Ok((out, true))

@@ -24,6 +24,8 @@ pub(super) struct Memory {
     pairs: VecDeque<Pair>,
     /// Coefficients of the first loop, reused by the second.
     a: Vec<f64>,
+    /// The first loop's vector (kept to avoid an allocation per chord).
+    q: Vec<f64>,
 }
 
 impl Memory {
@@ -32,6 +34,7 @@ impl Memory {
             capacity,
             pairs: VecDeque::with_capacity(capacity),
             a: Vec::with_capacity(capacity),
+            q: Vec::new(),
         }
     }
 
@@ -71,17 +74,19 @@ impl Memory {
     /// `s = -B^{-1} g`, `B` the L-BFGS update of `M` by the kept pairs; `solve(q, s)` must set
     /// `s = -M^{-1} q`.
     pub fn direction(&mut self, g: &[f64], s: &mut [f64], solve: impl FnOnce(&[f64], &mut [f64])) {
-        let mut q = g.to_vec();
+        let q = &mut self.q;
+        q.clear();
+        q.extend_from_slice(g);
         self.a.clear();
         for p in self.pairs.iter().rev() {
-            let a = p.rho * dot(&p.s, &q);
+            let a = p.rho * dot(&p.s, q);
             for (qi, yi) in q.iter_mut().zip(&p.y) {
                 *qi -= a * yi;
             }
             self.a.push(a);
         }
         // s = -r with r = M^{-1} q, then r += s_k (a_k - rho_k y_k.r), oldest pair first.
-        solve(&q, s);
+        solve(q, s);
         for (p, &a) in self.pairs.iter().zip(self.a.iter().rev()) {
             let b = -p.rho * dot(&p.y, s);
             for (si, pi) in s.iter_mut().zip(&p.s) {
