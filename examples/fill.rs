@@ -1,6 +1,6 @@
 //! Fill and factorisation time of the 3D (or, with `planar`, the in-plane) Hessian of random
 //! or triangular networks (1.5 x 1.5, `l_b = 2.5e-3`, affine state at `gamma = 0.05`), per
-//! ordering.
+//! ordering and pivot rule (the median of five numeric factorisations).
 //!
 //! `cargo run --release --example fill -- random [planar] ETA SEED...` or
 //! `-- triangular [planar] ETA'`
@@ -27,7 +27,7 @@ fn main() -> anyhow::Result<()> {
         .split_first()
         .ok_or_else(|| anyhow::anyhow!("random|triangular ETA SEED..."))?;
     let seeds = if seeds.is_empty() { &[1.0][..] } else { seeds };
-    println!("seed dof ordering nnz_l analyse_s factor_s");
+    println!("seed dof ordering rule nnz_l analyse_s factor_s");
     for &seed in seeds {
         let net = match kind.as_str() {
             "random" => network::random::generate(*eta, 1.5, 1.5, seed as u64)?,
@@ -43,17 +43,24 @@ fn main() -> anyhow::Result<()> {
             Ordering::FineDissection,
             Ordering::Amd,
         ] {
-            let t = Instant::now();
-            let mut l = ModifiedLdlt::analyse_with(h, PivotRule::BunchKaufman, ordering)?;
-            let analyse = t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            l.factorize(h)?;
-            println!(
-                "{seed} {} {ordering:?} {} {analyse:.3} {:.3}",
-                x.len(),
-                l.nnz_l(),
-                t.elapsed().as_secs_f64()
-            );
+            for rule in [PivotRule::BunchKaufman, PivotRule::Flip] {
+                let t = Instant::now();
+                let mut l = ModifiedLdlt::analyse_with(h, rule, ordering)?;
+                let analyse = t.elapsed().as_secs_f64();
+                let mut seconds: Vec<f64> = (0..5)
+                    .map(|_| {
+                        let t = Instant::now();
+                        l.factorize(h).map(|_| t.elapsed().as_secs_f64())
+                    })
+                    .collect::<Result<_, _>>()?;
+                seconds.sort_by(f64::total_cmp);
+                println!(
+                    "{seed} {} {ordering:?} {rule:?} {} {analyse:.3} {:.3}",
+                    x.len(),
+                    l.nnz_l(),
+                    seconds[2]
+                );
+            }
         }
     }
     Ok(())

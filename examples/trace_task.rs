@@ -8,7 +8,7 @@
 //! `cargo run --release --example trace_task -- data/<key> INDEX [OPTION=VALUE ...]`
 //!
 //! Options change the projected Newton's knobs for the traced increment only (the sweep up to
-//! it runs as the task did): `chord_steps`, `chord_gain`, `chord_memory`.
+//! it runs as the task did): `chord_steps`, `chord_gain`, `chord_contraction`, `chord_memory`.
 //!
 //! Columns: iteration, energy, max force, step length, negative pivots of the factorisation
 //! that made the step, largest step component and its degree of freedom, energy evaluations.
@@ -91,6 +91,7 @@ fn main() -> anyhow::Result<()> {
     }
     let settings = Settings {
         confirm_minimum: spec.tangent_predictor || spec.settings.confirm_minimum,
+        unstable_start: done.unstable_start,
         ..spec.settings.clone()
     };
     let mut opt = match spec.solver {
@@ -102,6 +103,9 @@ fn main() -> anyhow::Result<()> {
         match key {
             "chord_steps" => opt.chord_steps = value.parse().context("chord_steps")?,
             "chord_gain" => opt.chord_gain = value.parse().context("chord_gain")?,
+            "chord_contraction" => {
+                opt.chord_contraction = value.parse().context("chord_contraction")?
+            }
             "chord_memory" => opt.chord_memory = value.parse().context("chord_memory")?,
             _ => bail!("unknown option {key}"),
         }

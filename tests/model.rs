@@ -294,6 +294,7 @@ fn a_folded_bond_is_seen_charged_and_flagged() {
         gradient_floor: 0.0,
         effective_tol: 1e-8,
         seconds: 0.0,
+        unstable_start: None,
     };
     let mut report = converged.clone();
     wrinkling::protocol::relax::flag_collapse(&model, &x, &mut report);

@@ -479,6 +479,81 @@ fn quasi_newton_chords_reach_the_minimum_of_plain_chords() {
     assert!(quasi.1 <= plain.1, "factorisations {runs:?}");
 }
 
+/// Chords kept up while they cut the max force (`chord_contraction`), where the gain rule would
+/// stop them near the minimum, reach the same minimum with no more factorisations.
+#[test]
+fn chords_kept_up_by_a_falling_force_reach_the_same_minimum() {
+    let net = triangular::generate(10, 1.5, 1.5).unwrap();
+    let settings = Settings {
+        confirm_minimum: true,
+        ..tight()
+    };
+    let mut runs = Vec::new();
+    for contraction in [0.0, 0.25] {
+        let mut model = Model::new(&net, Material::from_lb(5e-3), Dims::Spatial);
+        model.gamma = 0.05;
+        let mut x = pseudo_random_z(&model);
+        let mut solver = NewtonSolver::new(NewtonOptions {
+            chord_contraction: contraction,
+            ..NewtonOptions::default()
+        });
+        let mut seen = Vec::new();
+        let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| seen.push(*it));
+        assert!(r.converged, "contraction {contraction}: {r:?}");
+        assert!(monotone(&seen), "contraction {contraction}");
+        assert_eq!(
+            negative_pivots(&mut model, &x),
+            0,
+            "contraction {contraction}"
+        );
+        runs.push((r.energy, r.factorizations, solver.stats.chords));
+    }
+    let (off, on) = (runs[0], runs[1]);
+    assert!((off.0 - on.0).abs() <= 1e-12 * off.0, "{runs:?}");
+    assert!(on.1 < off.1, "factorisations {runs:?}");
+}
+
+/// Told that the start is unstable (as a sweep is after an unstable start), projected Newton
+/// skips the test of the exact Hessian there that would fail: the same iterates, one
+/// factorisation fewer. Untold, it reports what the test found.
+#[test]
+fn an_unstable_start_hint_saves_the_failing_test_and_keeps_the_path() {
+    let net = triangular::generate(10, 1.5, 1.5).unwrap();
+    let mut runs = Vec::new();
+    for hint in [false, true] {
+        let mut model = Model::new(&net, Material::from_lb(5e-3), Dims::Spatial);
+        model.gamma = 0.05;
+        let mut x = pseudo_random_z(&model);
+        if !hint {
+            let negative = negative_pivots(&mut model, &x);
+            assert!(
+                negative > NewtonOptions::default().few_negative,
+                "{negative}"
+            );
+        }
+        let settings = Settings {
+            confirm_minimum: true,
+            unstable_start: hint,
+            ..tight()
+        };
+        let mut seen = Vec::new();
+        let r = NewtonSolver::new(NewtonOptions::default()).minimize_observed(
+            &mut model,
+            &mut x,
+            &settings,
+            &mut |it| seen.push(*it),
+        );
+        assert!(r.converged, "hint {hint}: {r:?}");
+        runs.push((r, seen));
+    }
+    let ((told, told_path), (untold, untold_path)) = (&runs[1], &runs[0]);
+    assert_eq!(untold.unstable_start, Some(true));
+    assert_eq!(told.unstable_start, None);
+    assert_eq!(told_path, untold_path);
+    assert_eq!(told.energy.to_bits(), untold.energy.to_bits());
+    assert_eq!(told.factorizations + 1, untold.factorizations);
+}
+
 /// Relaxes the triangular `eta' = 12` network at `gamma = 0.05`, `l_b = 0.003`: planar from
 /// the affine state, spatial from a `1e-3` sine in `z`.
 fn triangular_states(method: Method) -> (f64, f64, f64) {

@@ -136,6 +136,8 @@ pub struct SweepRow {
 pub struct SweepResult {
     pub rows: Vec<SweepRow>,
     pub end: State,
+    /// The hint the next increment would get ([`Settings::unstable_start`]).
+    pub unstable_start: bool,
 }
 
 /// Runs a sweep on `net` from `start` (or the unsheared reference state). `progress` is told
@@ -182,6 +184,9 @@ pub fn run(
     let mut step = spec.stepping.max_step;
     let mut dz_prev = crate::numerics::max_abs(&model.z(&x));
     let mut predictor = Predictor::with_ordering(spec.settings.ordering.unwrap_or_default());
+    // Whether the last start the minimiser tested was unstable: after an affine step the next
+    // start most likely is too (3D random networks: 42-76 negative pivots at every start).
+    let mut unstable_start = false;
     for &target in &spec.path {
         let mut acc = Totals::default();
         let mut last: Option<Report> = None;
@@ -213,9 +218,11 @@ pub fn run(
             }
             let settings = Settings {
                 confirm_minimum: predicted || spec.settings.confirm_minimum,
+                unstable_start,
                 ..spec.settings.clone()
             };
             let mut report = spec.solver.minimize(&mut model, &mut x, &settings);
+            unstable_start = report.unstable_start.unwrap_or(unstable_start);
             flag_collapse(&model, &x, &mut report);
             acc.add(&report);
             let dz = crate::numerics::max_abs(&model.z(&x));
@@ -263,7 +270,11 @@ pub fn run(
         material,
         x,
     };
-    Ok(SweepResult { rows, end })
+    Ok(SweepResult {
+        rows,
+        end,
+        unstable_start,
+    })
 }
 
 #[derive(Default)]

@@ -458,6 +458,7 @@ impl Run {
             gradient_floor: self.floor,
             effective_tol: self.tol,
             seconds: self.start.elapsed().as_secs_f64(),
+            unstable_start: None,
         }
     }
 }

@@ -27,6 +27,14 @@ pub struct Settings {
     /// it is not written.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ordering: Option<Ordering>,
+    /// Projected Newton only, a hint from the caller, never written: the start point is
+    /// expected to have more negative curvature than a Newton step handles (a sweep's
+    /// increments start after an affine step; where the last tested start was so, the next
+    /// one is too), so the run begins with projected steps instead of a test of the exact
+    /// Hessian that would fail and cost a factorisation. Where the test would have failed the
+    /// path is the same.
+    #[serde(skip)]
+    pub unstable_start: bool,
 }
 
 impl Default for Settings {
@@ -38,6 +46,7 @@ impl Default for Settings {
             max_seconds: 600.0,
             confirm_minimum: false,
             ordering: None,
+            unstable_start: false,
         }
     }
 }
@@ -133,4 +142,9 @@ pub struct Report {
     pub gradient_floor: f64,
     pub effective_tol: f64,
     pub seconds: f64,
+    /// Projected Newton only: whether the exact Hessian at the start point had more negative
+    /// pivots than a Newton step handles ([`Settings::unstable_start`]); `None` where it was
+    /// not tested there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unstable_start: Option<bool>,
 }

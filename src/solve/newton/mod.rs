@@ -88,6 +88,12 @@ pub struct NewtonOptions {
     /// least `chord_gain` times what the factorised step did.
     pub chord_steps: usize,
     pub chord_gain: f64,
+    /// Projected method: a chord step is also kept up while it cuts the max force to at most
+    /// this fraction (0: off). Near a minimum every step gains far less than the factorised
+    /// one before it (gains fall as the force squared), so the gain rule stops chords that
+    /// still converge fast, and where the gain is below the energy's resolution it says
+    /// nothing at all.
+    pub chord_contraction: f64,
     /// Projected method: curvature pairs of the steps since the last factorisation that turn
     /// a chord step into a quasi-Newton step with that factorisation as its initial Hessian
     /// ([`memory`]); 0: plain chords.
@@ -117,6 +123,7 @@ impl Default for NewtonOptions {
             refine: true,
             chord_steps: 16,
             chord_gain: 0.1,
+            chord_contraction: 0.25,
             chord_memory: 8,
         }
     }
@@ -251,6 +258,9 @@ pub(crate) struct Outcome {
     pub evaluations: usize,
     pub hessian_evaluations: usize,
     pub factorizations: usize,
+    /// The exact Hessian at the start had more than `few_negative` negative pivots (`None`:
+    /// not tested there).
+    pub unstable_start: Option<bool>,
 }
 
 impl Outcome {
@@ -261,6 +271,7 @@ impl Outcome {
             evaluations: 1,
             hessian_evaluations: 0,
             factorizations: 0,
+            unstable_start: None,
         }
     }
 
@@ -389,6 +400,7 @@ impl NewtonSolver {
             gradient_floor: floor,
             effective_tol: tol,
             seconds: start.elapsed().as_secs_f64(),
+            unstable_start: out.unstable_start,
         }
     }
 

@@ -19,10 +19,15 @@
 //!
 //! The exact Hessian is factorised (tested) as [`ExactTest`] says, at every iterate of a run
 //! that is near a minimum or off a few-mode saddle, and after 2, 4, then every 8 projected
-//! steps while many segments are unstable; always where the force is within tolerance. After
+//! steps while many segments are unstable; always where the force is within tolerance. A
+//! caller that expects the start to be unstable ([`Settings::unstable_start`]: a sweep whose
+//! last tested start was) skips the first test, which would fail; the report says what the
+//! test at the start found where one was made. After
 //! each factorised step, **chord steps** reuse the factorisation with the new gradient (a solve
 //! instead of a factorisation) while each gains at least [`NewtonOptions::chord_gain`] of what
-//! the factorised step gained: on the long shallow descents of an increment (a wrinkle pattern
+//! the factorised step gained, or cuts the max force to [`NewtonOptions::chord_contraction`]
+//! of what it was (near a minimum, where gains fall as the force squared): on the long
+//! shallow descents of an increment (a wrinkle pattern
 //! sliding, segments snapping one by one) the Hessian changes slowly between iterates. Each
 //! chord is a quasi-Newton step: the factorisation updated by the curvature pairs of the steps
 //! since it was made ([`super::memory`], [`NewtonOptions::chord_memory`] of them), which
@@ -39,6 +44,8 @@
 //!
 //! [`NewtonOptions::few_negative`]: super::NewtonOptions::few_negative
 //! [`NewtonOptions::chord_gain`]: super::NewtonOptions::chord_gain
+//! [`NewtonOptions::chord_contraction`]: super::NewtonOptions::chord_contraction
+//! [`Settings::unstable_start`]: crate::solve::Settings::unstable_start
 //! [`NewtonOptions::chord_memory`]: super::NewtonOptions::chord_memory
 //! [`NewtonOptions::step_fraction`]: super::NewtonOptions::step_fraction
 //! [`NewtonOptions::stall_iterations`]: super::NewtonOptions::stall_iterations
@@ -178,6 +185,10 @@ pub(super) fn run(
     let mut gt = vec![0.0; n];
     let mut progress = Progress::new(e, fmax);
     let mut schedule = Schedule::new(opt.exact_test);
+    if settings.unstable_start {
+        // As after a failed test at the start.
+        schedule.failed();
+    }
     let mut resolved = 0usize;
     let mut escapes = 0usize;
     // Whether the exact Hessian at the current `x` is positive definite, once tested.
@@ -243,6 +254,9 @@ pub(super) fn run(
             solver.stats.exact_tests += 1;
             pd_here = Some(inertia.negative == 0);
             negative_here = inertia.negative;
+            if out.iterations == 0 && out.unstable_start.is_none() {
+                out.unstable_start = Some(inertia.negative > opt.few_negative);
+            }
             if inertia.negative == 0 && within_ftol {
                 // A confirmed minimum: no step needed.
                 out.reason = StopReason::Converged;
@@ -397,9 +411,10 @@ pub(super) fn run(
         let gain = e - acc.energy;
         if dir.chord {
             solver.stats.chords += 1;
+            let contracted = max_abs(g) <= opt.chord_contraction * fmax;
             chord = chord
                 .map(|c| Chord {
-                    left: if !noisy && gain >= opt.chord_gain * c.gain {
+                    left: if contracted || (!noisy && gain >= opt.chord_gain * c.gain) {
                         c.left - 1
                     } else {
                         0
