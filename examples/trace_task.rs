@@ -1,5 +1,6 @@
 //! Traces Newton's iterations on one strain increment of a cached sweep task of any figure:
-//! reruns the sweep its `MANIFEST.json` describes up to the recorded strain `INDEX - 1`, then
+//! reruns the sweep its `MANIFEST.json` describes up to the recorded strain `INDEX - 1` (none for
+//! `INDEX` 0: the reference state), then
 //! prints every accepted iterate of the increment to strain `INDEX` as the sweep makes it (the
 //! same perturbation and seed, predictor and settings), so the count of iterations equals the
 //! cached row's `iterations`. Sweeps that start from the reference state, one step per
@@ -52,30 +53,37 @@ fn main() -> anyhow::Result<()> {
         "the sweep's solver is not a Newton method"
     );
     ensure!(
-        (1..spec.path.len()).contains(&k),
-        "INDEX must be in 1..{}",
+        k < spec.path.len(),
+        "INDEX must be in 0..{}",
         spec.path.len()
     );
     let net = t.network.build()?;
     let material = Material::from_lb(t.lb);
-    let head = SweepSpec {
-        path: spec.path[..k].to_vec(),
-        ..spec.clone()
+    // The state before the traced increment: the reference for the first, else the sweep's
+    // end state after the strains before it.
+    let (x0, gamma0, unstable_start) = if k == 0 {
+        let model = Model::new(&net, material, spec.dims);
+        (vec![0.0; model.dim()], 0.0, false)
+    } else {
+        let head = SweepSpec {
+            path: spec.path[..k].to_vec(),
+            ..spec.clone()
+        };
+        let done = sweep::run(&net, material, &head, None, &mut |_| {})?;
+        ensure!(
+            done.rows.iter().all(|r| r.steps == 1),
+            "adaptive steps: the increment to strain {k} is not one step"
+        );
+        eprintln!(
+            "swept {} strains to gamma {} ({} iterations)",
+            k,
+            done.end.gamma,
+            done.rows.iter().map(|r| r.iterations).sum::<usize>()
+        );
+        (done.end.x, done.end.gamma, done.unstable_start)
     };
-    let done = sweep::run(&net, material, &head, None, &mut |_| {})?;
-    ensure!(
-        done.rows.iter().all(|r| r.steps == 1),
-        "adaptive steps: the increment to strain {k} is not one step"
-    );
-    eprintln!(
-        "swept {} strains to gamma {} ({} iterations)",
-        k,
-        done.end.gamma,
-        done.rows.iter().map(|r| r.iterations).sum::<usize>()
-    );
     let mut model = Model::new(&net, material, spec.dims);
-    let mut x = done.end.x.clone();
-    let gamma0 = done.end.gamma;
+    let mut x = x0;
     model.gamma = spec.path[k];
     if spec.dims == Dims::Spatial && spec.perturb_when == PerturbWhen::EveryStep {
         spec.perturb.apply(
@@ -91,7 +99,7 @@ fn main() -> anyhow::Result<()> {
     }
     let settings = Settings {
         confirm_minimum: spec.tangent_predictor || spec.settings.confirm_minimum,
-        unstable_start: done.unstable_start,
+        unstable_start,
         ..spec.settings.clone()
     };
     let mut opt = match spec.solver {

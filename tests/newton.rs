@@ -323,8 +323,12 @@ fn negative_curvature_is_followed_out_of_a_maximum() {
             Method::ModifiedLdlt => StepKind::Modified,
         };
         assert_eq!(first, expect, "{method:?}");
+        // The last factorised step (chords after it reuse its factorisation).
         assert_eq!(
-            seen.last().map(|it| it.kind),
+            seen.iter()
+                .rev()
+                .map(|it| it.kind)
+                .find(|&k| k != StepKind::Chord),
             Some(match method {
                 Method::Projected => StepKind::Exact,
                 Method::ModifiedLdlt => StepKind::Modified,

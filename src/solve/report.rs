@@ -138,7 +138,9 @@ pub struct Report {
     /// Max-norm of the gradient at the final state.
     pub max_force: f64,
     pub ftol: f64,
-    /// Round-off floor of the gradient at the start, and the tolerance it implied.
+    /// Round-off floor of the gradient at the start (Newton: or where the run ended, if there
+    /// it is higher: a stall, or an energy that no longer resolves the steps), and the
+    /// tolerance it implied.
     pub gradient_floor: f64,
     pub effective_tol: f64,
     pub seconds: f64,

@@ -261,6 +261,8 @@ pub(crate) struct Outcome {
     /// The exact Hessian at the start had more than `few_negative` negative pivots (`None`:
     /// not tested there).
     pub unstable_start: Option<bool>,
+    /// The gradient floor estimated where the energy stopped resolving the steps, if it was.
+    pub end_floor: Option<f64>,
 }
 
 impl Outcome {
@@ -272,6 +274,7 @@ impl Outcome {
             hessian_evaluations: 0,
             factorizations: 0,
             unstable_start: None,
+            end_floor: None,
         }
     }
 
@@ -367,8 +370,13 @@ impl NewtonSolver {
         };
         // The floor is a property of the state: one estimated at the start (an affine state,
         // say) can be far below the floor at the minimum, where folded short segments amplify
-        // the rounding. A run that stalls is judged against the floor where it ended.
+        // the rounding. A run that stalls is judged against the floor where it ended, one whose
+        // energy stopped resolving its Newton steps against the floor there.
         let (mut floor, mut tol) = (floor, tol);
+        if let Some(end) = out.end_floor.filter(|&f| f > floor) {
+            floor = end;
+            tol = settings.effective_tol(floor);
+        }
         if matches!(
             out.reason,
             StopReason::Stagnated | StopReason::LineSearchFailed

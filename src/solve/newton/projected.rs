@@ -184,6 +184,8 @@ pub(super) fn run(
     let mut xt = vec![0.0; n];
     let mut gt = vec![0.0; n];
     let mut progress = Progress::new(e, fmax);
+    // The floor-relaxed tolerance, raised where the run finds a higher floor than the start's.
+    let mut tol = run.tol;
     let mut schedule = Schedule::new(opt.exact_test);
     if settings.unstable_start {
         // As after a failed test at the start.
@@ -209,7 +211,7 @@ pub(super) fn run(
             out.reason = StopReason::Converged;
             break;
         }
-        let confirm = fmax <= run.tol;
+        let confirm = fmax <= tol;
         if let Some(reason) = out.budget(e, fmax, settings, run.start) {
             out.reason = reason;
             break;
@@ -309,9 +311,21 @@ pub(super) fn run(
         next = Next::Auto;
         let noisy = -0.5 * dir.slope <= resolution(e);
         let descends = dir.slope.is_finite() && dir.slope < 0.0;
-        if descends && confirm && noisy && dir.kind == StepKind::Exact {
-            out.reason = StopReason::Converged;
-            break;
+        if descends && noisy && dir.kind == StepKind::Exact && !dir.chord {
+            // The energy no longer resolves a Newton step on a positive definite Hessian: the
+            // state sits at its round-off floor, which can lie far above the start's (a
+            // wrinkled minimum's above the flat affine state's). Judge the force against the
+            // floor here.
+            let converged = confirm || {
+                let floor = p.gradient_floor(x);
+                out.end_floor = Some(floor);
+                tol = tol.max(settings.effective_tol(floor));
+                fmax <= tol
+            };
+            if converged {
+                out.reason = StopReason::Converged;
+                break;
+            }
         }
         // No bond vector changes by more than `step_fraction` of its length.
         let found = if descends {
@@ -472,7 +486,7 @@ pub(super) fn run(
             continue;
         }
         let limit = opt.resolved_iterations;
-        if limit > 0 && resolved >= limit && fmax > run.tol {
+        if limit > 0 && resolved >= limit && fmax > tol {
             out.reason = StopReason::Resolved;
             break;
         }
