@@ -197,8 +197,9 @@ pub struct Loops {
     pub strains: usize,
     /// The strains beyond `k` standard errors.
     pub at: Vec<f64>,
-    /// The largest paired difference with a standard error.
+    /// The largest paired difference with a standard error, and that error.
     pub largest: Paired,
+    pub largest_se: f64,
 }
 
 impl Loops {
@@ -208,10 +209,10 @@ impl Loops {
             .iter()
             .filter_map(|p| Some((p, p.se.filter(|s| s.is_finite())?)))
             .collect();
-        let largest = *with_se
+        let (largest, largest_se) = with_se
             .iter()
-            .max_by(|a, b| a.0.mean.total_cmp(&b.0.mean))?
-            .0;
+            .max_by(|a, b| a.0.mean.total_cmp(&b.0.mean))
+            .map(|&(p, se)| (*p, se))?;
         let at = with_se
             .iter()
             .filter(|(p, se)| p.mean > k * se)
@@ -221,7 +222,14 @@ impl Loops {
             strains: with_se.len(),
             at,
             largest,
+            largest_se,
         })
+    }
+
+    /// Whether the number of strains with a loop lies within the tolerance `tol`.
+    pub fn within(&self, tol: [f64; 2]) -> bool {
+        let n = self.at.len() as f64;
+        n >= tol[0] && n <= tol[1]
     }
 
     /// One line: how many strains show a loop, where, and the largest difference.
@@ -236,7 +244,7 @@ impl Loops {
                 format!(" (gamma {})", span(&self.at))
             },
             sig(self.largest.mean),
-            sig(self.largest.se.unwrap_or(f64::NAN)),
+            sig(self.largest_se),
             self.largest.gamma
         )
     }
@@ -565,19 +573,16 @@ fn hysteresis(c: &Claim, h: &Hysteresis) -> Result<Measurement, String> {
                     "one realisation: no standard error of the paired difference".into()
                 });
             };
-            let text = l.text(k);
-            let (loops, largest) = (l.at, l.largest);
-            let n = loops.len() as f64;
-            let v = if n >= tol[0] && n <= tol[1] {
+            let v = if l.within(tol) {
                 Verdict::Reproduced
             } else {
                 Verdict::Differs
             };
-            Ok(graded(text, v)
-                .with("largest", sig(largest.mean))
-                .with("largest_se", sig(largest.se.unwrap_or(f64::NAN)))
-                .with("largest_gamma", largest.gamma.to_string())
-                .with("loops", loops.len().to_string())
+            Ok(graded(l.text(k), v)
+                .with("largest", sig(l.largest.mean))
+                .with("largest_se", sig(l.largest_se))
+                .with("largest_gamma", l.largest.gamma.to_string())
+                .with("loops", l.at.len().to_string())
                 .with("realisations", h.realisations.to_string()))
         }
         "preconditioned_lower" => {

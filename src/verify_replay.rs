@@ -155,8 +155,7 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
                             Verdict::NotComputed,
                         ));
                     };
-                    let n = l.at.len() as f64;
-                    Some((l.text(k), holds(n >= tol[0] && n <= tol[1])))
+                    Some((l.text(k), holds(l.within(tol))))
                 })
                 .collect()
         }
