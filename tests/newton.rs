@@ -451,31 +451,47 @@ fn both_methods_reach_a_wrinkled_minimum() {
     );
 }
 
-/// Quasi-Newton chords (the factorisation updated by the curvature pairs of the steps since it
-/// was made) reach the minimum plain chords reach, with chord steps taken, the energy never
-/// raised and no more factorisations.
-#[test]
-fn quasi_newton_chords_reach_the_minimum_of_plain_chords() {
+/// Relaxes the triangular `eta' = 10` network at `gamma = 0.05`, `l_b = 5e-3` in 3D from a
+/// pseudo-random `z` with `options`, the minimum confirmed; checks that it converged to a
+/// minimum with the energy never raised, and returns the report and the solver's counters.
+fn relax_small_triangular(
+    options: NewtonOptions,
+    label: &str,
+) -> (
+    wrinkling::solve::Report,
+    wrinkling::solve::newton::NewtonStats,
+) {
     let net = triangular::generate(10, 1.5, 1.5).unwrap();
     let settings = Settings {
         confirm_minimum: true,
         ..tight()
     };
+    let mut model = Model::new(&net, Material::from_lb(5e-3), Dims::Spatial);
+    model.gamma = 0.05;
+    let mut x = pseudo_random_z(&model);
+    let mut solver = NewtonSolver::new(options);
+    let mut seen = Vec::new();
+    let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| seen.push(*it));
+    assert!(r.converged, "{label}: {r:?}");
+    assert!(monotone(&seen), "{label}");
+    assert_eq!(negative_pivots(&mut model, &x), 0, "{label}");
+    (r, solver.stats)
+}
+
+/// Quasi-Newton chords (the factorisation updated by the curvature pairs of the steps since it
+/// was made) reach the minimum plain chords reach, with chord steps taken, the energy never
+/// raised and no more factorisations.
+#[test]
+fn quasi_newton_chords_reach_the_minimum_of_plain_chords() {
     let mut runs = Vec::new();
     for memory in [0, 8] {
-        let mut model = Model::new(&net, Material::from_lb(5e-3), Dims::Spatial);
-        model.gamma = 0.05;
-        let mut x = pseudo_random_z(&model);
-        let mut solver = NewtonSolver::new(NewtonOptions {
+        let label = format!("memory {memory}");
+        let options = NewtonOptions {
             chord_memory: memory,
             ..NewtonOptions::default()
-        });
-        let mut seen = Vec::new();
-        let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| seen.push(*it));
-        assert!(r.converged, "memory {memory}: {r:?}");
-        assert!(monotone(&seen), "memory {memory}");
-        assert!(solver.stats.chords > 0, "memory {memory}: no chord step");
-        assert_eq!(negative_pivots(&mut model, &x), 0, "memory {memory}");
+        };
+        let (r, stats) = relax_small_triangular(options, &label);
+        assert!(stats.chords > 0, "{label}: no chord step");
         runs.push((r.energy, r.factorizations));
     }
     let (plain, quasi) = (runs[0], runs[1]);
@@ -487,30 +503,14 @@ fn quasi_newton_chords_reach_the_minimum_of_plain_chords() {
 /// stop them near the minimum, reach the same minimum with no more factorisations.
 #[test]
 fn chords_kept_up_by_a_falling_force_reach_the_same_minimum() {
-    let net = triangular::generate(10, 1.5, 1.5).unwrap();
-    let settings = Settings {
-        confirm_minimum: true,
-        ..tight()
-    };
     let mut runs = Vec::new();
     for contraction in [0.0, 0.25] {
-        let mut model = Model::new(&net, Material::from_lb(5e-3), Dims::Spatial);
-        model.gamma = 0.05;
-        let mut x = pseudo_random_z(&model);
-        let mut solver = NewtonSolver::new(NewtonOptions {
+        let options = NewtonOptions {
             chord_contraction: contraction,
             ..NewtonOptions::default()
-        });
-        let mut seen = Vec::new();
-        let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| seen.push(*it));
-        assert!(r.converged, "contraction {contraction}: {r:?}");
-        assert!(monotone(&seen), "contraction {contraction}");
-        assert_eq!(
-            negative_pivots(&mut model, &x),
-            0,
-            "contraction {contraction}"
-        );
-        runs.push((r.energy, r.factorizations, solver.stats.chords));
+        };
+        let (r, stats) = relax_small_triangular(options, &format!("contraction {contraction}"));
+        runs.push((r.energy, r.factorizations, stats.chords));
     }
     let (off, on) = (runs[0], runs[1]);
     assert!((off.0 - on.0).abs() <= 1e-12 * off.0, "{runs:?}");

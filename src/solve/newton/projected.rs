@@ -423,9 +423,10 @@ pub(super) fn run(
         }
         memory.record(&x_prev, x, &g_prev, g);
         let gain = e - acc.energy;
+        let fmax_new = max_abs(g);
         if dir.chord {
             solver.stats.chords += 1;
-            let contracted = max_abs(g) <= opt.chord_contraction * fmax;
+            let contracted = fmax_new <= opt.chord_contraction * fmax;
             chord = chord
                 .map(|c| Chord {
                     left: if contracted || (!noisy && gain >= opt.chord_gain * c.gain) {
@@ -452,7 +453,7 @@ pub(super) fn run(
             });
         }
         e = acc.energy;
-        fmax = max_abs(g);
+        fmax = fmax_new;
         resolved = if dir.kind == StepKind::Exact && !dir.chord && noisy && acc.alpha == 1.0 {
             resolved + 1
         } else {
