@@ -42,6 +42,7 @@ fn main() -> anyhow::Result<()> {
             Ordering::NestedDissection,
             Ordering::FineDissection,
             Ordering::Amd,
+            Ordering::Metis,
         ] {
             for rule in [PivotRule::BunchKaufman, PivotRule::Flip] {
                 let t = Instant::now();

@@ -800,26 +800,38 @@ fn modified_factorisations_flip_negative_curvature() {
     check(PivotRule::Flip, [[1.0, 2.0], [2.0, 7.0]]);
 }
 
-/// Both nested dissections are permutations that keep node blocks together; on a triangular
-/// sheet they fill less than AMD and the fine one less than the coarse one (measured at
-/// eta' = 20: 0.76e6, 1.09e6 and 1.65e6 entries of L).
+/// The nested dissections, ours and METIS's, are permutations that keep node blocks together;
+/// on a triangular sheet ours fill less than AMD and the fine one less than the coarse one
+/// (measured at eta' = 20: 0.76e6, 1.09e6 and 1.65e6 entries of L). METIS's is the same on
+/// every call, also with calls from other threads at the same time (its generator is global).
 #[test]
 fn nested_dissection_orders_nodes_with_less_fill() {
-    use wrinkling::solve::ordering::{nested_dissection, Dissection};
+    use wrinkling::solve::ordering::{metis_dissection, nested_dissection, Dissection};
     let net = triangular::generate(20, 1.5, 1.5).unwrap();
     let mut model = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);
     let x = vec![0.0; model.dim()];
     let h = model.hessian(&x).clone();
-    for cut in [Dissection::COARSE, Dissection::FINE] {
-        let perm = nested_dissection(&h, cut);
+    let metis = metis_dissection(&h).unwrap();
+    for perm in [
+        nested_dissection(&h, Dissection::COARSE),
+        nested_dissection(&h, Dissection::FINE),
+        metis.clone(),
+    ] {
         let mut seen = vec![false; h.n];
         for (k, &p) in perm.iter().enumerate() {
             assert!(!seen[p]);
             seen[p] = true;
             assert_eq!(p % 3, k % 3, "node blocks stay together");
         }
-        assert!(seen.iter().all(|&s| s), "{cut:?}");
+        assert!(seen.iter().all(|&s| s));
     }
+    let again: Vec<Vec<usize>> = std::thread::scope(|scope| {
+        let calls: Vec<_> = (0..4)
+            .map(|_| scope.spawn(|| metis_dissection(&h).unwrap()))
+            .collect();
+        calls.into_iter().map(|c| c.join().unwrap()).collect()
+    });
+    assert!(again.iter().all(|p| *p == metis));
     let nnz = |o| {
         ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, o)
             .unwrap()
@@ -833,14 +845,15 @@ fn nested_dissection_orders_nodes_with_less_fill() {
     assert!(fine < coarse && coarse < amd, "{fine}, {coarse}, {amd}");
 }
 
-/// `Ordering::Auto` keeps whichever of the fine dissection and AMD fills less: the dissection
-/// on a triangular sheet, AMD on a small random one (random `eta = 32` in 1 x 1); and
-/// `Settings::ordering` selects the solver's.
+/// `Ordering::Auto` keeps whichever of METIS, the fine dissection and AMD fills least (on
+/// both networks here METIS, with fewer entries than either of ours: 0.55e6 against 0.76e6 and
+/// 1.65e6 on the triangular sheet, `examples/fill`); and `Settings::ordering` selects the
+/// solver's.
 #[test]
 fn the_automatic_ordering_keeps_the_one_with_less_fill() {
     let tri = triangular::generate(20, 1.5, 1.5).unwrap();
     let rnd = random::generate(32.0, 1.0, 1.0, 1).unwrap();
-    for (net, expect) in [(&tri, Ordering::FineDissection), (&rnd, Ordering::Amd)] {
+    for net in [&tri, &rnd] {
         let mut model = Model::new(net, Material::from_lb(2.5e-3), Dims::Spatial);
         model.gamma = 0.05;
         let x = vec![0.0; model.dim()];
@@ -850,15 +863,18 @@ fn the_automatic_ordering_keeps_the_one_with_less_fill() {
                 .unwrap()
                 .nnz_l()
         };
+        let (metis, fine, amd) = (
+            nnz(Ordering::Metis),
+            nnz(Ordering::FineDissection),
+            nnz(Ordering::Amd),
+        );
+        assert!(metis < fine.min(amd), "{metis}, {fine}, {amd}");
         let mut auto =
             ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, Ordering::Auto).unwrap();
-        assert_eq!(auto.ordering(), expect);
-        assert_eq!(
-            auto.nnz_l(),
-            nnz(Ordering::FineDissection).min(nnz(Ordering::Amd))
-        );
+        assert_eq!(auto.ordering(), Ordering::Metis);
+        assert_eq!(auto.nnz_l(), metis);
         assert!(auto.matches(&h, PivotRule::BunchKaufman, Ordering::Auto));
-        assert!(!auto.matches(&h, PivotRule::BunchKaufman, expect));
+        assert!(!auto.matches(&h, PivotRule::BunchKaufman, Ordering::Metis));
         assert!(auto.factorize(&h).is_ok());
     }
     // `Settings::ordering` reaches the solver: its analysis is the one asked for. (The
@@ -869,6 +885,7 @@ fn the_automatic_ordering_keeps_the_one_with_less_fill() {
         Ordering::NestedDissection,
         Ordering::FineDissection,
         Ordering::Amd,
+        Ordering::Metis,
         Ordering::Auto,
     ] {
         let mut m = Model::new(&net, Material::from_lb(2.5e-3), Dims::Spatial);

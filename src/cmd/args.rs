@@ -41,7 +41,7 @@ pub struct MinimiserFlags {
     /// pivot, so a saddle is not taken for a minimum (every figure sets it).
     #[arg(long)]
     pub confirm_minimum: bool,
-    /// Newton: fill-reducing ordering, auto | amd | nested_dissection | fine_dissection
+    /// Newton: fill-reducing ordering, auto | metis | amd | nested_dissection | fine_dissection
     /// (default auto; it changes the path, see docs/solvers.md, "Orderings").
     #[arg(long, value_parser = ordering)]
     pub ordering: Option<Ordering>,
@@ -91,8 +91,9 @@ fn solver(s: &str) -> Result<SolverKind, String> {
 
 /// The names of a figure configuration's `ordering` (a `-` for `_` accepted).
 fn ordering(s: &str) -> Result<Ordering, String> {
-    serde_json::from_value(serde_json::Value::String(s.replace('-', "_")))
-        .map_err(|_| format!("`{s}`: must be auto, amd, nested_dissection or fine_dissection"))
+    serde_json::from_value(serde_json::Value::String(s.replace('-', "_"))).map_err(|_| {
+        format!("`{s}`: must be auto, metis, amd, nested_dissection or fine_dissection")
+    })
 }
 
 /// Says on stderr, before anything runs, when a kick is larger than the network's shortest

@@ -99,9 +99,9 @@ pub struct SolverConfig {
     /// [`Settings::confirm_minimum`] for every relaxation (the predictor implies it).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub confirm_minimum: bool,
-    /// [`Settings::ordering`]: `"nested_dissection"`, `"fine_dissection"`, `"amd"` or
-    /// `"auto"`; unset, Newton's default (`auto` since `wrinkling-9`), and then absent from the
-    /// written configuration.
+    /// [`Settings::ordering`]: `"metis"`, `"nested_dissection"`, `"fine_dissection"`, `"amd"`
+    /// or `"auto"`; unset, Newton's default (`auto`), and then absent from the written
+    /// configuration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ordering: Option<Ordering>,
 }

@@ -3,7 +3,8 @@
 //!
 //! The pattern of a network's Hessian is fixed by its topology, so the analysis (ordering,
 //! elimination tree, supernodes) is made once per pattern and reused by every numeric
-//! factorisation. It is deterministic: our [`nested_dissection`] or faer's AMD, no randomness.
+//! factorisation. It is deterministic: METIS (fixed seed), our [`nested_dissection`] or faer's
+//! AMD.
 
 use crate::sparse::SymCsc;
 use crate::Error;
@@ -26,12 +27,13 @@ pub enum Ordering {
     NestedDissection,
     /// The same dissected down to leaves of 2 nodes, separators the thinnest level within a
     /// 20/80 balance ([`Dissection::FINE`]): 18-31% fewer entries of `L` than
-    /// `NestedDissection` (README, "Orderings").
+    /// `NestedDissection` (docs/solvers.md, "Orderings").
     FineDissection,
-    /// Whichever of `FineDissection` and `Amd` gives `L` fewer entries (both analyses are
-    /// cheap and made once per pattern): AMD fills less on small random networks, the fine
-    /// dissection on large random and all triangular ones (README, "Orderings"). The default
-    /// since `wrinkling-9`: 1.2-1.7x faster paper sweeps than `NestedDissection`.
+    /// METIS's multilevel nested dissection of the node graph ([`metis_dissection`]).
+    Metis,
+    /// Whichever of `Metis`, `FineDissection` and `Amd` gives `L` the fewest entries (the
+    /// analyses are cheap and made once per pattern; METIS on every network measured,
+    /// docs/solvers.md, "Orderings"). The default.
     #[default]
     Auto,
 }
@@ -49,24 +51,29 @@ impl Analysis {
     /// supernodal variant (the only one with Bunch-Kaufman pivoting).
     pub fn new(h: &SymCsc, ordering: Ordering, supernodal: bool) -> Result<Self, Error> {
         if ordering == Ordering::Auto {
-            let nd = Self::new(h, Ordering::FineDissection, supernodal)?;
-            let amd = Self::new(h, Ordering::Amd, supernodal)?;
-            // Ties go to the dissection.
-            let mut best = if amd.nnz_l() < nd.nnz_l() { amd } else { nd };
+            // Ties go to the earlier candidate.
+            let mut best: Option<Analysis> = None;
+            for candidate in [Ordering::Metis, Ordering::FineDissection, Ordering::Amd] {
+                let a = Self::new(h, candidate, supernodal)?;
+                if best.as_ref().is_none_or(|b| a.nnz_l() < b.nnz_l()) {
+                    best = Some(a);
+                }
+            }
+            let mut best = best.expect("three candidates");
             best.requested = Ordering::Auto;
             return Ok(best);
         }
         let n = h.n;
         validate(h)?;
-        let cut = match ordering {
-            Ordering::NestedDissection => Some(Dissection::COARSE),
-            Ordering::FineDissection => Some(Dissection::FINE),
+        let custom = match ordering {
+            Ordering::NestedDissection => Some(nested_dissection(h, Dissection::COARSE)),
+            Ordering::FineDissection => Some(nested_dissection(h, Dissection::FINE)),
+            Ordering::Metis => Some(metis_dissection(h)?),
             Ordering::Amd | Ordering::Auto => None,
         };
-        let (fwd, inv) = match cut {
+        let (fwd, inv) = match custom {
             None => (Vec::new(), Vec::new()),
-            Some(cut) => {
-                let fwd = nested_dissection(h, cut);
+            Some(fwd) => {
                 let mut inv = vec![0; n];
                 for (new, &old) in fwd.iter().enumerate() {
                     inv[old] = new;
@@ -74,9 +81,10 @@ impl Analysis {
                 (fwd, inv)
             }
         };
-        let order = match cut {
-            None => SymmetricOrdering::Amd,
-            Some(_) => SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&fwd, &inv, n)),
+        let order = if fwd.is_empty() {
+            SymmetricOrdering::Amd
+        } else {
+            SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&fwd, &inv, n))
         };
         let mut params = CholeskySymbolicParams::default();
         if supernodal {
@@ -154,51 +162,11 @@ impl Dissection {
 /// touches the next level, ordered after both halves. Networks are sheets, so level sets are
 /// `O(sqrt n)` rings and the fill stays near `n log n`: on triangular sheets AMD fills 1.5-4x
 /// more; on random networks AMD fills less than the coarse cut and more than the fine one
-/// except on the smallest (README, "Orderings"). Leaves keep their breadth-first order.
+/// except on the smallest (docs/solvers.md, "Orderings"). Leaves keep their breadth-first order.
 /// Deterministic: no randomness, ties broken by index.
 pub fn nested_dissection(h: &SymCsc, cut: Dissection) -> Vec<usize> {
-    let n = h.n;
-    // Symmetric scalar adjacency without the diagonal.
-    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for c in 0..n {
-        for &r in &h.row_idx[h.col_ptr[c]..h.col_ptr[c + 1]] {
-            if r != c {
-                adj[r].push(c);
-                adj[c].push(r);
-            }
-        }
-    }
-    for a in adj.iter_mut() {
-        a.sort_unstable();
-        a.dedup();
-    }
-    let closed = |i: usize| {
-        let mut v = adj[i].clone();
-        v.push(i);
-        v.sort_unstable();
-        v
-    };
-    let b = [3usize, 2]
-        .into_iter()
-        .find(|&b| {
-            n.is_multiple_of(b)
-                && (0..n / b).all(|k| {
-                    let first = closed(k * b);
-                    (1..b).all(|j| closed(k * b + j) == first)
-                })
-        })
-        .unwrap_or(1);
-    let nodes = n / b;
-    let mut nadj: Vec<Vec<usize>> = vec![Vec::new(); nodes];
-    for (k, na) in nadj.iter_mut().enumerate() {
-        for &r in &adj[k * b] {
-            if r / b != k {
-                na.push(r / b);
-            }
-        }
-        na.dedup();
-    }
-    drop(adj);
+    let (b, nadj) = node_graph(h);
+    let nodes = nadj.len();
     let mut order: Vec<usize> = Vec::with_capacity(nodes);
     let mut part = vec![0u32; nodes];
     let mut level = vec![u32::MAX; nodes];
@@ -346,6 +314,104 @@ pub fn nested_dissection(h: &SymCsc, cut: Dissection) -> Vec<usize> {
         .iter()
         .flat_map(|&k| (0..b).map(move |j| k * b + j))
         .collect()
+}
+
+/// The node graph of the pattern `h`: the block size `b` (the largest in `{3, 2}` for which
+/// every aligned group of `b` unknowns has one and the same neighbourhood, else 1) and each
+/// node's neighbours (sorted, without itself).
+fn node_graph(h: &SymCsc) -> (usize, Vec<Vec<usize>>) {
+    let n = h.n;
+    // Symmetric scalar adjacency without the diagonal.
+    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for c in 0..n {
+        for &r in &h.row_idx[h.col_ptr[c]..h.col_ptr[c + 1]] {
+            if r != c {
+                adj[r].push(c);
+                adj[c].push(r);
+            }
+        }
+    }
+    for a in adj.iter_mut() {
+        a.sort_unstable();
+        a.dedup();
+    }
+    let closed = |i: usize| {
+        let mut v = adj[i].clone();
+        v.push(i);
+        v.sort_unstable();
+        v
+    };
+    let b = [3usize, 2]
+        .into_iter()
+        .find(|&b| {
+            n.is_multiple_of(b)
+                && (0..n / b).all(|k| {
+                    let first = closed(k * b);
+                    (1..b).all(|j| closed(k * b + j) == first)
+                })
+        })
+        .unwrap_or(1);
+    let nodes = n / b;
+    let mut nadj: Vec<Vec<usize>> = vec![Vec::new(); nodes];
+    for (k, na) in nadj.iter_mut().enumerate() {
+        for &r in &adj[k * b] {
+            if r / b != k {
+                na.push(r / b);
+            }
+        }
+        na.dedup();
+    }
+    (b, nadj)
+}
+
+/// METIS keeps its random generator in global state: one call at a time, so that each starts
+/// from the same seed whatever runs beside it.
+static METIS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// METIS's multilevel nested dissection (`METIS_NodeND`, default options: the generator is
+/// reseeded with a fixed seed at every call, so the ordering is deterministic) of the node
+/// graph, expanded to the unknowns of each node (new -> old index).
+pub fn metis_dissection(h: &SymCsc) -> Result<Vec<usize>, Error> {
+    let (b, nadj) = node_graph(h);
+    let nodes = nadj.len();
+    let too_large = || Error::Other("Hessian too large for METIS's 32-bit indices".into());
+    let mut xadj: Vec<metis_sys::idx_t> = Vec::with_capacity(nodes + 1);
+    let mut adjncy: Vec<metis_sys::idx_t> = Vec::new();
+    xadj.push(0);
+    for na in &nadj {
+        for &k in na {
+            adjncy.push(k.try_into().map_err(|_| too_large())?);
+        }
+        xadj.push(adjncy.len().try_into().map_err(|_| too_large())?);
+    }
+    let mut nvtxs: metis_sys::idx_t = nodes.try_into().map_err(|_| too_large())?;
+    let mut perm = vec![0 as metis_sys::idx_t; nodes];
+    let mut iperm = vec![0 as metis_sys::idx_t; nodes];
+    if nodes > 0 {
+        let _one_at_a_time = METIS.lock().unwrap_or_else(|e| e.into_inner());
+        // SAFETY: the arrays are a valid CSR graph of `nvtxs` vertices (symmetric, no self
+        // loops) and `perm`, `iperm` hold `nvtxs` entries; null weights and options select
+        // METIS's defaults.
+        let status = unsafe {
+            metis_sys::METIS_NodeND(
+                &mut nvtxs,
+                xadj.as_mut_ptr(),
+                adjncy.as_mut_ptr(),
+                std::ptr::null_mut(),
+                std::ptr::null_mut(),
+                perm.as_mut_ptr(),
+                iperm.as_mut_ptr(),
+            )
+        };
+        if status != metis_sys::rstatus_et_METIS_OK {
+            return Err(Error::Other(format!("METIS_NodeND failed ({status})")));
+        }
+    }
+    // METIS's `perm[new] = old` is faer's forward permutation.
+    Ok(perm
+        .iter()
+        .flat_map(|&k| (0..b).map(move |j| k as usize * b + j))
+        .collect())
 }
 
 /// Checks the invariants faer would panic on: monotone column pointers, sorted in-range row

@@ -26,6 +26,8 @@ pub(super) struct Memory {
     a: Vec<f64>,
     /// The first loop's vector (kept to avoid an allocation per chord).
     q: Vec<f64>,
+    /// Storage for the next pair, so that a rejected pair leaves the kept ones as they were.
+    spare: Option<Pair>,
 }
 
 impl Memory {
@@ -35,6 +37,7 @@ impl Memory {
             pairs: VecDeque::with_capacity(capacity),
             a: Vec::with_capacity(capacity),
             q: Vec::new(),
+            spare: None,
         }
     }
 
@@ -49,15 +52,11 @@ impl Memory {
         if self.capacity == 0 {
             return;
         }
-        let mut p = if self.pairs.len() == self.capacity {
-            self.pairs.pop_front().expect("full")
-        } else {
-            Pair {
-                s: vec![0.0; x0.len()],
-                y: vec![0.0; x0.len()],
-                rho: 0.0,
-            }
-        };
+        let mut p = self.spare.take().unwrap_or_else(|| Pair {
+            s: vec![0.0; x0.len()],
+            y: vec![0.0; x0.len()],
+            rho: 0.0,
+        });
         for (si, (a, b)) in p.s.iter_mut().zip(x1.iter().zip(x0)) {
             *si = a - b;
         }
@@ -67,7 +66,12 @@ impl Memory {
         let sy = dot(&p.s, &p.y);
         if sy > 0.0 && sy.is_finite() {
             p.rho = 1.0 / sy;
+            if self.pairs.len() == self.capacity {
+                self.spare = self.pairs.pop_front();
+            }
             self.pairs.push_back(p);
+        } else {
+            self.spare = Some(p);
         }
     }
 
@@ -153,5 +157,25 @@ mod tests {
             }
         });
         assert_eq!(s, vec![-1.0, 2.0]);
+    }
+
+    /// A rejected pair leaves a full memory as it was: the direction is the same to the bit
+    /// before and after it.
+    #[test]
+    fn a_rejected_pair_keeps_a_full_memory() {
+        let mut m = Memory::new(2);
+        m.record(&[0.0, 0.0], &[1.0, 0.0], &[0.0, 0.0], &[2.0, 0.5]);
+        m.record(&[1.0, 0.0], &[1.0, 1.0], &[2.0, 0.5], &[2.5, 3.5]);
+        let chord = |q: &[f64], s: &mut [f64]| {
+            for (si, qi) in s.iter_mut().zip(q) {
+                *si = -0.5 * qi;
+            }
+        };
+        let (mut before, mut after) = (vec![0.0; 2], vec![0.0; 2]);
+        m.direction(&[1.0, -3.0], &mut before, chord);
+        m.record(&[1.0, 1.0], &[2.0, 1.0], &[2.5, 3.5], &[1.0, 3.5]);
+        assert_eq!(m.pairs.len(), 2);
+        m.direction(&[1.0, -3.0], &mut after, chord);
+        assert_eq!(before, after);
     }
 }
