@@ -1132,3 +1132,25 @@ fn a_saddle_below_ftol_is_left_when_the_minimum_must_be_confirmed() {
         assert!((x[0] - 0.1).abs() < 1e-12, "{x:?}");
     }
 }
+
+/// METIS orders patterns without edges (a diagonal matrix, one unknown) too, and the automatic
+/// ordering factorises them.
+#[test]
+fn metis_orders_patterns_without_edges() {
+    use wrinkling::solve::ordering::metis_dissection;
+    for n in [1usize, 2, 7] {
+        let h = SymCsc {
+            n,
+            col_ptr: (0..=n).collect(),
+            row_idx: (0..n).collect(),
+            values: (0..n).map(|i| 1.0 + i as f64).collect(),
+        };
+        let mut perm = metis_dissection(&h).unwrap();
+        perm.sort_unstable();
+        assert_eq!(perm, (0..n).collect::<Vec<_>>());
+        let mut auto =
+            ModifiedLdlt::analyse_with(&h, PivotRule::BunchKaufman, Ordering::Auto).unwrap();
+        let inertia = auto.factorize(&h).unwrap();
+        assert_eq!(inertia.negative, 0);
+    }
+}
