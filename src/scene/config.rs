@@ -212,9 +212,9 @@ mod tests {
             .unwrap()
             .contains("\"ordering\":\"auto\""));
         let bad = toml::from_str::<SolverConfig>(
-            "kind = \"newton\"\nftol = 1e-8\nmax_iter = 10\nmax_seconds = 5.0\nordering = \"metis\"",
+            "kind = \"newton\"\nftol = 1e-8\nmax_iter = 10\nmax_seconds = 5.0\nordering = \"colamd\"",
         );
-        assert!(bad.unwrap_err().to_string().contains("metis"));
+        assert!(bad.unwrap_err().to_string().contains("colamd"));
     }
 
     #[test]
