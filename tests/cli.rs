@@ -250,7 +250,7 @@ fn bad_input_is_one_line_exit_2_and_writes_nothing() {
             "--max-seconds",
         ),
         (
-            relax.replace("planar", "planar --ordering metis"),
+            relax.replace("planar", "planar --ordering colamd"),
             "--ordering",
         ),
         (
