@@ -761,12 +761,17 @@ fn tangent_predictor_keeps_the_minima_and_saves_iterations() {
     let net = random::generate(24.0, 1.0, 1.0, 1).unwrap();
     let mat = Material::from_lb(2.5e-3);
     let path = linspace(0.002, 0.02, 10);
-    let without = spec(
+    let mut without = spec(
         Dims::Planar,
         path.clone(),
         Perturbation::None,
         PerturbWhen::Once,
     );
+    // Two minima lie 5e-4 apart at 0.006 on this network, and which one the sweep without the
+    // predictor reaches depends on the rounding of its factorisations: with METIS's ordering
+    // (the default) it stops in the higher one, with the fine dissection both sweeps stay on
+    // one branch, which is what this test compares.
+    without.settings.ordering = Some(wrinkling::solve::ldlt::Ordering::FineDissection);
     let with = SweepSpec {
         tangent_predictor: true,
         ..without.clone()
