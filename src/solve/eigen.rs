@@ -185,17 +185,19 @@ impl Lanczos {
             if j > 0 {
                 add_scaled(&mut w, -self.beta[j - 1], &self.q[j - 1]);
             }
+            let mut norm2 = dot(&w, &w);
             for _ in 0..2 {
-                let before = dot(&w, &w);
+                let before = norm2;
                 for qi in &self.q {
                     let c = dot(&w, qi);
                     add_scaled(&mut w, -c, qi);
                 }
-                if dot(&w, &w) >= 0.5 * before {
+                norm2 = dot(&w, &w);
+                if norm2 >= 0.5 * before {
                     break;
                 }
             }
-            let bj = dot(&w, &w).sqrt();
+            let bj = norm2.sqrt();
             self.beta.push(bj);
             if bj <= 1e-14 * aj.abs() {
                 self.broke_down = true;
