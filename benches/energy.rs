@@ -4,7 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
-use wrinkling::model::kernels::{self, V3};
+use wrinkling::model::kernels::{self, Bond, V3};
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network::random;
 
@@ -40,19 +40,19 @@ fn bench(c: &mut Criterion) {
             d[0] -= net.lx * (d[0] / net.lx).round();
             d
         };
-        let bonds: Vec<(V3, f64, f64)> = net
+        let bonds: Vec<(Bond, f64)> = net
             .bonds
             .iter()
             .map(|b| {
                 let v = vec_of(b.i, b.j);
-                (v, b.l0, v.norm() - b.l0)
+                (Bond::new(v, v.norm() - b.l0), b.l0)
             })
             .collect();
         group.bench_function(BenchmarkId::new("stretch-term", &id), |b| {
             b.iter(|| {
                 let mut s = 0.0;
-                for (v, l, ext) in &bonds {
-                    let (e, gr) = kernels::stretch(1.0, 6.25e-6, *l, v, *ext);
+                for (bond, l) in &bonds {
+                    let (e, gr) = kernels::stretch(1.0, 6.25e-6, *l, bond);
                     s += e + gr[0];
                 }
                 black_box(s)

@@ -5,7 +5,7 @@
 //! cannot make progress stops and says so; sums of 10^5 terms are accurate to 1e-13.
 
 use proptest::prelude::*;
-use wrinkling::model::kernels::{bend, bend_hessian, V3};
+use wrinkling::model::kernels::{bend, bend_hessian, Bond, V3};
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network::{build, random, NetworkKind, Node, NodeKind, RawFilament};
 
@@ -43,8 +43,8 @@ fn folded_angles_stay_finite() {
     for delta in [0.0, 1e-300, 1e-16, 1e-12, 1e-8, 1e-4] {
         let b1 = V3::new(1e-3, 0.0, 0.0);
         let b2 = V3::new(-1e-3, delta * 1e-3, 0.0);
-        let (e, g1, g2) = bend(1e-6, 1e-3, 1e-3, &b1, &b2);
-        let (h11, h12, h22) = bend_hessian(1e-6, 1e-3, 1e-3, &b1, &b2);
+        let (e, g1, g2) = bend(1e-6, 1e-3, 1e-3, &Bond::from(b1), &Bond::from(b2));
+        let (h11, h12, h22) = bend_hessian(1e-6, 1e-3, 1e-3, &Bond::from(b1), &Bond::from(b2));
         assert!(e.is_finite() && e <= 1e-6 * std::f64::consts::PI.powi(2) / 2e-3 * (1.0 + 1e-12));
         assert!(
             finite(g1.as_slice()) && finite(g2.as_slice()),
@@ -300,8 +300,8 @@ fn straight_and_nearly_straight_angles_have_exact_gradients() {
         } else {
             V3::new(c, s, 0.0)
         };
-        let (e, g1, g2) = bend(k, la, lb, &b1, &b2);
-        let (h11, h12, h22) = bend_hessian(k, la, lb, &b1, &b2);
+        let (e, g1, g2) = bend(k, la, lb, &Bond::from(b1), &Bond::from(b2));
+        let (h11, h12, h22) = bend_hessian(k, la, lb, &Bond::from(b1), &Bond::from(b2));
         assert!(e.is_finite() && finite(g1.as_slice()) && finite(g2.as_slice()));
         assert!(finite(h11.as_slice()) && finite(h12.as_slice()) && finite(h22.as_slice()));
         let want = k * theta * theta / (la + lb);
@@ -318,8 +318,9 @@ fn straight_and_nearly_straight_angles_have_exact_gradients() {
         for c in 0..3 {
             let mut d = V3::zeros();
             d[c] = h;
-            let fd =
-                (bend(k, la, lb, &(b1 + d), &b2).0 - bend(k, la, lb, &(b1 - d), &b2).0) / (2.0 * h);
+            let fd = (bend(k, la, lb, &Bond::from(b1 + d), &Bond::from(b2)).0
+                - bend(k, la, lb, &Bond::from(b1 - d), &Bond::from(b2)).0)
+                / (2.0 * h);
             assert!(
                 (fd - g1[c]).abs() <= 1e-6 * g1.norm(),
                 "theta {theta} component {c}: {} vs {fd}",

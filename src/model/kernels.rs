@@ -14,19 +14,56 @@ use nalgebra::{Matrix3, Vector3};
 pub type V3 = Vector3<f64>;
 pub type M3 = Matrix3<f64>;
 
-/// The deformed bond vector and its extension `|b| - l`.
+/// A deformed bond: its vector `v`, length `len`, direction `dir = v / len` and extension
+/// `ext = |b| - l`, computed once per evaluation and shared by its stretching term and the
+/// bending terms of both its ends.
+#[derive(Clone, Copy, Debug)]
+pub struct Bond {
+    pub v: V3,
+    pub len: f64,
+    pub dir: V3,
+    pub ext: f64,
+}
+
+impl Bond {
+    /// The bond of vector `v` and extension `ext`.
+    #[inline]
+    pub fn new(v: V3, ext: f64) -> Self {
+        let len = v.norm();
+        Bond {
+            v,
+            len,
+            dir: v / len,
+            ext,
+        }
+    }
+}
+
+/// A bond vector whose extension does not matter (bending only).
+impl From<V3> for Bond {
+    fn from(v: V3) -> Self {
+        Bond::new(v, f64::NAN)
+    }
+}
+
+/// The deformed bond of reference vector `b0` and rest length `l`.
 ///
 /// `b0` is the exact reference vector (planar, `|b0| = l`), `gamma` the affine shear, `d` the
 /// difference of the nonaffine displacements of the two end nodes. Then
 /// `b = A(gamma) b0 + d` and `|b|^2 - l^2 = 2 gamma b0x b0y + gamma^2 b0y^2 + 2 (A b0).d + d.d`
 /// exactly, which gives the extension without cancellation.
 #[inline]
-pub fn deformed_bond(b0: [f64; 2], l: f64, gamma: f64, d: V3) -> (V3, f64) {
+pub fn deformed_bond(b0: [f64; 2], l: f64, gamma: f64, d: V3) -> Bond {
     let ab0 = V3::new(b0[0] + gamma * b0[1], b0[1], 0.0);
-    let b = ab0 + d;
+    let v = ab0 + d;
     let q = gamma * b0[1] * (2.0 * b0[0] + gamma * b0[1]) + 2.0 * ab0.dot(&d) + d.dot(&d);
-    let ext = q / (b.norm() + l);
-    (b, ext)
+    let len = v.norm();
+    Bond {
+        v,
+        len,
+        dir: v / len,
+        ext: q / (len + l),
+    }
 }
 
 /// A bond shorter than this fraction of its rest length meets the compression barrier.
@@ -63,11 +100,16 @@ pub fn barrier(mu: f64, kappa: f64, l: f64, len: f64) -> (f64, f64, f64) {
 
 /// Stretching energy of one bond and its gradient with respect to `b`.
 #[inline]
-pub fn stretch(mu: f64, kappa: f64, l: f64, b: &V3, ext: f64) -> (f64, V3) {
-    let r = b.norm();
-    let (eb, db, _) = barrier(mu, kappa, l, r);
-    let e = 0.5 * mu * ext * ext / l + eb;
-    (e, b * ((mu * ext / l + db) / r))
+pub fn stretch(mu: f64, kappa: f64, l: f64, b: &Bond) -> (f64, V3) {
+    let (eb, db, _) = barrier(mu, kappa, l, b.len);
+    let e = 0.5 * mu * b.ext * b.ext / l + eb;
+    (e, b.v * ((mu * b.ext / l + db) / b.len))
+}
+
+/// Stretching energy of one bond alone.
+#[inline]
+pub fn stretch_energy(mu: f64, kappa: f64, l: f64, b: &Bond) -> f64 {
+    0.5 * mu * b.ext * b.ext / l + barrier(mu, kappa, l, b.len).0
 }
 
 /// Hessian of the stretching energy with respect to `b`: for an energy `E(|b|)`,
@@ -75,73 +117,74 @@ pub fn stretch(mu: f64, kappa: f64, l: f64, b: &V3, ext: f64) -> (f64, V3) {
 /// `(mu/l) [t t^T + (ext/|b|)(I - t t^T)]`. Its transverse part is negative for a compressed
 /// bond.
 #[inline]
-pub fn stretch_hessian(mu: f64, kappa: f64, l: f64, b: &V3, ext: f64) -> M3 {
-    let r = b.norm();
-    let t = b / r;
-    let tt = t * t.transpose();
-    let (_, db, d2b) = barrier(mu, kappa, l, r);
-    tt * (mu / l + d2b) + (M3::identity() - tt) * ((mu * ext / l + db) / r)
+pub fn stretch_hessian(mu: f64, kappa: f64, l: f64, b: &Bond) -> M3 {
+    let tt = b.dir * b.dir.transpose();
+    let (_, db, d2b) = barrier(mu, kappa, l, b.len);
+    tt * (mu / l + d2b) + (M3::identity() - tt) * ((mu * b.ext / l + db) / b.len)
 }
 
 /// [`stretch_hessian`] with negative curvatures set to zero: `max(E'', 0) t t^T +
 /// max(E'/|b|, 0) (I - t t^T)`. A compressed bond (`E' < 0`) keeps its axial stiffness and loses
 /// the transverse softening that makes it buckle; the block is positive semidefinite.
 #[inline]
-pub fn stretch_hessian_projected(mu: f64, kappa: f64, l: f64, b: &V3, ext: f64) -> M3 {
-    let r = b.norm();
-    let t = b / r;
-    let tt = t * t.transpose();
-    let (_, db, d2b) = barrier(mu, kappa, l, r);
-    tt * (mu / l + d2b).max(0.0) + (M3::identity() - tt) * ((mu * ext / l + db) / r).max(0.0)
+pub fn stretch_hessian_projected(mu: f64, kappa: f64, l: f64, b: &Bond) -> M3 {
+    let tt = b.dir * b.dir.transpose();
+    let (_, db, d2b) = barrier(mu, kappa, l, b.len);
+    tt * (mu / l + d2b).max(0.0) + (M3::identity() - tt) * ((mu * b.ext / l + db) / b.len).max(0.0)
 }
 
-/// Angle between two bond vectors, with the factors needed for smooth derivatives of theta^2.
+/// Angle between two bonds, with the factors needed for smooth derivatives of theta^2.
 struct Angle {
     theta: f64,
     c: f64,
-    /// `theta / sin(theta)` (1 when straight).
-    f: f64,
-    t1: V3,
-    t2: V3,
-    r1: f64,
-    r2: f64,
+    /// `|t1 x t2| = sin(theta)`.
+    s: f64,
 }
 
 #[inline]
-fn angle(b1: &V3, b2: &V3) -> Angle {
-    let (r1, r2) = (b1.norm(), b2.norm());
-    let (t1, t2) = (b1 / r1, b2 / r2);
-    let s = t1.cross(&t2).norm();
-    let c = t1.dot(&t2);
-    let theta = s.atan2(c);
-    let f = if s > 0.0 {
-        theta / s
-    } else if c > 0.0 {
-        1.0
-    } else {
-        0.0 // exactly folded back: theta^2 has a kink, take the zero subgradient
-    };
+fn angle(b1: &Bond, b2: &Bond) -> Angle {
+    let s = b1.dir.cross(&b2.dir).norm();
+    let c = b1.dir.dot(&b2.dir);
     Angle {
-        theta,
+        theta: s.atan2(c),
         c,
-        f,
-        t1,
-        t2,
-        r1,
-        r2,
+        s,
+    }
+}
+
+impl Angle {
+    /// `theta / sin(theta)` (1 when straight).
+    #[inline]
+    fn f(&self) -> f64 {
+        if self.s > 0.0 {
+            self.theta / self.s
+        } else if self.c > 0.0 {
+            1.0
+        } else {
+            0.0 // exactly folded back: theta^2 has a kink, take the zero subgradient
+        }
     }
 }
 
 /// Bending energy `kappa theta^2 / (l_a + l_b)` of the node between bonds `b1` and `b2`, with its
 /// gradients with respect to `b1` and `b2`.
 #[inline]
-pub fn bend(kappa: f64, la: f64, lb: f64, b1: &V3, b2: &V3) -> (f64, V3, V3) {
+pub fn bend(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond) -> (f64, V3, V3) {
     let k = kappa / (la + lb);
     let a = angle(b1, b2);
+    let f = a.f();
     // d theta^2 / d b1 = (2 f / r1)(c t1 - t2), and symmetrically for b2.
-    let g1 = (a.t1 * a.c - a.t2) * (2.0 * k * a.f / a.r1);
-    let g2 = (a.t2 * a.c - a.t1) * (2.0 * k * a.f / a.r2);
+    let g1 = (b1.dir * a.c - b2.dir) * (2.0 * k * f / b1.len);
+    let g2 = (b2.dir * a.c - b1.dir) * (2.0 * k * f / b2.len);
     (k * a.theta * a.theta, g1, g2)
+}
+
+/// Bending energy alone (as [`bend`]).
+#[inline]
+pub fn bend_energy(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond) -> f64 {
+    let k = kappa / (la + lb);
+    let theta = angle(b1, b2).theta;
+    k * theta * theta
 }
 
 /// Hessian of the bending energy with respect to `(b1, b2)`: blocks `(H11, H12, H22)`, with
@@ -150,10 +193,10 @@ pub fn bend(kappa: f64, la: f64, lb: f64, b1: &V3, b2: &V3) -> (f64, V3, V3) {
 /// `h = (1 - theta cot theta)/sin^2 theta`. Near a fold (theta -> pi) `f` diverges; it is capped
 /// there (the energy has a kink, no Hessian describes it).
 #[inline]
-pub fn bend_hessian(kappa: f64, la: f64, lb: f64, b1: &V3, b2: &V3) -> (M3, M3, M3) {
+pub fn bend_hessian(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond) -> (M3, M3, M3) {
     let k = kappa / (la + lb);
     let a = angle(b1, b2);
-    let (c, t1, t2) = (a.c, a.t1, a.t2);
+    let (c, t1, t2) = (a.c, b1.dir, b2.dir);
     let s2 = (1.0 - c * c).max(0.0);
     let (f, h) = if a.theta < 1e-4 {
         let th2 = a.theta * a.theta;
@@ -172,12 +215,12 @@ pub fn bend_hessian(kappa: f64, la: f64, lb: f64, b1: &V3, b2: &V3) -> (M3, M3, 
     let u2 = t1 - t2 * c;
     let h11 =
         (u1 * u1.transpose() * h + p1 * (c * f) + (u1 * t1.transpose() + t1 * u1.transpose()) * f)
-            * (2.0 * k / (a.r1 * a.r1));
+            * (2.0 * k / (b1.len * b1.len));
     let h22 =
         (u2 * u2.transpose() * h + p2 * (c * f) + (u2 * t2.transpose() + t2 * u2.transpose()) * f)
-            * (2.0 * k / (a.r2 * a.r2));
-    let h12 =
-        (u1 * u2.transpose() * h - p2 * f + t1 * u2.transpose() * f) * (2.0 * k / (a.r1 * a.r2));
+            * (2.0 * k / (b2.len * b2.len));
+    let h12 = (u1 * u2.transpose() * h - p2 * f + t1 * u2.transpose() * f)
+        * (2.0 * k / (b1.len * b2.len));
     (h11, h12, h22)
 }
 
@@ -195,7 +238,7 @@ pub fn bend_hessian(kappa: f64, la: f64, lb: f64, b1: &V3, b2: &V3) -> (M3, M3, 
 /// a transverse one), so every bent triplet is projected: the 4x4 block numerically, the 2x2
 /// block in closed form.
 #[inline]
-pub fn bend_hessian_projected(kappa: f64, la: f64, lb: f64, b1: &V3, b2: &V3) -> (M3, M3, M3) {
+pub fn bend_hessian_projected(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond) -> (M3, M3, M3) {
     bend_hessian_in_frames(kappa, la, lb, b1, b2, true)
 }
 
@@ -206,14 +249,14 @@ fn bend_hessian_in_frames(
     kappa: f64,
     la: f64,
     lb: f64,
-    b1: &V3,
-    b2: &V3,
+    b1: &Bond,
+    b2: &Bond,
     project: bool,
 ) -> (M3, M3, M3) {
     use nalgebra::{Matrix2, Matrix3x2, Matrix4};
     let k2 = 2.0 * kappa / (la + lb);
     let a = angle(b1, b2);
-    let (t1, t2, r1, r2, c, th) = (a.t1, a.t2, a.r1, a.r2, a.c, a.theta);
+    let (t1, t2, r1, r2, c, th) = (b1.dir, b2.dir, b1.len, b2.len, a.c, a.theta);
     let cross = t1.cross(&t2);
     let sn = cross.norm();
     // Straight: every plane through t1 is a bending plane.
@@ -324,10 +367,10 @@ mod tests {
         for x in cases {
             let e = |y: &[f64; 6]| {
                 let (b1, b2) = split(y);
-                bend(2.0, 0.3, 0.5, &b1, &b2).0
+                bend(2.0, 0.3, 0.5, &Bond::from(b1), &Bond::from(b2)).0
             };
             let (b1, b2) = split(&x);
-            let (_, g1, g2) = bend(2.0, 0.3, 0.5, &b1, &b2);
+            let (_, g1, g2) = bend(2.0, 0.3, 0.5, &Bond::from(b1), &Bond::from(b2));
             let scale = b1.norm().min(b2.norm());
             let ng = num_grad(&e, &x, 1e-6 * scale);
             let g = [g1[0], g1[1], g1[2], g2[0], g2[1], g2[2]];
@@ -340,11 +383,11 @@ mod tests {
                     ng[i]
                 );
             }
-            let (h11, h12, h22) = bend_hessian(2.0, 0.3, 0.5, &b1, &b2);
+            let (h11, h12, h22) = bend_hessian(2.0, 0.3, 0.5, &Bond::from(b1), &Bond::from(b2));
             for j in 0..6 {
                 let gj = |y: &[f64; 6]| {
                     let (b1, b2) = split(y);
-                    let (_, g1, g2) = bend(2.0, 0.3, 0.5, &b1, &b2);
+                    let (_, g1, g2) = bend(2.0, 0.3, 0.5, &Bond::from(b1), &Bond::from(b2));
                     if j < 3 {
                         g1[j]
                     } else {
@@ -413,8 +456,9 @@ mod tests {
     #[test]
     fn the_bending_hessian_in_frames_is_the_bending_hessian() {
         for (b1, b2) in bend_cases() {
-            let (a11, a12, a22) = bend_hessian(2.0, 0.3, 0.5, &b1, &b2);
-            let (f11, f12, f22) = bend_hessian_in_frames(2.0, 0.3, 0.5, &b1, &b2, false);
+            let (a11, a12, a22) = bend_hessian(2.0, 0.3, 0.5, &Bond::from(b1), &Bond::from(b2));
+            let (f11, f12, f22) =
+                bend_hessian_in_frames(2.0, 0.3, 0.5, &Bond::from(b1), &Bond::from(b2), false);
             let (a, f) = (six(&a11, &a12, &a22), six(&f11, &f12, &f22));
             assert!(
                 (a - f).amax() <= fold_tolerance(&b1, &b2) * a.amax(),
@@ -428,12 +472,13 @@ mod tests {
     #[test]
     fn the_projected_bending_hessian_is_the_psd_part_of_the_bending_hessian() {
         for (b1, b2) in bend_cases() {
-            let (a11, a12, a22) = bend_hessian(2.0, 0.3, 0.5, &b1, &b2);
+            let (a11, a12, a22) = bend_hessian(2.0, 0.3, 0.5, &Bond::from(b1), &Bond::from(b2));
             let eig = nalgebra::SymmetricEigen::new(six(&a11, &a12, &a22));
             let lam = eig.eigenvalues.map(|l| l.max(0.0));
             let v = &eig.eigenvectors;
             let want = v * nalgebra::Matrix6::from_diagonal(&lam) * v.transpose();
-            let (p11, p12, p22) = bend_hessian_projected(2.0, 0.3, 0.5, &b1, &b2);
+            let (p11, p12, p22) =
+                bend_hessian_projected(2.0, 0.3, 0.5, &Bond::from(b1), &Bond::from(b2));
             let got = six(&p11, &p12, &p22);
             let scale = eig.eigenvalues.amax();
             assert!(
@@ -461,9 +506,9 @@ mod tests {
             (V3::new(-0.1, -0.05, 0.0), true, true),
             (V3::new(-0.25, -0.34, 0.01), true, true),
         ] {
-            let (b, ext) = deformed_bond(b0, l, 0.05, d);
-            let h = stretch_hessian(1.0, 1e-4, l, &b, ext);
-            let p = stretch_hessian_projected(1.0, 1e-4, l, &b, ext);
+            let Bond { v: b, ext, .. } = deformed_bond(b0, l, 0.05, d);
+            let h = stretch_hessian(1.0, 1e-4, l, &Bond::new(b, ext));
+            let p = stretch_hessian_projected(1.0, 1e-4, l, &Bond::new(b, ext));
             assert_eq!(compressed, ext < 0.0);
             let lh = nalgebra::SymmetricEigen::new(h).eigenvalues;
             let lp = nalgebra::SymmetricEigen::new(p).eigenvalues;
@@ -482,11 +527,11 @@ mod tests {
     #[test]
     fn straight_bond_pair_has_no_energy_and_the_limit_hessian() {
         let b = V3::new(0.2, 0.1, 0.0);
-        let (e, g1, g2) = bend(1.0, 0.5, 0.5, &b, &(b * 2.0));
+        let (e, g1, g2) = bend(1.0, 0.5, 0.5, &Bond::from(b), &Bond::from(b * 2.0));
         assert_eq!(e, 0.0);
         assert!(g1.norm() < 1e-14 && g2.norm() < 1e-14);
         // theta^2 ~ |t2 - t1|^2: H11 -> 2 P / r1^2 (k = 1).
-        let (h11, h12, _) = bend_hessian(1.0, 0.5, 0.5, &b, &(b * 2.0));
+        let (h11, h12, _) = bend_hessian(1.0, 0.5, 0.5, &Bond::from(b), &Bond::from(b * 2.0));
         let t = b.normalize();
         let p = M3::identity() - t * t.transpose();
         assert!((h11 - p * (2.0 / b.norm_squared())).amax() < 1e-12);
@@ -498,7 +543,7 @@ mod tests {
         // A bond along the diagonal under shear gamma: |b|^2 = (b0x + gamma b0y)^2 + b0y^2.
         let b0 = [0.6, 0.8];
         let gamma = 1e-9;
-        let (b, ext) = deformed_bond(b0, 1.0, gamma, V3::zeros());
+        let Bond { v: b, ext, .. } = deformed_bond(b0, 1.0, gamma, V3::zeros());
         let exact = (2.0 * gamma * 0.48 + gamma * gamma * 0.64) / (b.norm() + 1.0);
         assert!((ext - exact).abs() <= 4.0 * f64::EPSILON * exact);
         assert!((ext - 0.48e-9).abs() < 1e-18);
@@ -517,11 +562,11 @@ mod tests {
         let mut inside = 0;
         for d in cases {
             let g = |d: V3| {
-                let (b, ext) = deformed_bond(b0, l, 0.05, d);
-                stretch(1.0, 1e-4, l, &b, ext).1
+                let Bond { v: b, ext, .. } = deformed_bond(b0, l, 0.05, d);
+                stretch(1.0, 1e-4, l, &Bond::new(b, ext)).1
             };
-            let (b, ext) = deformed_bond(b0, l, 0.05, d);
-            let h = stretch_hessian(1.0, 1e-4, l, &b, ext);
+            let Bond { v: b, ext, .. } = deformed_bond(b0, l, 0.05, d);
+            let h = stretch_hessian(1.0, 1e-4, l, &Bond::new(b, ext));
             inside += usize::from(b.norm() < BARRIER_RATIO * l);
             for j in 0..3 {
                 let mut e = V3::zeros();
@@ -562,7 +607,7 @@ mod tests {
         let harmonic = 0.5 * mu * l;
         assert!(harmonic < kappa * 0.01f64.powi(2) / (2.0 * l));
         let b = V3::new(l / 11.0 * BARRIER_RATIO, 0.0, 0.0);
-        let (e, g) = stretch(mu, kappa, l, &b, b.norm() - l);
+        let (e, g) = stretch(mu, kappa, l, &Bond::new(b, b.norm() - l));
         let most_bending = 2.0 * std::f64::consts::PI.powi(2) * kappa / l;
         assert!(e > most_bending, "{e} vs {most_bending}");
         // The force pushes the bond open.

@@ -14,7 +14,7 @@ pub mod kernels;
 
 use crate::network::{Network, NodeKind};
 use crate::sparse::SymCsc;
-use kernels::{M3, V3};
+use kernels::{Bond, M3, V3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -78,16 +78,22 @@ struct BondTerm {
 
 #[derive(Clone, Copy, Debug)]
 struct BendTerm {
+    /// The two bonds, `a` ending where `b` starts.
     a: u32,
     b: u32,
+    /// Free-node indices of the three nodes (first, middle, last; [`BOUNDARY`]: a boundary
+    /// node), for the gradient's gather.
+    nodes: [u32; 3],
 }
+
+/// The free-node index of a boundary node in [`BendTerm::nodes`].
+const BOUNDARY: u32 = u32::MAX;
 
 /// Per-term results of one evaluation, kept to avoid allocation in the hot loop.
 #[derive(Default)]
 struct Scratch {
-    /// Deformed bond vectors, stretching energy and its gradient per bond.
-    bond_vec: Vec<V3>,
-    bond_ext: Vec<f64>,
+    /// Deformed bonds, stretching energy and its gradient per bond.
+    bond: Vec<Bond>,
     bond_e: Vec<f64>,
     bond_g: Vec<V3>,
     bend_e: Vec<f64>,
@@ -154,9 +160,14 @@ impl Model {
         let bends: Vec<BendTerm> = net
             .bends
             .iter()
-            .map(|t| BendTerm {
-                a: t.a as u32,
-                b: t.b as u32,
+            .map(|t| {
+                let (ba, bb) = (&bonds[t.a], &bonds[t.b]);
+                let node = |f: Option<u32>| f.unwrap_or(BOUNDARY);
+                BendTerm {
+                    a: t.a as u32,
+                    b: t.b as u32,
+                    nodes: [node(ba.i), node(ba.j), node(bb.j)],
+                }
             })
             .collect();
         let hess = HessianPattern::new(nodes.len(), dims.per_node(), &bonds, &bends);
@@ -253,27 +264,35 @@ impl Model {
         assert_eq!(g.len(), self.dim());
         self.evaluate(x, true);
         g.iter_mut().for_each(|v| *v = 0.0);
-        let d = self.dims.per_node();
-        let add = |g: &mut [f64], f: Option<u32>, v: V3| {
-            if let Some(f) = f {
-                let k = d * f as usize;
-                for c in 0..d {
-                    g[k + c] += v[c];
-                }
-            }
-        };
-        for (b, gb) in self.bonds.iter().zip(&self.scratch.bond_g) {
-            add(g, b.i, -gb);
-            add(g, b.j, *gb);
-        }
-        for (t, [g1, g2]) in self.bends.iter().zip(&self.scratch.bend_g) {
-            let (ba, bb) = (&self.bonds[t.a as usize], &self.bonds[t.b as usize]);
-            add(g, ba.i, -g1);
-            add(g, ba.j, g1 - g2);
-            add(g, bb.j, *g2);
+        match self.dims {
+            Dims::Planar => self.gather::<2>(g),
+            Dims::Spatial => self.gather::<3>(g),
         }
         crate::numerics::sum(self.scratch.bond_e.iter().copied())
             + crate::numerics::sum(self.scratch.bend_e.iter().copied())
+    }
+
+    /// Adds every term's gradient into `g` (`D` unknowns per node), bonds then triplets, each in
+    /// term order: a fixed order of additions, so the same bits from any thread count.
+    fn gather<const D: usize>(&self, g: &mut [f64]) {
+        let add = |g: &mut [f64], f: u32, v: V3| {
+            if f != BOUNDARY {
+                let node = &mut g[D * f as usize..][..D];
+                for c in 0..D {
+                    node[c] += v[c];
+                }
+            }
+        };
+        let free = |f: Option<u32>| f.unwrap_or(BOUNDARY);
+        for (b, gb) in self.bonds.iter().zip(&self.scratch.bond_g) {
+            add(g, free(b.i), -gb);
+            add(g, free(b.j), *gb);
+        }
+        for (t, [g1, g2]) in self.bends.iter().zip(&self.scratch.bend_g) {
+            add(g, t.nodes[0], -g1);
+            add(g, t.nodes[1], g1 - g2);
+            add(g, t.nodes[2], *g2);
+        }
     }
 
     /// Total energy at `x`.
@@ -287,8 +306,7 @@ impl Model {
         assert_eq!(x.len(), self.dim());
         let nb = self.bonds.len();
         let s = &mut self.scratch;
-        s.bond_vec.resize(nb, V3::zeros());
-        s.bond_ext.resize(nb, 0.0);
+        s.bond.resize(nb, Bond::from(V3::x()));
         s.bond_e.resize(nb, 0.0);
         s.bond_g.resize(nb, V3::zeros());
         s.bend_e.resize(self.bends.len(), 0.0);
@@ -297,25 +315,24 @@ impl Model {
         let dims = self.dims;
         let bonds = &self.bonds;
         let s = &mut self.scratch;
-        s.bond_vec
+        s.bond
             .par_chunks_mut(CHUNK)
-            .zip(s.bond_ext.par_chunks_mut(CHUNK))
             .zip(s.bond_e.par_chunks_mut(CHUNK))
             .zip(s.bond_g.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(c, (((vec, xt), e), g))| {
-                for k in 0..vec.len() {
+            .for_each(|(c, ((bond, e), g))| {
+                for k in 0..bond.len() {
                     let b = &bonds[c * CHUNK + k];
                     let d = node_w(dims, x, b.j) - node_w(dims, x, b.i);
-                    let (bv, ext) = kernels::deformed_bond(b.b0, b.l0, gamma, d);
-                    let (ek, gk) = kernels::stretch(mu, kappa, b.l0, &bv, ext);
-                    vec[k] = bv;
-                    xt[k] = ext;
-                    e[k] = ek;
-                    g[k] = gk;
+                    bond[k] = kernels::deformed_bond(b.b0, b.l0, gamma, d);
+                    if grad {
+                        (e[k], g[k]) = kernels::stretch(mu, kappa, b.l0, &bond[k]);
+                    } else {
+                        e[k] = kernels::stretch_energy(mu, kappa, b.l0, &bond[k]);
+                    }
                 }
             });
-        let bond_vec = &s.bond_vec;
+        let bond = &s.bond;
         let bends = &self.bends;
         s.bend_e
             .par_chunks_mut(CHUNK)
@@ -325,11 +342,13 @@ impl Model {
                 for k in 0..e.len() {
                     let t = &bends[c * CHUNK + k];
                     let (a, b) = (t.a as usize, t.b as usize);
-                    let (ek, g1, g2) =
-                        kernels::bend(kappa, bonds[a].l0, bonds[b].l0, &bond_vec[a], &bond_vec[b]);
-                    e[k] = ek;
+                    let (la, lb) = (bonds[a].l0, bonds[b].l0);
                     if grad {
+                        let (ek, g1, g2) = kernels::bend(kappa, la, lb, &bond[a], &bond[b]);
+                        e[k] = ek;
                         g[k] = [g1, g2];
+                    } else {
+                        e[k] = kernels::bend_energy(kappa, la, lb, &bond[a], &bond[b]);
                     }
                 }
             });
@@ -352,22 +371,22 @@ impl Model {
         s.bend_h.resize(self.bends.len(), [M3::zeros(); 3]);
         let (stretch, bend) = match curvature {
             Curvature::Exact => (
-                kernels::stretch_hessian as fn(f64, f64, f64, &V3, f64) -> M3,
-                kernels::bend_hessian as fn(f64, f64, f64, &V3, &V3) -> (M3, M3, M3),
+                kernels::stretch_hessian as fn(f64, f64, f64, &Bond) -> M3,
+                kernels::bend_hessian as fn(f64, f64, f64, &Bond, &Bond) -> (M3, M3, M3),
             ),
             Curvature::Projected => (
-                kernels::stretch_hessian_projected as fn(f64, f64, f64, &V3, f64) -> M3,
-                kernels::bend_hessian_projected as fn(f64, f64, f64, &V3, &V3) -> (M3, M3, M3),
+                kernels::stretch_hessian_projected as fn(f64, f64, f64, &Bond) -> M3,
+                kernels::bend_hessian_projected as fn(f64, f64, f64, &Bond, &Bond) -> (M3, M3, M3),
             ),
         };
-        let (bond_vec, bond_ext) = (&s.bond_vec, &s.bond_ext);
+        let bond = &s.bond;
         s.bond_h
             .par_chunks_mut(CHUNK)
             .enumerate()
             .for_each(|(c, h)| {
                 for (k, hk) in h.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    *hk = stretch(mu, kappa, bonds[i].l0, &bond_vec[i], bond_ext[i]);
+                    *hk = stretch(mu, kappa, bonds[i].l0, &bond[i]);
                 }
             });
         let bends = &self.bends;
@@ -378,8 +397,7 @@ impl Model {
                 for k in 0..h.len() {
                     let t = &bends[c * CHUNK + k];
                     let (a, b) = (t.a as usize, t.b as usize);
-                    let (h11, h12, h22) =
-                        bend(kappa, bonds[a].l0, bonds[b].l0, &bond_vec[a], &bond_vec[b]);
+                    let (h11, h12, h22) = bend(kappa, bonds[a].l0, bonds[b].l0, &bond[a], &bond[b]);
                     h[k] = [h11, h12, h22];
                 }
             });
@@ -395,10 +413,10 @@ impl Model {
         let dims = self.dims;
         let limit = |b: &BondTerm| {
             let d = node_w(dims, x, b.j) - node_w(dims, x, b.i);
-            let (v, _) = kernels::deformed_bond(b.b0, b.l0, self.gamma, d);
+            let len = kernels::deformed_bond(b.b0, b.l0, self.gamma, d).len;
             let ds = (node_w(dims, s, b.j) - node_w(dims, s, b.i)).norm();
             if ds > 0.0 {
-                fraction * v.norm() / ds
+                fraction * len / ds
             } else {
                 f64::INFINITY
             }
@@ -457,7 +475,7 @@ impl Model {
             .iter()
             .map(|b| {
                 let d = node_w(self.dims, x, b.j) - node_w(self.dims, x, b.i);
-                let (v, _) = kernels::deformed_bond(b.b0, b.l0, self.gamma, d);
+                let v = kernels::deformed_bond(b.b0, b.l0, self.gamma, d).v;
                 [v[0], v[1], v[2]]
             })
             .collect()
