@@ -204,7 +204,7 @@ pub fn wavelength_eq2(l_y: f64, b: f64, y: f64, gamma: f64) -> Result<f64, Error
     check_positive("B", b)?;
     check_positive("Y", y)?;
     check_positive("gamma", gamma.abs())?;
-    Ok((8.0 * PI * l_y).sqrt() * (b / y).powf(0.25) * gamma.abs().powf(-0.25))
+    Ok((8.0 * PI * l_y).sqrt() * libm::pow(b / y, 0.25) * libm::pow(gamma.abs(), -0.25))
 }
 
 /// Allowed wavelengths of the periodic cell: `lambda_n = L_x/(n sqrt 2)` (45-degree wrinkles).

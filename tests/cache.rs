@@ -97,15 +97,15 @@ fn round_trip_and_hit_statistics() {
 #[test]
 fn key_is_pinned() {
     let key = Key::of(&params()).unwrap();
-    assert_eq!(MODEL_VERSION, "wrinkling-13");
+    assert_eq!(MODEL_VERSION, "wrinkling-14");
     assert_eq!(
         key.canonical,
-        r#"{"model_version":"wrinkling-13","task":{"eta":20.0,"kind":"triangular","lb":0.001,"path":[0.0,0.05,0.1],"seed":7,"solver":"newton","tolerance":1e-10}}"#
+        r#"{"model_version":"wrinkling-14","task":{"eta":20.0,"kind":"triangular","lb":0.001,"path":[0.0,0.05,0.1],"seed":7,"solver":"newton","tolerance":1e-10}}"#
     );
     assert_eq!(key.hex(), PINNED_HEX);
 }
 
-const PINNED_HEX: &str = "1f7c3283ab01953d64c898e429eb3ac060ee65edc26bd4f05d5711314a37dbcf";
+const PINNED_HEX: &str = "6cf75e1eac0807b91c5c8efe5d6bc7d19534c03b5779d9d5cf41f5ee32973c07";
 
 #[test]
 fn key_changes_with_every_parameter_and_not_with_field_order() {

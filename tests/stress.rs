@@ -376,7 +376,7 @@ proptest! {
             })
             .collect();
         let exact = exact_sum(&v);
-        let ours = wrinkling::numerics::sum(v.iter().copied());
+        let ours = wrinkling::numerics::sum(&v);
         let naive: f64 = v.iter().sum();
         prop_assert!((ours - exact).abs() <= 1e-13 * exact, "ours {ours} exact {exact} naive {naive}");
     }
@@ -434,7 +434,7 @@ impl wrinkling::solve::Problem for Kink {
         self.hessian.n
     }
     fn energy(&mut self, x: &[f64]) -> f64 {
-        wrinkling::numerics::sum(x.iter().map(|v| v.abs() + 0.5 * v * v))
+        wrinkling::numerics::sum(&x.iter().map(|v| v.abs() + 0.5 * v * v).collect::<Vec<_>>())
     }
     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
         for (gi, xi) in g.iter_mut().zip(x) {

@@ -109,11 +109,11 @@ pub fn power_law_fit(x: &[f64], y: &[f64]) -> Result<PowerLawFit, Error> {
     if let Some(v) = y.iter().find(|v| v.is_nan() || **v <= 0.0) {
         return Err(Error::invalid("y", v, "must be > 0 for a log-log fit"));
     }
-    let lx: Vec<f64> = x.iter().map(|v| v.ln()).collect();
-    let ly: Vec<f64> = y.iter().map(|v| v.ln()).collect();
+    let lx: Vec<f64> = x.iter().map(|&v| libm::log(v)).collect();
+    let ly: Vec<f64> = y.iter().map(|&v| libm::log(v)).collect();
     let f = linear_fit(&lx, &ly)?;
     Ok(PowerLawFit {
-        prefactor: f.intercept.exp(),
+        prefactor: libm::exp(f.intercept),
         exponent: f.slope,
         se_exponent: f.se_slope,
         se_ln_prefactor: f.se_intercept,

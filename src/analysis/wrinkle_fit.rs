@@ -109,14 +109,17 @@ pub fn fit_wrinkles(
         Direction::Minus => -1.0,
         Direction::Plus => 1.0,
     };
-    let envelope: Vec<f64> = positions.iter().map(|p| (PI * p[1] / l_y).sin()).collect();
+    let envelope: Vec<f64> = positions
+        .iter()
+        .map(|p| libm::sin(PI * p[1] / l_y))
+        .collect();
     let mut modes = Vec::with_capacity(n_max as usize);
     for n in 1..=n_max {
         let kk = 2.0 * PI * n as f64 / l_x;
         // Basis values, normal equations [[scc, scs], [scs, sss]] (a, b) = (szc, szs).
         let (mut scc, mut scs, mut sss, mut szc, mut szs) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for ((p, &s), &zi) in positions.iter().zip(&envelope).zip(z) {
-            let (sn, cs) = (kk * (p[0] + sign * p[1])).sin_cos();
+            let (sn, cs) = libm::sincos(kk * (p[0] + sign * p[1]));
             let (fc, fs) = (s * cs, s * sn);
             scc += fc * fc;
             scs += fc * fs;
@@ -141,7 +144,7 @@ pub fn fit_wrinkles(
                 .zip(&envelope)
                 .zip(z)
                 .map(|((p, &s), &zi)| {
-                    let (sn, cs) = (kk * (p[0] + sign * p[1])).sin_cos();
+                    let (sn, cs) = libm::sincos(kk * (p[0] + sign * p[1]));
                     let r = zi - s * (a * cs + b * sn);
                     r * r
                 })
@@ -154,7 +157,7 @@ pub fn fit_wrinkles(
             n,
             a,
             b,
-            amplitude: a.hypot(b),
+            amplitude: libm::hypot(a, b),
             wavelength: l_x / (n as f64 * 2f64.sqrt()),
             r2,
         });

@@ -381,28 +381,39 @@ impl LammpsData {
     /// independently of [`Model`]: bonds `K (r - r0)^2`, angles `K (phi - phi0)^2` with the bond
     /// angle `phi` from `atan2` (accurate near straight, unlike `acos`).
     pub fn energies(&self) -> Energies {
-        let stretch = crate::numerics::sum(self.bonds.iter().map(|b| {
-            let [k, r0] = self.bond_coeffs[b.kind - 1];
-            let dr = norm(self.vector(b.atoms[0], b.atoms[1])) - r0;
-            k * dr * dr
-        }));
-        let bend = crate::numerics::sum(self.angles.iter().map(|a| {
-            let [k, phi0] = self.angle_coeffs[a.kind - 1];
-            let [i, j, l] = a.atoms;
-            let (u, v) = (self.vector(j, i), self.vector(j, l));
-            let cross = [
-                u[1] * v[2] - u[2] * v[1],
-                u[2] * v[0] - u[0] * v[2],
-                u[0] * v[1] - u[1] * v[0],
-            ];
-            let dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
-            // phi - phi0 = (pi - phi0) - (pi - phi); pi - phi = atan2(|u x v|, -u.v) is the
-            // turning angle, and pi - phi0 is exactly 0 for phi0 = 180.
-            let turning = norm(cross).atan2(-dot);
-            let dphi = (180.0 - phi0).to_radians() - turning;
-            k * dphi * dphi
-        }));
-        Energies { stretch, bend }
+        let stretch: Vec<f64> = self
+            .bonds
+            .iter()
+            .map(|b| {
+                let [k, r0] = self.bond_coeffs[b.kind - 1];
+                let dr = norm(self.vector(b.atoms[0], b.atoms[1])) - r0;
+                k * dr * dr
+            })
+            .collect();
+        let bend: Vec<f64> = self
+            .angles
+            .iter()
+            .map(|a| {
+                let [k, phi0] = self.angle_coeffs[a.kind - 1];
+                let [i, j, l] = a.atoms;
+                let (u, v) = (self.vector(j, i), self.vector(j, l));
+                let cross = [
+                    u[1] * v[2] - u[2] * v[1],
+                    u[2] * v[0] - u[0] * v[2],
+                    u[0] * v[1] - u[1] * v[0],
+                ];
+                let dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+                // phi - phi0 = (pi - phi0) - (pi - phi); pi - phi = atan2(|u x v|, -u.v) is the
+                // turning angle, and pi - phi0 is exactly 0 for phi0 = 180.
+                let turning = libm::atan2(norm(cross), -dot);
+                let dphi = (180.0 - phi0).to_radians() - turning;
+                k * dphi * dphi
+            })
+            .collect();
+        Energies {
+            stretch: crate::numerics::sum(&stretch),
+            bend: crate::numerics::sum(&bend),
+        }
     }
 }
 

@@ -146,7 +146,7 @@ fn angle(b1: &Bond, b2: &Bond) -> Angle {
     let s = b1.dir.cross(&b2.dir).norm();
     let c = b1.dir.dot(&b2.dir);
     Angle {
-        theta: s.atan2(c),
+        theta: libm::atan2(s, c),
         c,
         s,
     }
@@ -332,8 +332,8 @@ fn psd_part2(m: nalgebra::Matrix2<f64>) -> nalgebra::Matrix2<f64> {
         return nalgebra::Matrix2::zeros();
     }
     // The eigenvector of l1 is (cos t, sin t) with tan 2t = 2b / (a - c).
-    let t = 0.5 * (2.0 * b).atan2(a - c);
-    let u = nalgebra::Vector2::new(t.cos(), t.sin());
+    let t = 0.5 * libm::atan2(2.0 * b, a - c);
+    let u = nalgebra::Vector2::new(libm::cos(t), libm::sin(t));
     u * u.transpose() * l1
 }
 

@@ -242,8 +242,8 @@ impl Model {
     pub fn energies(&mut self, x: &[f64]) -> Energies {
         self.evaluate(x, false);
         Energies {
-            stretch: crate::numerics::sum(self.scratch.bond_e.iter().copied()),
-            bend: crate::numerics::sum(self.scratch.bend_e.iter().copied()),
+            stretch: crate::numerics::sum(&self.scratch.bond_e),
+            bend: crate::numerics::sum(&self.scratch.bend_e),
         }
     }
 
@@ -268,8 +268,7 @@ impl Model {
             Dims::Planar => self.gather::<2>(g),
             Dims::Spatial => self.gather::<3>(g),
         }
-        crate::numerics::sum(self.scratch.bond_e.iter().copied())
-            + crate::numerics::sum(self.scratch.bend_e.iter().copied())
+        crate::numerics::sum(&self.scratch.bond_e) + crate::numerics::sum(&self.scratch.bend_e)
     }
 
     /// Adds every term's gradient into `g` (`D` unknowns per node), bonds then triplets, each in
@@ -464,7 +463,7 @@ impl Model {
             .iter()
             .map(|t| {
                 let (b1, b2) = (v(t.a), v(t.b));
-                b1.cross(&b2).norm().atan2(b1.dot(&b2))
+                libm::atan2(b1.cross(&b2).norm(), b1.dot(&b2))
             })
             .fold(0.0, f64::max)
     }

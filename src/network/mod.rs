@@ -113,7 +113,8 @@ impl Network {
     }
 
     pub fn stats(&self) -> NetworkStats {
-        let contour: f64 = crate::numerics::sum(self.bonds.iter().map(|b| b.l0));
+        let contour: f64 =
+            crate::numerics::sum(&self.bonds.iter().map(|b| b.l0).collect::<Vec<_>>());
         let crosslinks = self.count(NodeKind::Crosslink);
         let segments = self.bonds.len() / 2;
         let l_c = contour / segments.max(1) as f64;

@@ -89,8 +89,8 @@ impl Perturbation {
                     let p = net.nodes[model.node_of(f)].pos;
                     let (px, py) = (p[0] + model.gamma * p[1] + x[3 * f], p[1] + x[3 * f + 1]);
                     x[3 * f + 2] += eps
-                        * (PI * py / net.ly).sin()
-                        * (2.0 * PI * n as f64 * (px - py) / net.lx).sin();
+                        * libm::sin(PI * py / net.ly)
+                        * libm::sin(2.0 * PI * n as f64 * (px - py) / net.lx);
                 }
             }
         }

@@ -11,11 +11,12 @@ pub fn mean_std(v: &[f64]) -> (f64, f64) {
     if v.is_empty() {
         return (f64::NAN, f64::NAN);
     }
-    let m = crate::numerics::sum(v.iter().copied()) / n;
+    let m = crate::numerics::sum(v) / n;
     if v.len() < 2 {
         return (m, 0.0);
     }
-    let var = crate::numerics::sum(v.iter().map(|x| (x - m) * (x - m))) / (n - 1.0);
+    let var =
+        crate::numerics::sum(&v.iter().map(|x| (x - m) * (x - m)).collect::<Vec<_>>()) / (n - 1.0);
     (m, var.sqrt())
 }
 

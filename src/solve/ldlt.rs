@@ -461,8 +461,8 @@ impl ModifiedLdlt {
 fn block_eig(a: f64, b: f64, c: f64) -> (f64, f64, f64, f64) {
     let mid = 0.5 * (a + c);
     let rad = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-    let t = 0.5 * (2.0 * b).atan2(a - c);
-    let (sn, cs) = t.sin_cos();
+    let t = 0.5 * libm::atan2(2.0 * b, a - c);
+    let (sn, cs) = libm::sincos(t);
     (mid + rad, mid - rad, cs, sn)
 }
 
