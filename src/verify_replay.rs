@@ -149,6 +149,16 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
                     if m.paired.is_empty() {
                         return None;
                     }
+                    // A loop at the wrinkling threshold needs a threshold: where every up-sweep
+                    // stays flat over the whole grid, up and down differ only in how far each
+                    // unconverged flat state was relaxed.
+                    let b = &m.onset.brackets_over_plate;
+                    if !b.is_empty() && b.iter().all(|x| x.1.is_none()) {
+                        return Some((
+                            format!("every up-sweep flat over the whole grid ({} of {}): no wrinkling threshold to loop around", b.len(), b.len()),
+                            Verdict::Differs,
+                        ));
+                    }
                     let Some(l) = Loops::find(&m.paired, k) else {
                         return Some((
                             "one realisation: no standard error of the paired difference".into(),

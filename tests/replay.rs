@@ -190,3 +190,43 @@ fn replay_claims_grade_the_nominal_point_and_name_the_reproducing_methods() {
     let hyst = claim("hysteresis_replay");
     assert!(verify::measure(&hyst, &h(1)).is_err());
 }
+
+/// A loop in the paired difference counts for the replay's hysteresis only on a path that
+/// wrinkles: flat up-sweeps have no threshold, whatever their unconverged states differ by.
+#[test]
+fn a_replay_loop_needs_a_wrinkling_threshold() {
+    let claims = verify::load_claims(Path::new("paper/claims.toml")).unwrap();
+    let hyst = claims
+        .claim
+        .iter()
+        .find(|c| c.id == "hysteresis_replay")
+        .unwrap()
+        .clone();
+    let h = |onset_hi: Option<f64>| {
+        let mut m = method("cg", 1e-4, 1e-10, 0.15, onset_hi);
+        // Up - down beyond three standard errors at one strain, within one at the other.
+        m["paired"] = serde_json::json!([
+            { "gamma": 0.02, "mean": 3e-3, "se": 1e-3, "n": 2 },
+            { "gamma": 0.03, "mean": 1e-4, "se": 1e-3, "n": 2 },
+        ]);
+        Headline::parse(
+            "figR_cg_replay",
+            &serde_json::json!({ "nominal": 0, "methods": [m] }),
+        )
+        .unwrap()
+    };
+    let wrinkled = verify::measure(&hyst, &h(Some(12.6))).unwrap();
+    assert_eq!(
+        wrinkled.verdict(&hyst),
+        Verdict::Reproduced,
+        "{}",
+        wrinkled.text
+    );
+    let flat = verify::measure(&hyst, &h(None)).unwrap();
+    assert_eq!(flat.verdict(&hyst), Verdict::Differs, "{}", flat.text);
+    assert!(
+        flat.text.contains("no wrinkling threshold"),
+        "{}",
+        flat.text
+    );
+}
