@@ -57,13 +57,9 @@ pub fn deformed_bond(b0: [f64; 2], l: f64, gamma: f64, d: V3) -> Bond {
     let ab0 = V3::new(b0[0] + gamma * b0[1], b0[1], 0.0);
     let v = ab0 + d;
     let q = gamma * b0[1] * (2.0 * b0[0] + gamma * b0[1]) + 2.0 * ab0.dot(&d) + d.dot(&d);
-    let len = v.norm();
-    Bond {
-        v,
-        len,
-        dir: v / len,
-        ext: q / (len + l),
-    }
+    let mut bond = Bond::new(v, 0.0);
+    bond.ext = q / (bond.len + l);
+    bond
 }
 
 /// A bond shorter than this fraction of its rest length meets the compression barrier.
@@ -137,17 +133,20 @@ pub fn stretch_hessian_projected(mu: f64, kappa: f64, l: f64, b: &Bond) -> M3 {
 struct Angle {
     theta: f64,
     c: f64,
-    /// `|t1 x t2| = sin(theta)`.
+    /// `t1 x t2`, and its length `sin(theta)`.
+    cross: V3,
     s: f64,
 }
 
 #[inline]
 fn angle(b1: &Bond, b2: &Bond) -> Angle {
-    let s = b1.dir.cross(&b2.dir).norm();
+    let cross = b1.dir.cross(&b2.dir);
+    let s = cross.norm();
     let c = b1.dir.dot(&b2.dir);
     Angle {
         theta: libm::atan2(s, c),
         c,
+        cross,
         s,
     }
 }
@@ -257,8 +256,7 @@ fn bend_hessian_in_frames(
     let k2 = 2.0 * kappa / (la + lb);
     let a = angle(b1, b2);
     let (t1, t2, r1, r2, c, th) = (b1.dir, b2.dir, b1.len, b2.len, a.c, a.theta);
-    let cross = t1.cross(&t2);
-    let sn = cross.norm();
+    let (cross, sn) = (a.cross, a.s);
     // Straight: every plane through t1 is a bending plane.
     let n = if sn > 1e-150 {
         cross / sn
@@ -506,17 +504,17 @@ mod tests {
             (V3::new(-0.1, -0.05, 0.0), true, true),
             (V3::new(-0.25, -0.34, 0.01), true, true),
         ] {
-            let Bond { v: b, ext, .. } = deformed_bond(b0, l, 0.05, d);
-            let h = stretch_hessian(1.0, 1e-4, l, &Bond::new(b, ext));
-            let p = stretch_hessian_projected(1.0, 1e-4, l, &Bond::new(b, ext));
-            assert_eq!(compressed, ext < 0.0);
+            let b = deformed_bond(b0, l, 0.05, d);
+            let h = stretch_hessian(1.0, 1e-4, l, &b);
+            let p = stretch_hessian_projected(1.0, 1e-4, l, &b);
+            assert_eq!(compressed, b.ext < 0.0);
             let lh = nalgebra::SymmetricEigen::new(h).eigenvalues;
             let lp = nalgebra::SymmetricEigen::new(p).eigenvalues;
             assert_eq!(buckling, lh.min() < 0.0, "{lh:?}");
             if buckling {
                 assert!(lp.min() >= -1e-12 * lp.amax(), "{lp:?}");
                 // The axial stiffness is kept.
-                let t = b.normalize();
+                let t = b.dir;
                 assert!(((t.transpose() * p * t)[0] - (t.transpose() * h * t)[0]).abs() < 1e-12);
             } else {
                 assert!((h - p).amax() <= 1e-12 * h.amax());
@@ -561,13 +559,10 @@ mod tests {
         ];
         let mut inside = 0;
         for d in cases {
-            let g = |d: V3| {
-                let Bond { v: b, ext, .. } = deformed_bond(b0, l, 0.05, d);
-                stretch(1.0, 1e-4, l, &Bond::new(b, ext)).1
-            };
-            let Bond { v: b, ext, .. } = deformed_bond(b0, l, 0.05, d);
-            let h = stretch_hessian(1.0, 1e-4, l, &Bond::new(b, ext));
-            inside += usize::from(b.norm() < BARRIER_RATIO * l);
+            let g = |d: V3| stretch(1.0, 1e-4, l, &deformed_bond(b0, l, 0.05, d)).1;
+            let b = deformed_bond(b0, l, 0.05, d);
+            let h = stretch_hessian(1.0, 1e-4, l, &b);
+            inside += usize::from(b.len < BARRIER_RATIO * l);
             for j in 0..3 {
                 let mut e = V3::zeros();
                 e[j] = 1e-6;
