@@ -39,6 +39,7 @@ fn main() -> anyhow::Result<()> {
         tangent_predictor: false,
         confirm_minimum: false,
         ordering: None,
+        preconditioner: Default::default(),
     };
     let n = ((gamma - step) / step).round() as usize;
     let path: Vec<f64> = (1..=n).map(|k| k as f64 * step).collect();

@@ -291,6 +291,79 @@ pub struct Bistability {
     pub a2_zero_se: Option<f64>,
 }
 
+/// figK_kick_scan: the onset and loop under kicks of minimisers judged by their force test,
+/// per network family, per method, kick and tolerance.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct KickScan {
+    pub families: Vec<KickFamily>,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// Networks of one kind and density at one `l_b`, and every scan point run on them.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct KickFamily {
+    pub label: String,
+    pub kind: NetworkKind,
+    pub eta: f64,
+    pub lb: f64,
+    /// Per realisation: its seed and its planar state's exact (Hessian) threshold, the unit
+    /// of every strain below (`None` where the search failed).
+    pub seeds: Vec<u64>,
+    #[serde(deserialize_with = "required")]
+    pub gamma_c: Vec<Option<f64>>,
+    pub points: Vec<KickPoint>,
+}
+
+/// One minimiser, kick and force tolerance on every realisation of a family.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct KickPoint {
+    /// `cg`, with its preconditioner (`none`, `jacobi`, `hessian`).
+    pub solver: String,
+    pub preconditioner: String,
+    /// `affine` (the paper's protocol) or `planar` (flat states start from the planar minimum).
+    pub flat_start: String,
+    /// The minimiser of the wrinkled states and the reverse sweep, where another.
+    #[serde(deserialize_with = "required")]
+    pub wrinkled: Option<String>,
+    pub kick: String,
+    /// Kick amplitude in units of L.
+    pub eps: f64,
+    /// Force tolerance in units of mu, and the range of the tolerance actually applied,
+    /// `max(ftol, 10 x round-off floor)`, over the minimisations of the up sweeps.
+    pub ftol: f64,
+    pub effective_tol: (f64, f64),
+    /// Fraction of all minimisations of the point that met their tolerance.
+    pub converged_fraction: f64,
+    pub realisations: Vec<KickResult>,
+}
+
+/// One realisation's loop; strains over its `gamma_c`.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct KickResult {
+    pub seed: u64,
+    /// First wrinkled strain of the up sweep (`gamma_{c,r} / gamma_c`), and the last flat one
+    /// before it (0 where the first strain wrinkled); `None`: flat over the whole grid.
+    #[serde(deserialize_with = "required")]
+    pub onset: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub last_flat: Option<f64>,
+    /// The highest strain of the up sweep (the grid's end where it stayed flat).
+    pub top: f64,
+    /// Every flat state of the up sweep met its tolerance, and so did the state the onset was
+    /// read on: the onset (or its absence) is a measurement.
+    pub measured: bool,
+    /// Lowest wrinkled strain of the reverse sweep (`None`: flat at its first strain, or no
+    /// reverse sweep), and whether every state of the reverse sweep met its tolerance.
+    #[serde(deserialize_with = "required")]
+    pub loop_low: Option<f64>,
+    pub down_measured: bool,
+    /// `1 - E_wr / E_pl` at the onset, the wrinkled state relaxed to the tolerance, against
+    /// the converged planar state of the same strain.
+    #[serde(deserialize_with = "required")]
+    pub gain: Option<f64>,
+}
+
 /// An `Option` field that must be present (as `null` when undefined): serde would otherwise
 /// read a missing, e.g. renamed, key as `None`.
 fn required<'de, D, T>(d: D) -> Result<T, D::Error>
@@ -313,6 +386,7 @@ pub enum Headline {
     Crossover(Crossover),
     CgReplay(CgReplay),
     Barrier(Barrier),
+    KickScan(KickScan),
 }
 
 impl Headline {
@@ -332,6 +406,7 @@ impl Headline {
             "figS_crossover" => Headline::Crossover(p(figure, v)?),
             "figR_cg_replay" => Headline::CgReplay(p(figure, v)?),
             "figB_barrier" => Headline::Barrier(p(figure, v)?),
+            "figK_kick_scan" => Headline::KickScan(p(figure, v)?),
             other => return Err(format!("no headline type for figure `{other}`")),
         })
     }

@@ -410,6 +410,8 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
         Headline::Crossover(h) => crossover(c, h),
         Headline::CgReplay(h) => crate::verify_replay::measure(c, h),
         Headline::Barrier(h) => barrier(c, h),
+        // No claim reads the kick scan yet.
+        Headline::KickScan(_) => Err(unknown(c)),
     }
 }
 

@@ -642,6 +642,7 @@ fn a_cli_sweep_repeats_a_figure_task_bit_for_bit() {
         tangent_predictor: false,
         confirm_minimum: true,
         ordering: None,
+        preconditioner: Default::default(),
     };
     let path = vec![0.002, 0.004, 0.006];
     let spec = sweep_spec(Dims::Spatial, path, "sine:1e-5:1", 4, &solver, 8).unwrap();

@@ -6,6 +6,7 @@ use wrinkling::network::Network;
 use wrinkling::protocol::perturb::Perturbation;
 use wrinkling::scene::config::SolverConfig;
 use wrinkling::solve::ldlt::Ordering;
+use wrinkling::solve::report::Preconditioner;
 use wrinkling::solve::{Settings, SolverKind};
 use wrinkling::Error;
 
@@ -45,6 +46,10 @@ pub struct MinimiserFlags {
     /// (default auto; it changes the path, see docs/solvers.md, "Orderings").
     #[arg(long, value_parser = ordering)]
     pub ordering: Option<Ordering>,
+    /// CG: preconditioner, none | jacobi | hessian (the projected Hessian, refactorised every
+    /// 20 iterations); it changes the out-of-plane dynamics, see docs/replay.md.
+    #[arg(long, default_value = "none", value_parser = preconditioner)]
+    pub preconditioner: Preconditioner,
 }
 
 impl MinimiserFlags {
@@ -58,6 +63,7 @@ impl MinimiserFlags {
             tangent_predictor: false,
             confirm_minimum: self.confirm_minimum,
             ordering: self.ordering,
+            preconditioner: self.preconditioner,
         }
         .settings()
     }
@@ -87,6 +93,10 @@ pub fn perturbation(s: &str) -> Result<Perturbation, String> {
 
 fn solver(s: &str) -> Result<SolverKind, String> {
     SolverKind::parse(s).map_err(|e| e.to_string())
+}
+
+fn preconditioner(s: &str) -> Result<Preconditioner, String> {
+    Preconditioner::parse(s).map_err(|e| e.to_string())
 }
 
 /// The names of a figure configuration's `ordering` (a `-` for `_` accepted).

@@ -130,6 +130,7 @@ impl Config {
                         tangent_predictor: false,
                         confirm_minimum: false,
                         ordering: None,
+                        preconditioner: Default::default(),
                     },
                     cg: Some((ftol, max_iter)),
                 });

@@ -17,6 +17,9 @@ pub mod figR_cg_replay;
 // Named after its file stem and binary, as figS_crossover.
 #[allow(non_snake_case)]
 pub mod figB_barrier;
+// Named after its file stem and binary, as figS_crossover.
+#[allow(non_snake_case)]
+pub mod figK_kick_scan;
 
 use crate::error::Error;
 use crate::scene::figure::{self, Figure, Record};
@@ -60,6 +63,8 @@ pub const ALL: &[Entry] = &[
     entry::<figR_cg_replay::Fig>(),
     // Not a figure of the paper: the barrier its explanation of hysteresis needs.
     entry::<figB_barrier::Fig>(),
+    // Not a figure of the paper: the onset under kicks of minimisers judged by their force test.
+    entry::<figK_kick_scan::Fig>(),
 ];
 
 /// The figure named `name`.

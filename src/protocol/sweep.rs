@@ -329,6 +329,22 @@ pub fn wrinkle_fits(
     wrinkle_fit::fit_both(&xy, &model.z(x), net.lx, net.ly, n_max)
 }
 
+/// The row of a state `x` reached by one minimisation (`report`), as a sweep records it.
+pub(crate) fn row_of(
+    net: &Network,
+    model: &mut Model,
+    x: &[f64],
+    n_max: u32,
+    report: &Report,
+) -> Result<SweepRow, Error> {
+    let mut acc = Totals {
+        steps: 1,
+        ..Totals::default()
+    };
+    acc.add(report);
+    record(net, model, x, n_max, &acc, report)
+}
+
 fn record(
     net: &Network,
     model: &mut Model,

@@ -6,6 +6,7 @@
 
 use crate::error::{check_positive, Error};
 use crate::solve::ldlt::Ordering;
+use crate::solve::report::Preconditioner;
 use crate::solve::{Settings, SolverKind};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -104,6 +105,10 @@ pub struct SolverConfig {
     /// configuration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ordering: Option<Ordering>,
+    /// [`Settings::preconditioner`] of CG: `"none"` (default, then absent from the written
+    /// configuration), `"jacobi"` or `"hessian"`.
+    #[serde(default, skip_serializing_if = "Preconditioner::is_none")]
+    pub preconditioner: Preconditioner,
 }
 
 impl SolverConfig {
@@ -119,6 +124,7 @@ impl SolverConfig {
             max_seconds: self.max_seconds,
             confirm_minimum: self.confirm_minimum,
             ordering: self.ordering,
+            preconditioner: self.preconditioner,
             ..Settings::default()
         };
         settings.check_solver(self.kind)?;

@@ -9,6 +9,7 @@ pub mod continuum;
 pub mod costs;
 pub mod figure;
 pub mod graph;
+pub mod plan;
 pub mod plot;
 pub mod runner;
 pub mod stats;

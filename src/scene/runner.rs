@@ -136,11 +136,14 @@ impl Runner {
         let mut w = work.lock().unwrap();
         w.solver_seconds += seconds;
         w.factorizations += recorded_factorizations(&out);
-        if let Output::Sweep { rows, .. } = &out {
-            for r in rows {
-                w.iterations += r.iterations as u64;
-                w.evaluations += r.evaluations as u64;
-            }
+        let rows: Box<dyn Iterator<Item = &crate::protocol::sweep::SweepRow>> = match &out {
+            Output::Sweep { rows, .. } => Box::new(rows.iter()),
+            Output::Kick { result, .. } => Box::new(kick_rows(result)),
+            Output::Hessian(_) | Output::Failed(_) => Box::new(std::iter::empty()),
+        };
+        for r in rows {
+            w.iterations += r.iterations as u64;
+            w.evaluations += r.evaluations as u64;
         }
         drop(w);
         Ok((out, true))
@@ -286,6 +289,7 @@ pub(super) fn recorded_factorizations(out: &Output) -> u64 {
     match out {
         Output::Sweep { rows, .. } => rows.iter().map(|r| r.factorizations as u64).sum(),
         Output::Hessian(t) => t.factorizations,
+        Output::Kick { result, .. } => kick_rows(result).map(|r| r.factorizations as u64).sum(),
         Output::Failed(_) => 0,
     }
 }
@@ -295,8 +299,16 @@ pub(super) fn recorded_seconds(out: &Output) -> f64 {
     match out {
         Output::Sweep { rows, .. } => rows.iter().map(|r| r.seconds).sum(),
         Output::Hessian(t) => t.seconds,
+        Output::Kick { result, .. } => kick_rows(result).map(|r| r.seconds).sum(),
         Output::Failed(_) => 0.0,
     }
+}
+
+/// Every row a kick loop recorded a minimisation in.
+fn kick_rows(
+    k: &crate::protocol::kick::KickLoop,
+) -> impl Iterator<Item = &crate::protocol::sweep::SweepRow> {
+    k.up.iter().chain(&k.planar).chain(&k.escape).chain(&k.down)
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@
 use crate::error::{check_positive, Error};
 use crate::model::{Dims, Material};
 use crate::network::{random, triangular, Network, NetworkKind};
+use crate::protocol::kick::{self, KickLoop, KickSpec};
 use crate::protocol::precondition;
 use crate::protocol::relax::State;
 use crate::protocol::sweep::{self, SweepRow, SweepSpec};
@@ -123,11 +124,21 @@ impl HessianTask {
     }
 }
 
+/// A loop up and down a strain grid under kicks, with a minimiser judged by its force test
+/// ([`crate::protocol::kick`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KickTask {
+    pub network: NetworkSpec,
+    pub lb: f64,
+    pub spec: KickSpec,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Task {
     Sweep(SweepTask),
     Hessian(HessianTask),
+    Kick(KickTask),
 }
 
 /// What a task produced.
@@ -138,6 +149,10 @@ pub enum Output {
         end: State,
     },
     Hessian(HessianThreshold),
+    Kick {
+        result: KickLoop,
+        end: State,
+    },
     /// The task failed with this error (deterministically: a failure is a result too, cached
     /// like any other so a rerun does not repeat it; figures report it).
     Failed(String),
@@ -149,6 +164,7 @@ impl Output {
             Output::Sweep { rows, .. } => Ok(rows),
             Output::Failed(e) => Err(Error::Other(format!("the task failed: {e}"))),
             Output::Hessian(_) => Err(Error::Other("a threshold task has no sweep rows".into())),
+            Output::Kick { .. } => Err(Error::Other("a kick loop has no sweep rows".into())),
         }
     }
 
@@ -157,6 +173,7 @@ impl Output {
             Output::Sweep { end, .. } => Ok(end),
             Output::Failed(e) => Err(Error::Other(format!("the task failed: {e}"))),
             Output::Hessian(_) => Err(Error::Other("a threshold task has no end state".into())),
+            Output::Kick { end, .. } => Ok(end),
         }
     }
 
@@ -164,9 +181,17 @@ impl Output {
         match self {
             Output::Hessian(t) => Ok(t),
             Output::Failed(e) => Err(Error::Other(format!("the task failed: {e}"))),
-            Output::Sweep { .. } => {
-                Err(Error::Other("a sweep task has no Hessian threshold".into()))
-            }
+            Output::Sweep { .. } | Output::Kick { .. } => Err(Error::Other(
+                "only a threshold task has a Hessian threshold".into(),
+            )),
+        }
+    }
+
+    pub fn kick_loop(&self) -> Result<&KickLoop, Error> {
+        match self {
+            Output::Kick { result, .. } => Ok(result),
+            Output::Failed(e) => Err(Error::Other(format!("the task failed: {e}"))),
+            _ => Err(Error::Other("only a kick task has a kick loop".into())),
         }
     }
 }
@@ -187,6 +212,7 @@ impl Task {
         match self {
             Task::Sweep(t) => &t.network,
             Task::Hessian(t) => &t.network,
+            Task::Kick(t) => &t.network,
         }
     }
 
@@ -215,6 +241,27 @@ impl Task {
                 )
             }
             Task::Hessian(t) => format!("{} l_b={} Hessian threshold", t.network.label(), t.lb),
+            Task::Kick(t) => {
+                let m = &t.spec.minimiser;
+                let pc = m.settings.preconditioner;
+                format!(
+                    "{} l_b={} kick loop {} {}{} ftol {:e}{}",
+                    t.network.label(),
+                    t.lb,
+                    t.spec.kick.label(),
+                    m.solver.name(),
+                    if pc.is_none() {
+                        String::new()
+                    } else {
+                        format!(" ({} preconditioner)", pc.name())
+                    },
+                    m.settings.ftol,
+                    match t.spec.flat_start {
+                        kick::FlatStart::Planar => ", flat states from the planar minimum",
+                        kick::FlatStart::Affine => "",
+                    }
+                )
+            }
         }
     }
 
@@ -273,6 +320,14 @@ impl Task {
                     },
                 )
             }
+            Task::Kick(t) => {
+                let net = t.network.build()?;
+                let material = Material::from_lb(check_positive("l_b", t.lb)?);
+                Ok(match kick::run(&net, material, &t.spec) {
+                    Ok((result, end)) => Output::Kick { result, end },
+                    Err(e) => Output::Failed(e.to_string()),
+                })
+            }
         }
     }
 }
@@ -282,6 +337,20 @@ pub const ROWS_FILE: &str = "rows.parquet";
 pub const STATE_FILE: &str = "state.bin";
 pub const THRESHOLD_FILE: &str = "threshold.json";
 pub const FAILED_FILE: &str = "failed.txt";
+/// A kick loop: its tables (up, planar reference, reverse sweep; absent where empty) and the
+/// rest of [`KickLoop`].
+pub const KICK_UP_FILE: &str = "up.parquet";
+pub const KICK_PLANAR_FILE: &str = "planar.parquet";
+pub const KICK_DOWN_FILE: &str = "down.parquet";
+pub const KICK_FILE: &str = "kick.json";
+
+/// [`KickLoop`] but its tables.
+#[derive(Serialize, Deserialize)]
+struct KickRest {
+    onset: Option<usize>,
+    escape: Option<SweepRow>,
+    kick_amplitude: Vec<f64>,
+}
 
 const STATE_MAGIC: &[u8; 8] = b"WRKSTAT1";
 
@@ -302,6 +371,29 @@ pub fn encode(out: &Output, params: &serde_json::Value) -> Result<Vec<(String, V
             b.push(b'\n');
             vec![(THRESHOLD_FILE.into(), b)]
         }
+        Output::Kick { result, end } => {
+            let mut files = Vec::new();
+            for (name, rows) in [
+                (KICK_UP_FILE, &result.up),
+                (KICK_PLANAR_FILE, &result.planar),
+                (KICK_DOWN_FILE, &result.down),
+            ] {
+                if !rows.is_empty() {
+                    files.push((name.into(), crate::io::parquet::to_bytes(rows, params)?));
+                }
+            }
+            let rest = KickRest {
+                onset: result.onset,
+                escape: result.escape.clone(),
+                kick_amplitude: result.kick_amplitude.clone(),
+            };
+            let mut b = serde_json::to_vec_pretty(&rest)
+                .map_err(|e| Error::Other(format!("kick loop encoding: {e}")))?;
+            b.push(b'\n');
+            files.push((KICK_FILE.into(), b));
+            files.push((STATE_FILE.into(), encode_state(end)));
+            files
+        }
         Output::Failed(e) => vec![(FAILED_FILE.into(), e.as_bytes().to_vec())],
     })
 }
@@ -315,6 +407,30 @@ pub fn decode(entry: &crate::io::cache::Entry) -> Result<Output, Error> {
         let t = serde_json::from_slice(b)
             .map_err(|e| Error::Other(format!("{THRESHOLD_FILE}: {e}")))?;
         return Ok(Output::Hessian(t));
+    }
+    if let Some(b) = entry.file(KICK_FILE) {
+        let rest: KickRest =
+            serde_json::from_slice(b).map_err(|e| Error::Other(format!("{KICK_FILE}: {e}")))?;
+        let table = |name: &str| -> Result<Vec<SweepRow>, Error> {
+            match entry.file(name) {
+                Some(b) => crate::io::parquet::rows(&crate::io::parquet::from_bytes(b)?.frame),
+                None => Ok(Vec::new()),
+            }
+        };
+        let state = entry
+            .file(STATE_FILE)
+            .ok_or_else(|| Error::Other(format!("cache entry without {STATE_FILE}")))?;
+        return Ok(Output::Kick {
+            result: KickLoop {
+                up: table(KICK_UP_FILE)?,
+                planar: table(KICK_PLANAR_FILE)?,
+                onset: rest.onset,
+                escape: rest.escape,
+                down: table(KICK_DOWN_FILE)?,
+                kick_amplitude: rest.kick_amplitude,
+            },
+            end: decode_state(state)?,
+        });
     }
     let rows = entry
         .file(ROWS_FILE)

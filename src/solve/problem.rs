@@ -38,6 +38,14 @@ pub trait Problem {
     fn gradient_floor(&mut self, x: &[f64]) -> f64 {
         ulp_spread(self, x)
     }
+
+    /// The caller's own reason to end a run at `x`, asked by CG every
+    /// [`crate::solve::cg::INTERRUPT_EVERY`] iterations: true ends it as
+    /// [`crate::solve::StopReason::Interrupted`]. A kick loop asks whether the state has left
+    /// the plane, which answers what it runs the minimiser for. Never, unless overridden.
+    fn interrupt(&mut self, _x: &[f64]) -> bool {
+        false
+    }
 }
 
 /// The spread of the gradient under three 1-ulp perturbations of every component of `x`, with

@@ -35,6 +35,59 @@ pub struct Settings {
     /// path is the same.
     #[serde(skip)]
     pub unstable_start: bool,
+    /// CG only: the preconditioner ([`Preconditioner`]); none unless set, and then not
+    /// written.
+    #[serde(default, skip_serializing_if = "Preconditioner::is_none")]
+    pub preconditioner: Preconditioner,
+}
+
+/// CG's preconditioner `M`: the search directions are built from `M^{-1} g` instead of `g`,
+/// and the run still stops on the max force of `g` itself, so the convergence test is the same
+/// with and without one. It changes the dynamics, the out-of-plane ones included
+/// (docs/replay.md): `M^{-1}` scales each direction by the inverse of its curvature in `M`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preconditioner {
+    /// Plain nonlinear CG, the paper's method.
+    #[default]
+    None,
+    /// The diagonal of the projected Hessian at the start of the run: undoes the spread of
+    /// local stiffness (the shortest segments' bending) and keeps soft collective modes soft.
+    Jacobi,
+    /// The projected Hessian ([`crate::solve::Problem::projected_hessian`]), factorised at
+    /// the start and again every [`crate::solve::cg::HESSIAN_REFRESH`] iterations: scales
+    /// soft collective modes up as a Newton step does, the unstable one among them.
+    Hessian,
+}
+
+impl Preconditioner {
+    pub fn is_none(&self) -> bool {
+        *self == Preconditioner::None
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Preconditioner::None => "none",
+            Preconditioner::Jacobi => "jacobi",
+            Preconditioner::Hessian => "hessian",
+        }
+    }
+
+    /// Parses `none|jacobi|hessian`.
+    pub fn parse(s: &str) -> Result<Self, crate::Error> {
+        Ok(match s {
+            "none" => Preconditioner::None,
+            "jacobi" => Preconditioner::Jacobi,
+            "hessian" => Preconditioner::Hessian,
+            _ => {
+                return Err(crate::Error::invalid(
+                    "preconditioner",
+                    s,
+                    "must be one of none, jacobi, hessian",
+                ))
+            }
+        })
+    }
 }
 
 impl Default for Settings {
@@ -47,6 +100,7 @@ impl Default for Settings {
             confirm_minimum: false,
             ordering: None,
             unstable_start: false,
+            preconditioner: Preconditioner::None,
         }
     }
 }
@@ -64,6 +118,13 @@ impl Settings {
                 "solver",
                 solver.name(),
                 "must be newton or newton-ldlt for confirm_minimum or ordering",
+            ));
+        }
+        if solver != super::SolverKind::Cg && !self.preconditioner.is_none() {
+            return Err(crate::Error::invalid(
+                "solver",
+                solver.name(),
+                "must be cg for a preconditioner",
             ));
         }
         Ok(())
@@ -99,6 +160,9 @@ pub enum StopReason {
     /// itself (a bending angle above 135 degrees), where `theta^2` has its kink and the forces
     /// of the short segment dwarf the rest. A kick larger than the shortest segments does it.
     Folded,
+    /// The problem's own test ([`crate::solve::Problem::interrupt`]) ended the run: a kick
+    /// loop's minimiser whose state left the plane. Not a minimum.
+    Interrupted,
 }
 
 impl StopReason {
@@ -119,6 +183,7 @@ impl StopReason {
             StopReason::LinearAlgebra => "linear_algebra",
             StopReason::Collapsed => "collapsed",
             StopReason::Folded => "folded",
+            StopReason::Interrupted => "interrupted",
         }
     }
 }
