@@ -33,8 +33,6 @@ use serde_json::json;
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
-    /// Strains of every loop: the network's plate threshold times `2^(k / per_octave)`.
-    grid: Grid,
     /// Up strains recorded past the onset; flat strains of the reverse sweep before it stops.
     after: usize,
     criterion: WrinkleCriterion,
@@ -62,6 +60,8 @@ struct Grid {
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FamilyConfig {
+    /// Strains of every loop: the network's plate threshold times `2^(k / per_octave)`.
+    grid: Grid,
     kind: NetworkKind,
     /// Random: `eta`; triangular: `eta'`.
     eta: f64,
@@ -114,8 +114,7 @@ impl Config {
         })
     }
 
-    fn grid(&self, plate: f64) -> Result<Vec<f64>, Error> {
-        let g = &self.grid;
+    fn grid(g: &Grid, plate: f64) -> Result<Vec<f64>, Error> {
         if g.per_octave == 0 || g.to < g.from {
             return Err(Error::Config(
                 "figK_kick_scan: grid needs per_octave >= 1 and to >= from".into(),
@@ -169,7 +168,7 @@ impl Config {
                         for n in &nets {
                             let plate = Continuum::of(n, f.lb)?.gamma_c_plate;
                             let spec = KickSpec {
-                                grid: self.grid(plate)?,
+                                grid: Self::grid(&f.grid, plate)?,
                                 kick,
                                 seed: n.seed,
                                 minimiser: self.cg(m.preconditioner, ftol)?,
@@ -416,13 +415,13 @@ fn draw(
                     }
                 }
             }
-            let style = if sine { Style::Dashed } else { Style::Points };
+            let style = if sine { Style::Dotted } else { Style::Points };
             onset.series.push(Series::new(label.clone(), on, style, c));
             if !flat.is_empty() {
                 onset.series.push(Series::new(
-                    format!("{label}, flat"),
+                    format!("{label}: flat to the grid's end"),
                     flat,
-                    Style::Points,
+                    Style::Hollow,
                     c,
                 ));
             }
