@@ -359,9 +359,11 @@ pub struct KickResult {
     pub loop_low: Option<f64>,
     pub down_measured: bool,
     /// `1 - E_wr / E_pl` at the onset, the wrinkled state relaxed to the tolerance, against
-    /// the converged planar state of the same strain.
+    /// the converged planar state of the same strain; and at the up strains recorded after it
+    /// (`None` where either state did not meet its tolerance).
     #[serde(deserialize_with = "required")]
     pub gain: Option<f64>,
+    pub gains_after: Vec<Option<f64>>,
 }
 
 /// An `Option` field that must be present (as `null` when undefined): serde would otherwise

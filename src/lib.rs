@@ -23,6 +23,7 @@ pub mod solve;
 pub mod sparse;
 pub mod theory;
 pub mod verify;
+pub mod verify_kick;
 pub mod verify_replay;
 
 pub use error::Error;

@@ -331,10 +331,14 @@ fn result(criterion: &WrinkleCriterion, seed: u64, l: &KickLoop, gc: f64) -> Kic
         .filter(|(r, &a)| KickLoop::wrinkled(criterion, r, a))
         .map(|(r, _)| r.gamma / gc)
         .fold(None, |m: Option<f64>, g| Some(m.map_or(g, |m| m.min(g))));
-    let gain = l.onset.and_then(|i| {
-        let (w, p) = (&l.up[i], l.planar.get(i)?);
+    let gain_at = |i: usize| {
+        let (w, p) = (l.up.get(i)?, l.planar.get(i)?);
         (w.converged && p.converged).then(|| 1.0 - w.e_total / p.e_total)
-    });
+    };
+    let gain = l.onset.and_then(gain_at);
+    let gains_after = l
+        .onset
+        .map_or(Vec::new(), |i| (i + 1..l.up.len()).map(gain_at).collect());
     KickResult {
         seed,
         onset,
@@ -344,6 +348,7 @@ fn result(criterion: &WrinkleCriterion, seed: u64, l: &KickLoop, gc: f64) -> Kic
         loop_low,
         down_measured: l.down.iter().all(|r| r.converged),
         gain,
+        gains_after,
     }
 }
 
