@@ -353,10 +353,15 @@ pub struct KickResult {
     /// Every flat state of the up sweep met its tolerance, and so did the state the onset was
     /// read on: the onset (or its absence) is a measurement.
     pub measured: bool,
-    /// Lowest wrinkled strain of the reverse sweep (`None`: flat at its first strain, or no
-    /// reverse sweep), and whether every state of the reverse sweep met its tolerance.
+    /// Lowest strain of the reverse sweep that still carries a wrinkle of the size found at
+    /// the onset (an amplitude of at least a tenth of the onset's; `None`: none, or no reverse
+    /// sweep); the lowest one the wrinkle criterion still calls wrinkled, which counts
+    /// remnants the force test leaves behind below the threshold; and whether every state of
+    /// the reverse sweep met its tolerance.
     #[serde(deserialize_with = "required")]
     pub loop_low: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub remnant_low: Option<f64>,
     pub down_measured: bool,
     /// `1 - E_wr / E_pl` at the onset, the wrinkled state relaxed to the tolerance, against
     /// the converged planar state of the same strain; and at the up strains recorded after it

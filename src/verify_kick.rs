@@ -15,8 +15,9 @@
 //!   strain never rises (a flat sweep counts as beyond the grid) and is lower at the largest
 //!   kick than at the smallest;
 //! - loop ("relaxing the wrinkled state to gamma < gamma_c,r, wrinkles persist"): every
-//!   realisation that wrinkled is still wrinkled on the way down at a strain where its up sweep
-//!   was flat (the lowest wrinkled strain of the reverse sweep at or below its last flat one);
+//!   realisation that wrinkled still carries its wrinkle on the way down at a strain where its
+//!   up sweep was flat (the lowest strain of the reverse sweep with at least a tenth of the
+//!   onset's amplitude at or below its last flat one);
 //! - gain ("the maximum relative energy gain is reached just above gamma_c,r and ranges from
 //!   10% to 20%"): every realisation's gain at its onset lies in the claim's tolerance and is
 //!   at least its gain at the strains recorded after the onset.
@@ -255,6 +256,7 @@ mod tests {
             top: 256.0,
             measured: true,
             loop_low: low,
+            remnant_low: low,
             down_measured: true,
             gain,
             gains_after: vec![gain.map(|g| g - 0.01)],

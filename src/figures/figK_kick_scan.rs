@@ -307,6 +307,11 @@ impl Figure for Fig {
     }
 }
 
+/// A wrinkle persists on the way down while its amplitude is at least this fraction of the
+/// one the up sweep found at its onset: the same wrinkle, not the remnant of `1e-8` or so
+/// that a force test accepts below the threshold where the flat state is a minimum again.
+const PERSISTS: f64 = 0.1;
+
 /// One loop's onset, loop and gain, strains over `gc`.
 fn result(criterion: &WrinkleCriterion, seed: u64, l: &KickLoop, gc: f64) -> KickResult {
     let down_ref = &l.kick_amplitude[l.up.len()..];
@@ -324,13 +329,19 @@ fn result(criterion: &WrinkleCriterion, seed: u64, l: &KickLoop, gc: f64) -> Kic
         }
         None => (None, None, l.up.iter().all(|r| r.converged)),
     };
-    let loop_low = l
-        .down
-        .iter()
-        .zip(down_ref)
-        .filter(|(r, &a)| KickLoop::wrinkled(criterion, r, a))
-        .map(|(r, _)| r.gamma / gc)
-        .fold(None, |m: Option<f64>, g| Some(m.map_or(g, |m| m.min(g))));
+    let lowest = |keep: &dyn Fn(&SweepRow, f64) -> bool| {
+        l.down
+            .iter()
+            .zip(down_ref)
+            .filter(|(r, &a)| keep(r, a))
+            .map(|(r, _)| r.gamma / gc)
+            .fold(None, |m: Option<f64>, g| Some(m.map_or(g, |m| m.min(g))))
+    };
+    let remnant_low = lowest(&|r, a| KickLoop::wrinkled(criterion, r, a));
+    let onset_amplitude = l.onset.map_or(f64::INFINITY, |i| l.up[i].amplitude);
+    let loop_low = lowest(&|r, a| {
+        KickLoop::wrinkled(criterion, r, a) && r.amplitude >= PERSISTS * onset_amplitude
+    });
     let gain_at = |i: usize| {
         let (w, p) = (l.up.get(i)?, l.planar.get(i)?);
         (w.converged && p.converged).then(|| 1.0 - w.e_total / p.e_total)
@@ -346,6 +357,7 @@ fn result(criterion: &WrinkleCriterion, seed: u64, l: &KickLoop, gc: f64) -> Kic
         top,
         measured,
         loop_low,
+        remnant_low,
         down_measured: l.down.iter().all(|r| r.converged),
         gain,
         gains_after,
@@ -373,24 +385,29 @@ fn draw(
     criterion: &WrinkleCriterion,
     canvas: &plot::Canvas,
 ) -> Result<(), Error> {
-    let mut onset = Chart {
-        title: "(a) onset under kicks: γ_c,r / γ_c (open: flat to the grid's end)".into(),
+    let onset_chart = |title: &str| Chart {
+        title: title.into(),
         x_label: "kick ε / L".into(),
-        y_label: "γ_c,r / γ_c".into(),
+        y_label: "γ_c,r / γ_c (open: flat to the grid's end)".into(),
         x_log: true,
         y_log: true,
+        y_range: Some((0.5, 600.0)),
+        legend: plot::Corner::LowerLeft,
         ..Chart::default()
     };
+    let mut regular = onset_chart("(a) onset under kicks, regular networks");
+    let mut random = onset_chart("(a') onset under kicks, random networks");
     let mut gain = Chart {
         title: "(c) gain 1 − E_wr/E_pl at the onset".into(),
         x_label: "kick ε / L".into(),
         y_label: "gain".into(),
         x_log: true,
+        legend: plot::Corner::UpperRight,
         ..Chart::default()
     };
     let mut c = 0;
     for f in families {
-        // Series per (method, tolerance, kick kind): the kicks of one kind against eps.
+        // A series per (minimiser, tolerance, kick kind): the kicks of one kind against eps.
         let mut keys: Vec<(String, bool)> = Vec::new();
         for p in &f.points {
             let key = (point_label(p), p.kick.starts_with("sine"));
@@ -398,14 +415,24 @@ fn draw(
                 keys.push(key);
             }
         }
+        let chart = match f.kind {
+            NetworkKind::Triangular => &mut regular,
+            NetworkKind::Random => &mut random,
+        };
         for (name, sine) in keys {
             let pts: Vec<&KickPoint> = f
                 .points
                 .iter()
                 .filter(|p| point_label(p) == name && p.kick.starts_with("sine") == sine)
                 .collect();
-            let kind = if sine { "sine" } else { "random" };
-            let label = format!("{}: {name}, {kind} kicks", f.label);
+            let label = format!(
+                "{}: {name}{}",
+                match f.kind {
+                    NetworkKind::Triangular => format!("η' {}", f.eta),
+                    NetworkKind::Random => format!("η {}", f.eta),
+                },
+                if sine { ", sine kick" } else { "" }
+            );
             let mut on = Vec::new();
             let mut flat = Vec::new();
             let mut gains = Vec::new();
@@ -421,18 +448,19 @@ fn draw(
                 }
             }
             let style = if sine { Style::Dotted } else { Style::Points };
-            onset.series.push(Series::new(label.clone(), on, style, c));
+            if !on.is_empty() {
+                chart.series.push(Series::new(label.clone(), on, style, c));
+            }
             if !flat.is_empty() {
-                onset.series.push(Series::new(
-                    format!("{label}: flat to the grid's end"),
+                chart.series.push(Series::new(
+                    format!("{label}: flat"),
                     flat,
                     Style::Hollow,
                     c,
                 ));
             }
             if !gains.is_empty() {
-                gain.series
-                    .push(Series::new(label, gains, Style::Points, c));
+                gain.series.push(Series::new(label, gains, Style::Points, c));
             }
             c += 1;
         }
@@ -446,6 +474,7 @@ fn draw(
         y_label: "wrinkle amplitude A / L".into(),
         x_log: true,
         y_log: true,
+        legend: plot::Corner::LowerRight,
         ..Chart::default()
     };
     if let Some((_, l, gc)) = shown {
@@ -461,20 +490,35 @@ fn draw(
         loop_chart
             .series
             .push(Series::new("down", pts(&l.down), Style::LinePoints, 1));
-        let refs: Vec<(f64, f64)> =
-            l.up.iter()
-                .chain(&l.down)
-                .zip(&l.kick_amplitude)
-                .map(|(r, a)| (r.gamma / gc, criterion.amp_factor * a))
-                .collect();
+        let refs: Vec<(f64, f64)> = l
+            .up
+            .iter()
+            .chain(&l.down)
+            .zip(&l.kick_amplitude)
+            .map(|(r, a)| (r.gamma / gc, criterion.amp_factor * a))
+            .collect();
         loop_chart.series.push(Series::new(
-            "wrinkled above (criterion)",
+            "criterion: wrinkled above",
             refs,
             Style::Dashed,
             2,
         ));
+        if let Some(i) = l.onset {
+            let a = PERSISTS * l.up[i].amplitude;
+            let (lo, hi) = (l.up[0].gamma / gc, l.up[l.up.len() - 1].gamma / gc);
+            loop_chart.series.push(Series::new(
+                "a tenth of the onset's amplitude",
+                vec![(lo, a), (hi, a)],
+                Style::Dotted,
+                3,
+            ));
+        }
     }
-    plot::save(&plot::Row(&[onset, loop_chart, gain]), canvas, (2100, 700))?;
+    plot::save(
+        &plot::Row(&[regular, random, loop_chart, gain]),
+        canvas,
+        (2800, 700),
+    )?;
     Ok(())
 }
 
