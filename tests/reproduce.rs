@@ -1,7 +1,10 @@
-//! Reproducibility of the committed paper figures: recomputes a figure with the paper preset
-//! from an empty cache and requires its JSON to equal the committed `figures/paper/` one,
-//! everything but the `cost` block (wall-clock seconds). Minutes per figure, so ignored by
-//! `cargo test`; CI runs it (`cargo test --release --test reproduce -- --ignored`).
+//! Reproducibility of the committed paper figures: recomputes, from an empty cache, every paper
+//! figure whose tasks fit [`BUDGET_SECONDS`] on [`CORES`] cores by the recorded task costs
+//! (`paper/task_costs/paper.json`; the same selection on every machine, printed by `wrinkling
+//! plan --preset paper --fit 600 --cores 2`), and requires each figure's JSON to equal the
+//! committed `figures/paper/` one, everything but the `cost` block (wall-clock seconds).
+//! Minutes, so ignored by `cargo test`; CI runs it (`cargo test --release --test reproduce --
+//! --ignored`).
 
 use serde_json::Value;
 use std::path::PathBuf;
@@ -22,32 +25,69 @@ fn without_cost(path: &std::path::Path) -> Value {
     v
 }
 
-fn reproduces(bin: &str, name: &str) {
-    let (data, out) = (tmp(&format!("{name}-data")), tmp(&format!("{name}-out")));
-    let status = Command::new(bin)
-        .args(["--preset", "paper", "--quiet", "--data"])
+/// The budget of recorded cost CI recomputes within: 10 minutes of wall time on 2 cores of the
+/// machine the costs were recorded on.
+const BUDGET_SECONDS: f64 = 600.0;
+const CORES: usize = 2;
+
+/// The paper figures CI recomputes.
+fn selection() -> Vec<&'static str> {
+    let table = wrinkling::scene::costs::CostTable::read(std::path::Path::new(
+        "paper/task_costs/paper.json",
+    ))
+    .unwrap();
+    let figs: Vec<(&str, Vec<wrinkling::scene::task::Task>)> = wrinkling::figures::ALL
+        .iter()
+        .map(|e| {
+            let config = PathBuf::from(format!("figures/{}.toml", e.name));
+            (e.name, (e.tasks)(&config, "paper").unwrap())
+        })
+        .collect();
+    wrinkling::scene::reproduce::within_budget(&figs, &table, CORES, BUDGET_SECONDS).unwrap()
+}
+
+/// The committed costs select at least the cheapest paper figure (Fig. 3(b), a minute).
+#[test]
+fn ci_recomputes_at_least_the_cheapest_figure() {
+    let sel = selection();
+    assert!(sel.contains(&"fig3b_collapse_random"), "{sel:?}");
+}
+
+#[test]
+#[ignore = "minutes: CI runs it with --ignored"]
+fn the_figures_within_the_budget_reproduce_from_an_empty_cache() {
+    let sel = selection();
+    eprintln!("recomputing {}", sel.join(", "));
+    let (data, out) = (tmp("ci-data"), tmp("ci-out"));
+    let status = Command::new(env!("CARGO_BIN_EXE_wrinkling"))
+        .args([
+            "figures",
+            "--preset",
+            "paper",
+            "--no-report",
+            "--quiet",
+            "--only",
+        ])
+        .arg(sel.join(","))
+        .arg("--data")
         .arg(&data)
         .arg("--out")
         .arg(&out)
         .status()
         .unwrap();
-    assert!(status.success(), "{name}: {status}");
-    let committed = without_cost(&PathBuf::from(format!("figures/paper/{name}.json")));
-    let ours = without_cost(&out.join(format!("{name}.json")));
-    // Bit for bit: serde_json writes the shortest round-trip form of every float.
+    assert!(status.success(), "{status}");
+    let differ: Vec<&str> = sel
+        .iter()
+        .copied()
+        .filter(|name| {
+            without_cost(&PathBuf::from(format!("figures/paper/{name}.json")))
+                != without_cost(&out.join(format!("{name}.json")))
+        })
+        .collect();
     assert!(
-        committed == ours,
-        "{name}: recomputed JSON differs from figures/paper/{name}.json"
+        differ.is_empty(),
+        "recomputed JSON differs from figures/paper/ for {differ:?}"
     );
     let _ = std::fs::remove_dir_all(&data);
     let _ = std::fs::remove_dir_all(&out);
-}
-
-#[test]
-#[ignore = "minutes: CI runs it with --ignored"]
-fn fig3b_reproduces_from_an_empty_cache() {
-    reproduces(
-        env!("CARGO_BIN_EXE_fig3b_collapse_random"),
-        "fig3b_collapse_random",
-    );
 }

@@ -211,6 +211,10 @@ pub struct PlanArgs {
     /// Core counts to plan for (comma-separated).
     #[arg(long, value_delimiter = ',', default_value = "2,16,64,256", value_parser = clap::value_parser!(u32).range(1..))]
     pub cores: Vec<u32>,
+    /// Print only the figures that fit in this many seconds on the first of --cores, by the
+    /// recorded costs (cheapest first, shared tasks once), comma-separated: what CI recomputes.
+    #[arg(long, value_parser = crate::cmd::args::positive)]
+    pub fit: Option<f64>,
 }
 
 /// Prints the critical path and the expected wall time per core count, as markdown.
@@ -221,6 +225,17 @@ pub fn plan(args: &PlanArgs) -> Result<(), Error> {
         .clone()
         .unwrap_or_else(|| CostTable::default_path(&sel.preset));
     let table = CostTable::read(&path)?;
+    if let Some(budget) = args.fit {
+        let figs: Vec<(&str, Vec<Task>)> = sel
+            .load()?
+            .into_iter()
+            .map(|(e, _, t)| (e.name, t))
+            .collect();
+        let cores = args.cores.first().copied().unwrap_or(2) as usize;
+        let chosen = wrinkling::scene::reproduce::within_budget(&figs, &table, cores, budget)?;
+        println!("{}", chosen.join(","));
+        return Ok(());
+    }
     let (_, graph) = sel.graph()?;
     let (expected, found) = graph.expected(Some(&table));
     print!(

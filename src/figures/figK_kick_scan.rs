@@ -460,7 +460,8 @@ fn draw(
                 ));
             }
             if !gains.is_empty() {
-                gain.series.push(Series::new(label, gains, Style::Points, c));
+                gain.series
+                    .push(Series::new(label, gains, Style::Points, c));
             }
             c += 1;
         }
@@ -490,13 +491,12 @@ fn draw(
         loop_chart
             .series
             .push(Series::new("down", pts(&l.down), Style::LinePoints, 1));
-        let refs: Vec<(f64, f64)> = l
-            .up
-            .iter()
-            .chain(&l.down)
-            .zip(&l.kick_amplitude)
-            .map(|(r, a)| (r.gamma / gc, criterion.amp_factor * a))
-            .collect();
+        let refs: Vec<(f64, f64)> =
+            l.up.iter()
+                .chain(&l.down)
+                .zip(&l.kick_amplitude)
+                .map(|(r, a)| (r.gamma / gc, criterion.amp_factor * a))
+                .collect();
         loop_chart.series.push(Series::new(
             "criterion: wrinkled above",
             refs,

@@ -11,6 +11,7 @@ pub mod figure;
 pub mod graph;
 pub mod plan;
 pub mod plot;
+pub mod reproduce;
 pub mod runner;
 pub mod stats;
 pub mod task;
