@@ -7,6 +7,7 @@
 //! (built with [`extra`]). Numbers that can be undefined (a fit of too few points, a mean over
 //! nothing) are `Option` ([`finite`]): JSON has no NaN.
 
+use crate::analysis::wrinkle_fit::FreeWave;
 use crate::network::NetworkKind;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
@@ -33,7 +34,8 @@ pub struct Snapshots {
     pub extra: Map<String, Value>,
 }
 
-/// One snapshot: the best x - y mode fitted to z, and what eq. (2) expects.
+/// One snapshot: the best x - y mode fitted to z, and what eq. (2) expects; the dominant wave
+/// with its direction free, and the size of z without any mode.
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct Snapshot {
     pub gamma: f64,
@@ -45,6 +47,10 @@ pub struct Snapshot {
     pub r2_minus: f64,
     pub r2_plus: f64,
     pub max_z_over_lambda: f64,
+    /// The wave that explains most of `sum z^2` with its crest angle free.
+    pub dominant: FreeWave,
+    /// Root mean square of z over the free nodes (in L).
+    pub rms_z: f64,
 }
 
 /// Fig. 2(a): critical shear against l_b, one family per network kind and density.
@@ -79,11 +85,16 @@ pub struct Family {
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct Hysteresis {
     pub realisations: usize,
+    /// Realisations configured (`realisations` of them swept up and down to the end).
+    pub seeds: usize,
     pub onset: Vec<Onset>,
     pub preconditioned: Vec<Preconditioned>,
     /// Per strain, the paired difference up - down of E_wr/E_pl over the realisations.
-    #[serde(default)]
     pub paired: Vec<Paired>,
+    /// Per realisation, up - down of E_wr/E_pl at each strain: what `paired` summarises.
+    pub differences: Vec<Vec<(f64, f64)>>,
+    /// What was left out, and why.
+    pub failed: Vec<String>,
     #[serde(flatten)]
     pub extra: Map<String, Value>,
 }
@@ -117,6 +128,8 @@ pub struct Preconditioned {
     pub fraction_lower_than_up: f64,
     #[serde(deserialize_with = "required")]
     pub lower_at_highest_strain: Option<bool>,
+    /// Per realisation, preconditioned - up of E_wr/E_pl at each common strain.
+    pub differences: Vec<Vec<(f64, f64)>>,
     #[serde(flatten)]
     pub extra: Map<String, Value>,
 }
@@ -134,9 +147,17 @@ pub struct EnergyRatio {
 pub struct Density {
     pub eta: f64,
     pub realisations: usize,
-    /// Planar G over the affine formula, at the smallest strain.
+    /// Realisations configured (`realisations` of them in the curve).
+    pub seeds: usize,
+    /// Why each realisation left out was left out.
+    pub failed: Vec<String>,
+    /// Planar G over the affine formula at the smallest strain of the curve (0.01 in the paper
+    /// preset, outside the linear regime).
     #[serde(deserialize_with = "required")]
     pub shear_modulus_ratio: Option<f64>,
+    /// Planar G over the affine formula in the linear regime.
+    #[serde(deserialize_with = "required")]
+    pub linear_modulus: Option<LinearModulus>,
     #[serde(deserialize_with = "required")]
     pub max_gain: Option<f64>,
     /// Realisation spread of E_wr/E_pl at the strain of the maximal gain.
@@ -154,6 +175,21 @@ pub struct Density {
     pub extra: Map<String, Value>,
 }
 
+/// G of planar sweeps of small strains from the reference state, `2 E / (L_x L_y gamma^2)`, over
+/// the affine formula with the realised density.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct LinearModulus {
+    /// Smallest and largest strain of the sweeps.
+    pub gamma: (f64, f64),
+    pub realisations: usize,
+    /// Mean over realisations of G / G_affine at the smallest strain, and its standard error.
+    pub ratio: f64,
+    #[serde(deserialize_with = "required")]
+    pub se: Option<f64>,
+    /// Mean over realisations of G(largest strain) / G(smallest) - 1: how far from linear.
+    pub drift: f64,
+}
+
 /// Fig. 3(a): amplitudes of regular networks rescaled by xi.
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct CollapseRegular {
@@ -166,8 +202,34 @@ pub struct CollapseRegular {
     pub xi_range: (Option<f64>, Option<f64>),
     pub modes_within_one_of_eq2: usize,
     pub modes_total: usize,
+    /// Every curve's maximum, read three ways.
+    pub peaks: Vec<CurvePeaks>,
+    /// Curves left out, and why.
+    pub failed: Vec<String>,
     #[serde(flatten)]
     pub extra: Map<String, Value>,
+}
+
+/// The maximum of one curve of `A~/lambda` against `sqrt(gamma~)`, as the vertex of the parabola
+/// through the largest sample and its neighbours, over three sets of points: the whole curve;
+/// the run of consecutive states of one mode `n` that holds the largest sample (its mode
+/// branch); the states of `n = 1`. Each is `None` where its largest sample is the first or
+/// last of its points (for a branch: where the maximum is the mode jump itself).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct CurvePeaks {
+    pub eta_prime: f64,
+    pub lb: f64,
+    /// The mode and `xi` of the curve's largest sample.
+    pub n_at_largest: u32,
+    pub xi_at_largest: f64,
+    #[serde(deserialize_with = "required")]
+    pub overall: Option<f64>,
+    /// Whether the whole curve's parabola runs through states of more than one mode.
+    pub overall_spans_modes: bool,
+    #[serde(deserialize_with = "required")]
+    pub branch: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub n1: Option<f64>,
 }
 
 /// Fig. 3(b): amplitudes of preconditioned random networks.
@@ -229,6 +291,21 @@ pub struct ReplayMethod {
     pub fig1_modes: Vec<(f64, Option<u32>)>,
 }
 
+impl ReplayMethod {
+    /// The legend name of a method: `newton (converged), kick 1e-10`,
+    /// `CG f 1e-4 cap 1000 kick 1e-10`.
+    pub fn label(&self) -> String {
+        if self.solver == "cg" {
+            format!(
+                "CG f {:e} cap {} kick {:e}",
+                self.ftol, self.max_iter, self.eps
+            )
+        } else {
+            format!("{} (converged), kick {:e}", self.solver, self.eps)
+        }
+    }
+}
+
 /// One density's realisation-mean E_wr/E_pl under one method.
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct ReplayDensity {
@@ -254,8 +331,14 @@ pub struct ReplayDensity {
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct Barrier {
     pub realisations: Vec<Bistability>,
+    /// Realisations configured (`realisations` of them measured).
+    pub seeds: usize,
+    /// What was left out, and why.
+    pub failed: Vec<String>,
     /// Strain step of the reverse sweep: the resolution of every strain below.
     pub down_step: f64,
+    /// Strain step of the up-sweep: the resolution of its onset.
+    pub up_step: f64,
     /// A state is flat when its max|z| is at most this.
     pub flat_z: f64,
     #[serde(flatten)]
@@ -289,6 +372,19 @@ pub struct Bistability {
     pub a2_zero_over_gamma_c: Option<f64>,
     #[serde(deserialize_with = "required")]
     pub a2_zero_se: Option<f64>,
+    /// The up-sweep's onset of wrinkling `gamma_c,r` by the wrinkle criterion of Fig. 2(b)
+    /// (`A > 10 eps`, `R^2 >= 0.5`): its last flat and first wrinkled strain.
+    #[serde(deserialize_with = "required")]
+    pub up_last_flat: Option<f64>,
+    #[serde(deserialize_with = "required")]
+    pub up_first_wrinkled: Option<f64>,
+    /// Lowest strain of the reverse sweep that the same criterion calls wrinkled.
+    #[serde(deserialize_with = "required")]
+    pub down_lowest_wrinkled: Option<f64>,
+    /// The strains both sweeps visited at which the up-sweep is flat and the reverse sweep
+    /// wrinkled (both by the criterion), with `E_up - E_down` there (mu L): wrinkles that
+    /// persist below the onset.
+    pub persists: Vec<(f64, f64)>,
 }
 
 /// An `Option` field that must be present (as `null` when undefined): serde would otherwise

@@ -6,7 +6,8 @@
 //!
 //! Data flows one way through the modules (see `DESIGN.md` in the shared spec):
 //! [`network`] (generation) -> [`model`] (energy, gradient, sparse Hessian) -> [`solve`]
-//! (minimisers over any [`solve::Problem`]) -> protocol and analysis -> figures.
+//! (minimisers over any [`solve::Problem`]) -> protocol and analysis -> figures, which write
+//! typed [`headlines`] -> [`report`], which measures the paper's claims on them.
 //! The model, its units and every choice the paper leaves open are fixed in `docs/model.md`.
 
 pub mod analysis;
@@ -18,11 +19,10 @@ pub mod model;
 pub mod network;
 pub mod numerics;
 pub mod protocol;
+pub mod report;
 pub mod scene;
 pub mod solve;
 pub mod sparse;
 pub mod theory;
-pub mod verify;
-pub mod verify_replay;
 
 pub use error::Error;

@@ -139,6 +139,68 @@ pub fn collapse_maximum(points: &[CollapsePoint]) -> Result<Maximum, Error> {
     maximum(&x, &y)
 }
 
+/// The maximum of one collapsed curve read three ways: over the whole curve, within the mode
+/// branch that holds the largest sample (the run of consecutive points of one mode `n`), and
+/// within the first run of `n = 1`. A reading is `None` where its largest sample is the first
+/// or last of its points: the maximum lies outside them (for a branch, at the mode jump).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Peaks {
+    /// Index (in sweep order) of the curve's largest `A~/lambda`.
+    pub largest: usize,
+    pub overall: Option<f64>,
+    /// Whether the whole curve's parabola runs through points of more than one mode.
+    pub overall_spans_modes: bool,
+    pub branch: Option<f64>,
+    pub n1: Option<f64>,
+}
+
+/// [`Peaks`] of `points` (in sweep order) whose states selected `modes`.
+pub fn peaks(points: &[CollapsePoint], modes: &[u32]) -> Result<Peaks, Error> {
+    if points.len() != modes.len() {
+        return Err(Error::invalid(
+            "modes",
+            modes.len(),
+            &format!("must have one entry per point ({})", points.len()),
+        ));
+    }
+    let all = collapse_maximum(points)?;
+    // The largest sample in sweep order, and the modes of the parabola's points.
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by(|&i, &j| points[i].sqrt_gamma_t.total_cmp(&points[j].sqrt_gamma_t));
+    let largest = order[all.index];
+    let overall_spans_modes = all.interior
+        && order[all.index - 1..=all.index + 1]
+            .iter()
+            .any(|&i| modes[i] != modes[largest]);
+    // The run of consecutive points of one mode around `i`.
+    let run = |i: usize| {
+        let (mut a, mut b) = (i, i);
+        while a > 0 && modes[a - 1] == modes[i] {
+            a -= 1;
+        }
+        while b + 1 < modes.len() && modes[b + 1] == modes[i] {
+            b += 1;
+        }
+        a..b + 1
+    };
+    let interior_max = |r: std::ops::Range<usize>| -> Result<Option<f64>, Error> {
+        let m = collapse_maximum(&points[r])?;
+        Ok(m.interior.then_some(m.x))
+    };
+    let branch = interior_max(run(largest))?;
+    let n1 = match modes.iter().position(|&n| n == 1) {
+        Some(i) => interior_max(run(i))?,
+        None => None,
+    };
+    Ok(Peaks {
+        largest,
+        overall: all.interior.then_some(all.x),
+        overall_spans_modes,
+        branch,
+        n1,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -190,6 +252,35 @@ mod tests {
         assert!((m.y - 2.0).abs() < 1e-12);
         // The largest sample in x order is x = 5.0 (index 2 of 3.0, 4.1, 5.0, 5.9, ...).
         assert_eq!(m.index, 2);
+    }
+
+    #[test]
+    fn peaks_within_a_mode_branch_ignore_the_jump() {
+        // n = 1 rises to a maximum at x = 3 then falls; at x = 5 the mode jumps to n = 2, whose
+        // first point is the curve's largest sample and falls from there.
+        let xs = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+        let ys = [1.0, 1.8, 2.0, 1.8, 2.5, 2.3, 2.0];
+        let modes = [1, 1, 1, 1, 2, 2, 2];
+        let pts: Vec<CollapsePoint> = xs
+            .iter()
+            .zip(&ys)
+            .map(|(&x, &y)| CollapsePoint {
+                xi: 1.0,
+                gamma_t: x * x,
+                amp_t: y,
+                sqrt_gamma_t: x,
+                amp_t_over_lambda: y,
+            })
+            .collect();
+        let p = peaks(&pts, &modes).unwrap();
+        assert_eq!(p.largest, 4);
+        // The whole curve's parabola spans the jump (points 4, 5, 6 of modes 1, 2, 2).
+        assert!(p.overall.is_some() && p.overall_spans_modes);
+        // Its branch starts at the largest sample: the maximum is the jump, not a peak.
+        assert_eq!(p.branch, None);
+        // The n = 1 branch has its own peak at x = 3.
+        assert!((p.n1.unwrap() - 3.0).abs() < 1e-12, "{p:?}");
+        assert!(peaks(&pts, &modes[1..]).is_err());
     }
 
     #[test]

@@ -116,43 +116,16 @@ pub fn fit_wrinkles(
     let mut modes = Vec::with_capacity(n_max as usize);
     for n in 1..=n_max {
         let kk = 2.0 * PI * n as f64 / l_x;
-        // Basis values, normal equations [[scc, scs], [scs, sss]] (a, b) = (szc, szs).
-        let (mut scc, mut scs, mut sss, mut szc, mut szs) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for ((p, &s), &zi) in positions.iter().zip(&envelope).zip(z) {
-            let (sn, cs) = libm::sincos(kk * (p[0] + sign * p[1]));
-            let (fc, fs) = (s * cs, s * sn);
-            scc += fc * fc;
-            scs += fc * fs;
-            sss += fs * fs;
-            szc += zi * fc;
-            szs += zi * fs;
-        }
-        let det = scc * sss - scs * scs;
-        // Relative test: Gram determinant vs product of the diagonal (cos^2 of the angle).
-        if det.is_nan() || det <= 1e-12 * scc * sss || scc <= 0.0 || sss <= 0.0 {
-            return Err(Error::invalid(
+        let (a, b, r2) = fit_phase(positions, &envelope, z, ss_tot, |p| {
+            kk * (p[0] + sign * p[1])
+        })
+        .ok_or_else(|| {
+            Error::invalid(
                 "positions",
                 format!("mode n = {n}"),
                 "must not make the two basis functions linearly dependent",
-            ));
-        }
-        let a = (sss * szc - scs * szs) / det;
-        let b = (scc * szs - scs * szc) / det;
-        let r2 = if ss_tot > 0.0 {
-            let ss_res: f64 = positions
-                .iter()
-                .zip(&envelope)
-                .zip(z)
-                .map(|((p, &s), &zi)| {
-                    let (sn, cs) = libm::sincos(kk * (p[0] + sign * p[1]));
-                    let r = zi - s * (a * cs + b * sn);
-                    r * r
-                })
-                .sum();
-            (1.0 - ss_res / ss_tot).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+            )
+        })?;
         modes.push(ModeFit {
             n,
             a,
@@ -187,6 +160,141 @@ pub fn fit_both(
         fit_wrinkles(positions, z, l_x, l_y, n_max, Direction::Minus)?,
         fit_wrinkles(positions, z, l_x, l_y, n_max, Direction::Plus)?,
     ))
+}
+
+/// Least squares of `z = s [a cos(phi) + b sin(phi)]` over the nodes, `s` the envelope and
+/// `phi` the phase of each position: `(a, b, R^2)`; `None` when the two basis functions are
+/// (numerically) linearly dependent on these nodes.
+fn fit_phase(
+    positions: &[[f64; 2]],
+    envelope: &[f64],
+    z: &[f64],
+    ss_tot: f64,
+    phase: impl Fn(&[f64; 2]) -> f64,
+) -> Option<(f64, f64, f64)> {
+    // Basis values, normal equations [[scc, scs], [scs, sss]] (a, b) = (szc, szs).
+    let (mut scc, mut scs, mut sss, mut szc, mut szs) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for ((p, &s), &zi) in positions.iter().zip(envelope).zip(z) {
+        let (sn, cs) = libm::sincos(phase(p));
+        let (fc, fs) = (s * cs, s * sn);
+        scc += fc * fc;
+        scs += fc * fs;
+        sss += fs * fs;
+        szc += zi * fc;
+        szs += zi * fs;
+    }
+    let det = scc * sss - scs * scs;
+    // Relative test: Gram determinant vs product of the diagonal (cos^2 of the angle).
+    if det.is_nan() || det <= 1e-12 * scc * sss || scc <= 0.0 || sss <= 0.0 {
+        return None;
+    }
+    let a = (sss * szc - scs * szs) / det;
+    let b = (scc * szs - scs * szc) / det;
+    let r2 = if ss_tot > 0.0 {
+        let ss_res: f64 = positions
+            .iter()
+            .zip(envelope)
+            .zip(z)
+            .map(|((p, &s), &zi)| {
+                let (sn, cs) = libm::sincos(phase(p));
+                let r = zi - s * (a * cs + b * sn);
+                r * r
+            })
+            .sum();
+        (1.0 - ss_res / ss_tot).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    Some((a, b, r2))
+}
+
+/// The dominant out-of-plane wave with its direction free: the mode
+/// `z = sin(pi y/L_y) [a cos(phi) + b sin(phi)]`, `phi = k_x x + k_y y`, with `k_x = 2 pi n/L_x`
+/// (periodic in `x`) and crests at the angle `theta` to the `x` axis (`k_y = -k_x cot theta`:
+/// 45 degrees is the `x - y` mode of [`fit_wrinkles`], 135 the mirror mode), that explains most
+/// of `sum z^2`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FreeWave {
+    pub n: u32,
+    /// Crest angle to the shear direction `x`, in degrees.
+    pub angle_deg: f64,
+    /// `A = sqrt(a^2 + b^2)`.
+    pub amplitude: f64,
+    /// `2 pi / |k| = L_x sin(theta) / n`.
+    pub wavelength: f64,
+    pub r2: f64,
+}
+
+/// Crest angles scanned by [`fit_free_angle`], in degrees: every degree of
+/// `[FREE_ANGLE_FROM, 180 - FREE_ANGLE_FROM]` (crests steeper than 10 degrees to `x` would put
+/// more than five wavelengths across `L_y` for `n = 1` in a square cell), then steps of
+/// [`FREE_ANGLE_FINE`] within a degree of the best.
+pub const FREE_ANGLE_FROM: f64 = 10.0;
+pub const FREE_ANGLE_FINE: f64 = 0.05;
+
+/// [`FreeWave`] of `z` at `positions` (as [`fit_wrinkles`]), over `n = 1..=n_max` and the crest
+/// angles of [`FREE_ANGLE_FROM`]; `Err` for the inputs [`fit_wrinkles`] rejects. An angle whose
+/// basis functions are dependent on these nodes is skipped.
+pub fn fit_free_angle(
+    positions: &[[f64; 2]],
+    z: &[f64],
+    l_x: f64,
+    l_y: f64,
+    n_max: u32,
+) -> Result<FreeWave, Error> {
+    // The same checks as the fixed-direction fit, on its cheapest call.
+    fit_wrinkles(positions, z, l_x, l_y, 1, Direction::Minus)?;
+    let ss_tot: f64 = z.iter().map(|v| v * v).sum();
+    let envelope: Vec<f64> = positions
+        .iter()
+        .map(|p| libm::sin(PI * p[1] / l_y))
+        .collect();
+    let wave = |n: u32, deg: f64| -> Option<FreeWave> {
+        let theta = deg.to_radians();
+        let kx = 2.0 * PI * n as f64 / l_x;
+        let ky = -kx * libm::cos(theta) / libm::sin(theta);
+        let (a, b, r2) = fit_phase(positions, &envelope, z, ss_tot, |p| kx * p[0] + ky * p[1])?;
+        Some(FreeWave {
+            n,
+            angle_deg: deg,
+            amplitude: libm::hypot(a, b),
+            wavelength: l_x * libm::sin(theta) / n as f64,
+            r2,
+        })
+    };
+    let better = |best: Option<FreeWave>, w: Option<FreeWave>| match (best, w) {
+        (Some(b), Some(w)) if w.r2 > b.r2 => Some(w),
+        (None, w) => w,
+        (b, _) => b,
+    };
+    let steps = (180.0 - 2.0 * FREE_ANGLE_FROM) as u32;
+    let mut best = None;
+    for n in 1..=n_max {
+        for k in 0..=steps {
+            best = better(best, wave(n, FREE_ANGLE_FROM + k as f64));
+        }
+    }
+    let coarse: FreeWave = best.ok_or_else(|| {
+        Error::invalid(
+            "positions",
+            positions.len(),
+            "must allow a wave at some angle",
+        )
+    })?;
+    let fine = (1.0 / FREE_ANGLE_FINE).round() as i32;
+    for k in -fine..=fine {
+        let deg = coarse.angle_deg + k as f64 * FREE_ANGLE_FINE;
+        best = better(best, wave(coarse.n, deg));
+    }
+    Ok(best.unwrap_or(coarse))
+}
+
+/// Root mean square of `z`: `sqrt(sum z^2 / N)` (0 for no values).
+pub fn rms(z: &[f64]) -> f64 {
+    if z.is_empty() {
+        return 0.0;
+    }
+    (z.iter().map(|v| v * v).sum::<f64>() / z.len() as f64).sqrt()
 }
 
 #[cfg(test)]
@@ -308,6 +416,34 @@ mod tests {
         // the x + y fit explains nothing up to round-off.
         let plus = fit_wrinkles(&nodes, &z, lx, ly, 4, Direction::Plus).unwrap();
         assert!(plus.best().r2 < 1e-20, "{}", plus.best().r2);
+    }
+
+    #[test]
+    fn free_angle_finds_a_rotated_wave_and_the_45_degree_mode() {
+        let (lx, ly) = (1.5, 1.5);
+        let nodes = random_nodes(800, lx, ly, 13);
+        // Crests at 40 degrees, n = 2: phase k_x x + k_y y with k_y = -k_x cot 40.
+        let kx = 4.0 * PI / lx;
+        let ky = -kx / 40f64.to_radians().tan();
+        let z = field(&nodes, |x, y| {
+            0.02 * (PI * y / ly).sin() * (kx * x + ky * y + 0.3).sin()
+        });
+        let w = fit_free_angle(&nodes, &z, lx, ly, 4).unwrap();
+        assert_eq!(w.n, 2);
+        assert!((w.angle_deg - 40.0).abs() < 1e-6, "{w:?}");
+        assert!((w.amplitude - 0.02).abs() < 1e-9 && w.r2 > 1.0 - 1e-9, "{w:?}");
+        // The fixed 45-degree fit of the same field explains less and finds a smaller A.
+        let fixed = fit_wrinkles(&nodes, &z, lx, ly, 4, Direction::Minus).unwrap();
+        assert!(fixed.best().r2 < w.r2 && fixed.best().amplitude < w.amplitude);
+        // The x - y mode itself: 45 degrees, the fixed fit's amplitude.
+        let z = field(&nodes, |x, y| {
+            0.01 * (PI * y / ly).sin() * (2.0 * PI * (x - y) / lx).cos()
+        });
+        let w = fit_free_angle(&nodes, &z, lx, ly, 3).unwrap();
+        assert_eq!((w.n, w.angle_deg), (1, 45.0));
+        assert!((w.amplitude - 0.01).abs() < 1e-12, "{w:?}");
+        assert!((w.wavelength - lx / 2f64.sqrt()).abs() < 1e-12);
+        assert!((rms(&[3.0, -4.0]) - 12.5f64.sqrt()).abs() < 1e-15);
     }
 
     #[test]

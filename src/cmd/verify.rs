@@ -2,7 +2,7 @@
 
 use super::Failure;
 use std::path::{Path, PathBuf};
-use wrinkling::io;
+use wrinkling::{io, report};
 
 #[derive(clap::Args)]
 pub struct VerifyArgs {
@@ -20,7 +20,8 @@ pub struct VerifyArgs {
 }
 
 /// Checks every claim, writes the report (and the README's results table for the paper
-/// preset's default figures); a must-hold claim that differs is a failure with exit code 1.
+/// preset's default figures) and prints its summary table; a must-hold claim that differs is a
+/// failure with exit code 1.
 pub fn run(a: VerifyArgs) -> Result<(), Failure> {
     let VerifyArgs {
         preset,
@@ -28,26 +29,24 @@ pub fn run(a: VerifyArgs) -> Result<(), Failure> {
         figures,
         out,
     } = a;
-    let claims = wrinkling::verify::load_claims(&claims)?;
+    let claims = report::Claims::load(&claims)?;
     let fig_dir = figures.unwrap_or_else(|| PathBuf::from(format!("figures/{preset}")));
-    let (default_out, prefix) = wrinkling::verify::default_report(&preset);
+    let (default_out, prefix) = report::default_report(&preset);
     let out = out.unwrap_or(default_out);
-    let report = wrinkling::verify::report(&claims, &fig_dir, &preset, &prefix)?;
-    io::write_atomic(&out, report.markdown.as_bytes())?;
+    let written = report::report(&claims, &fig_dir, &preset, &prefix)?;
+    io::write_atomic(&out, written.markdown.as_bytes())?;
     // The README's results table is the paper preset's, where the README is.
     if preset == "paper" && fig_dir == Path::new("figures/paper") && Path::new("README.md").exists()
     {
-        wrinkling::verify::update_readme(Path::new("README.md"), &report.readme_block)?;
+        report::update_readme(Path::new("README.md"), &written.readme_block)?;
     }
-    let checked = report.checked;
-    for c in &checked {
-        println!("{:<26} {:<13} {}", c.id, c.verdict.label(), c.reproduced);
-    }
-    println!("report: {}", out.display());
-    let failed: Vec<&str> = checked
+    print!("{}", written.console);
+    println!("report (in full): {}", out.display());
+    let failed: Vec<&str> = written
+        .checked
         .iter()
-        .filter(|c| c.must_hold && c.verdict == wrinkling::verify::Verdict::Differs)
-        .map(|c| c.id.as_str())
+        .filter(|c| c.must_hold && c.verdict == report::Verdict::Differs)
+        .map(|c| c.id.name())
         .collect();
     if !failed.is_empty() {
         return Err(Failure {

@@ -1,8 +1,10 @@
 //! Fig. 1: a wrinkled random network seen from above at two strains, the out-of-plane
 //! displacement `z/lambda` colour-coded, with a colour bar.
 
+use crate::analysis::wrinkle_fit::{fit_free_angle, rms};
 use crate::headlines::{self, extra, Snapshots};
 use crate::model::{Dims, Material, Model};
+use crate::protocol::sweep::in_plane;
 use crate::scene::continuum::Continuum;
 use crate::scene::figure::{Data, Figure};
 use crate::scene::plot::{self, colormap, plot_err, Drawing};
@@ -171,6 +173,15 @@ impl Figure for Fig {
             });
             // What eq. (2) expects in this cell: its wavelength and the closest allowed mode.
             let lambda_eq2 = theory::wavelength_eq2(cet.ly, cet.b, cet.y, row.gamma)?;
+            // The dominant wave with its direction free, on the positions the sweep's fit uses.
+            let zs = model.z(&x);
+            let dominant = fit_free_angle(
+                &in_plane(&net, &model, &x),
+                &zs,
+                net.lx,
+                net.ly,
+                cfg.sweep.n_max,
+            )?;
             heads.push(headlines::Snapshot {
                 gamma: row.gamma,
                 mode_n: row.mode_n,
@@ -181,9 +192,13 @@ impl Figure for Fig {
                 r2_minus: row.r2,
                 r2_plus: row.r2_plus,
                 max_z_over_lambda: zmax,
+                dominant,
+                rms_z: rms(&zs),
             });
         }
-        let grows = heads.windows(2).all(|w| w[1].amplitude > w[0].amplitude);
+        let grows = heads
+            .windows(2)
+            .all(|w| w[1].dominant.amplitude > w[0].dominant.amplitude);
         plot::save(&plot::Row(&panels), data.canvas, (1500, 700))?;
         Ok(Snapshots {
             snapshots: heads,

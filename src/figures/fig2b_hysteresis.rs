@@ -95,6 +95,9 @@ impl Figure for Fig {
         let (outputs, n) = (data.outputs, per_seed(cfg));
         let (mut up, mut down) = (Vec::new(), Vec::new());
         let mut pre: Vec<Vec<Vec<(f64, f64)>>> = vec![Vec::new(); cfg.precondition.gamma0.len()];
+        // Per gamma0, per realisation: preconditioned - up of E_wr/E_pl at their common strains.
+        let mut pre_minus_up: Vec<Vec<Vec<(f64, f64)>>> =
+            vec![Vec::new(); cfg.precondition.gamma0.len()];
         let mut failed = Vec::new();
         for (s, &seed) in cfg.seeds.iter().enumerate() {
             let o = &outputs[s * n..(s + 1) * n];
@@ -114,9 +117,25 @@ impl Figure for Fig {
                 }
                 Err(e) => failed.push(format!("seed {seed}: {e}")),
             }
+            let up_alone = match converged(&o[0], "up") {
+                Ok(u) => Some(energy_ratio(u, planar)?),
+                Err(_) => None,
+            };
             for (k, out) in o[3..].iter().enumerate() {
                 match converged(out, "preconditioned") {
-                    Ok(r) => pre[k].push(energy_ratio(r, planar)?),
+                    Ok(r) => {
+                        let r = energy_ratio(r, planar)?;
+                        if let Some(u) = &up_alone {
+                            pre_minus_up[k].push(
+                                r.iter()
+                                    .filter_map(|&(g, a)| {
+                                        u.iter().find(|p| p.0 == g).map(|p| (g, a - p.1))
+                                    })
+                                    .collect(),
+                            );
+                        }
+                        pre[k].push(r);
+                    }
                     Err(e) => failed.push(format!("seed {seed}: {e}")),
                 }
             }
@@ -143,6 +162,15 @@ impl Figure for Fig {
         ));
         // Hysteresis: the paired difference up - down of each realisation, per strain.
         let paired = paired_difference(&up, &down);
+        let differences: Vec<Vec<(f64, f64)>> = up
+            .iter()
+            .zip(&down)
+            .map(|(u, d)| {
+                u.iter()
+                    .filter_map(|&(g, a)| d.iter().find(|p| p.0 == g).map(|p| (g, a - p.1)))
+                    .collect()
+            })
+            .collect();
         let mut pre_json = Vec::new();
         for (k, &g0) in cfg.precondition.gamma0.iter().enumerate() {
             let mp = mean_curve(&pre[k]);
@@ -161,6 +189,7 @@ impl Figure for Fig {
                 fraction_lower_than_up: diffs.iter().filter(|d| **d < 0.0).count() as f64
                     / diffs.len().max(1) as f64,
                 lower_at_highest_strain: diffs.last().map(|d| *d < 0.0),
+                differences: std::mem::take(&mut pre_minus_up[k]),
                 extra: extra(json!({ "curve": mp, "mean_ratio_minus_up": mean_std(&diffs).0 })),
             });
         }
@@ -200,10 +229,13 @@ impl Figure for Fig {
         plot::save(&plot::Row(&[chart, diff]), data.canvas, (1500, 700))?;
         Ok(Hysteresis {
             realisations: up.len(),
+            seeds: cfg.seeds.len(),
             onset,
             preconditioned: pre_json,
             paired,
-            extra: extra(json!({ "eta": cfg.eta, "failed": failed, "up": mu, "down": md })),
+            differences,
+            failed,
+            extra: extra(json!({ "eta": cfg.eta, "up": mu, "down": md })),
         })
     }
 }

@@ -2,8 +2,8 @@
 //! networks of several densities and bending lengths (MODEL.md, "Amplitude collapse"), with
 //! eq. (3); also the selected wavelength against eq. (2).
 
-use crate::analysis::collapse::{collapse, collapse_maximum};
-use crate::headlines::{extra, finite, CollapseRegular};
+use crate::analysis::collapse::{collapse, collapse_maximum, peaks};
+use crate::headlines::{extra, finite, CollapseRegular, CurvePeaks};
 use crate::model::Dims;
 use crate::scene::config::Range;
 use crate::scene::continuum::Continuum;
@@ -79,6 +79,8 @@ impl Figure for Fig {
             ..Chart::default()
         };
         let mut curves = Vec::new();
+        let mut failed = Vec::new();
+        let mut curve_peaks = Vec::new();
         let mut maxima = Vec::new();
         let (mut xi_min, mut xi_max) = (f64::INFINITY, 0.0f64);
         let (mut modes_ok, mut modes_total) = (0usize, 0usize);
@@ -89,7 +91,7 @@ impl Figure for Fig {
             let rows = match out.rows() {
                 Ok(r) => r,
                 Err(e) => {
-                    curves.push(json!({ "network": t.network.label(), "lb": t.lb, "failed": e.to_string() }));
+                    failed.push(format!("{}, l_b {}: {e}", t.network.label(), t.lb));
                     continue;
                 }
             };
@@ -118,6 +120,18 @@ impl Figure for Fig {
                 xi_max = xi_max.max(p.xi);
                 x_end = x_end.max(p.sqrt_gamma_t);
             }
+            let modes: Vec<u32> = w.iter().map(|r| r.mode_n).collect();
+            let p = peaks(&pts, &modes)?;
+            curve_peaks.push(CurvePeaks {
+                eta_prime: t.network.eta,
+                lb: t.lb,
+                n_at_largest: modes[p.largest],
+                xi_at_largest: pts[p.largest].xi,
+                overall: p.overall,
+                overall_spans_modes: p.overall_spans_modes,
+                branch: p.branch,
+                n1: p.n1,
+            });
             let m = collapse_maximum(&pts).ok();
             if let Some(m) = &m {
                 if m.interior {
@@ -169,6 +183,8 @@ impl Figure for Fig {
             xi_range: (finite(xi_min), finite(xi_max)),
             modes_within_one_of_eq2: modes_ok,
             modes_total,
+            peaks: curve_peaks,
+            failed,
             extra: extra(json!({ "curves": curves, "eq3_slope": slope })),
         })
     }

@@ -5,11 +5,15 @@
 //! `gamma_c` the out-of-plane minimum survives. It also extrapolates the reverse sweep's `A^2`
 //! (linear just above a continuous onset) to zero: at `gamma_c` for a supercritical
 //! bifurcation, where the wrinkled branch is born from the planar state and no window exists.
+//! Against the up-sweep's own onset `gamma_c,r` it measures the paper's hysteresis: where the
+//! reverse sweep stays wrinkled at a strain at which the up-sweep was still flat.
 
 use crate::analysis::fits::{extrapolate_gamma_c, GammaCFit, OnsetWindow};
 use crate::headlines::{extra, finite, Barrier, Bistability};
 use crate::model::Dims;
+use crate::protocol::perturb::Perturbation;
 use crate::protocol::sweep::SweepRow;
+use crate::protocol::threshold::WrinkleCriterion;
 use crate::scene::config::{Range, SolverConfig};
 use crate::scene::figure::{Data, Figure};
 use crate::scene::plot::{self, Chart, Corner, Series, Style};
@@ -119,6 +123,7 @@ impl Figure for Fig {
             amp_threshold: cfg.flat_z,
             points: cfg.fit_points,
         };
+        let eps = Perturbation::parse(&cfg.sweep.perturb)?.eps();
         for (s, &seed) in cfg.seeds.iter().enumerate() {
             let o = &data.outputs[s * PER_SEED..(s + 1) * PER_SEED];
             let gamma_c = match o[0].threshold() {
@@ -137,7 +142,7 @@ impl Figure for Fig {
                     }
                 };
             let fit = a2_fit(down, window);
-            let b = bistability(seed, gamma_c, up, down, cfg, fit);
+            let b = bistability(seed, gamma_c, up, down, cfg, fit, eps);
             let drawn = |rows: &[SweepRow]| -> Vec<(f64, f64)> {
                 rows.iter()
                     .filter(|r| r.max_z >= 1e-12 && r.gamma <= 2.5 * gamma_c)
@@ -187,9 +192,12 @@ impl Figure for Fig {
         plot::save(&plot::Row(&[heights, squares]), data.canvas, (1500, 700))?;
         Ok(Barrier {
             realisations,
+            seeds: cfg.seeds.len(),
+            failed,
             down_step: cfg.down.step,
+            up_step: cfg.sweep.gammas.step,
             flat_z: cfg.flat_z,
-            extra: extra(json!({ "eta": cfg.eta, "failed": failed })),
+            extra: extra(json!({ "eta": cfg.eta })),
         })
     }
 }
@@ -213,7 +221,8 @@ fn a2_fit(down: &[SweepRow], window: OnsetWindow) -> Option<GammaCFit> {
 }
 
 /// Where the planar and the out-of-plane states of one realisation are minima, from its sweeps
-/// and the reverse sweep's `A^2` fit.
+/// and the reverse sweep's `A^2` fit; and where wrinkles persist below the up-sweep's onset
+/// (wrinkled by Fig. 2(b)'s criterion for the up-sweep's kick `eps`).
 fn bistability(
     seed: u64,
     gamma_c: f64,
@@ -221,7 +230,22 @@ fn bistability(
     down: &[SweepRow],
     cfg: &Config,
     fit: Option<GammaCFit>,
+    eps: f64,
 ) -> Bistability {
+    let criterion = WrinkleCriterion::default();
+    let wrinkled = |r: &&SweepRow| criterion.is_wrinkled(r, eps);
+    let onset = up.iter().position(|r| wrinkled(&r));
+    // Strains of the up grid lie on the reverse sweep's finer grid: matched to a millionth of
+    // its step.
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-6 * cfg.down.step;
+    let persists = up
+        .iter()
+        .filter(|r| !wrinkled(r))
+        .filter_map(|u| {
+            let d = down.iter().find(|d| same(d.gamma, u.gamma))?;
+            wrinkled(&d).then_some((u.gamma, u.e_total - d.e_total))
+        })
+        .collect();
     let out_of_plane = |r: &&SweepRow| r.max_z > cfg.flat_z;
     let lowest_wrinkled = down
         .iter()
@@ -242,5 +266,17 @@ fn bistability(
         window_steps: lowest_wrinkled.map(|g| (gamma_c - g) / cfg.down.step),
         a2_zero_over_gamma_c: fit.and_then(|f| finite(f.gamma_c / gamma_c)),
         a2_zero_se: fit.and_then(|f| finite(f.se_gamma_c / gamma_c)),
+        // Flat over the whole sweep: its last strain.
+        up_last_flat: match onset {
+            Some(i) => i.checked_sub(1).map(|j| up[j].gamma),
+            None => up.last().map(|r| r.gamma),
+        },
+        up_first_wrinkled: onset.map(|i| up[i].gamma),
+        down_lowest_wrinkled: down
+            .iter()
+            .filter(wrinkled)
+            .map(|r| r.gamma)
+            .reduce(f64::min),
+        persists,
     }
 }

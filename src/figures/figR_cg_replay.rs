@@ -423,11 +423,7 @@ impl Figure for Fig {
 
 /// A short name of a method for legends: `Newton` or `CG f 1e-4 cap 1000 kick 1e-10`.
 pub fn method_label(m: &ReplayMethod) -> String {
-    if m.solver == "cg" {
-        format!("CG f {:e} cap {} kick {:e}", m.ftol, m.max_iter, m.eps)
-    } else {
-        format!("{} (converged), kick {:e}", m.solver, m.eps)
-    }
+    m.label()
 }
 
 /// Three panels: `E_wr/E_pl` of the first density per method; the scan's maximal gain per

@@ -311,21 +311,27 @@ pub fn largest_gap(path: &[f64]) -> f64 {
     m
 }
 
+/// The current (sheared) in-plane positions of the free nodes of state `x`: where the wrinkle
+/// fits evaluate their modes.
+pub fn in_plane(net: &Network, model: &Model, x: &[f64]) -> Vec<[f64; 2]> {
+    let d = model.dims.per_node();
+    (0..model.free_nodes())
+        .map(|f| {
+            let p = net.nodes[model.node_of(f)].pos;
+            [p[0] + model.gamma * p[1] + x[d * f], p[1] + x[d * f + 1]]
+        })
+        .collect()
+}
+
 /// The wrinkle fits of state `x` along `x - y` and `x + y`, on the current (sheared) in-plane
-/// positions of the free nodes.
+/// positions of the free nodes ([`in_plane`]).
 pub fn wrinkle_fits(
     net: &Network,
     model: &Model,
     x: &[f64],
     n_max: u32,
 ) -> Result<(wrinkle_fit::WrinkleFit, wrinkle_fit::WrinkleFit), Error> {
-    let d = model.dims.per_node();
-    let xy: Vec<[f64; 2]> = (0..model.free_nodes())
-        .map(|f| {
-            let p = net.nodes[model.node_of(f)].pos;
-            [p[0] + model.gamma * p[1] + x[d * f], p[1] + x[d * f + 1]]
-        })
-        .collect();
+    let xy = in_plane(net, model, x);
     wrinkle_fit::fit_both(&xy, &model.z(x), net.lx, net.ly, n_max)
 }
 

@@ -3,14 +3,77 @@
 //! same rule as the original claim, and graded on the nominal CG point fixed in the figure's
 //! configuration. The text lists every method's value and verdict and which methods reproduce
 //! the published value, so the report says from computed numbers which method does.
+//!
+//! All of the replay's measurement is here (with the loop count it alone uses), so that another
+//! replay of the minimiser can take its place.
 
-use crate::headlines::{CgReplay, ReplayMethod};
-use crate::verify::{grade, sig, Claim, Loops, Measured, Measurement, Outcome, Verdict};
+use super::claims::{Claim, ClaimId};
+use super::verdict::{grade, holds, sig, span, Measured, Measurement, Outcome, Verdict};
+use crate::headlines::{CgReplay, Paired, ReplayMethod};
 use std::collections::BTreeMap;
 
-/// The legend name of a method: `newton (converged) kick 1e-10`, `CG f 1e-4 cap 1000 kick 1e-10`.
-pub fn label(m: &ReplayMethod) -> String {
-    crate::figures::figR_cg_replay::method_label(m)
+fn label(m: &ReplayMethod) -> String {
+    m.label()
+}
+
+/// The strains where the paired difference up - down of a hysteresis loop exceeds `k`
+/// standard errors, among those with a standard error.
+pub struct Loops {
+    /// Strains with a standard error (two or more realisations).
+    pub strains: usize,
+    /// The strains beyond `k` standard errors.
+    pub at: Vec<f64>,
+    /// The largest paired difference with a standard error, and that error.
+    pub largest: Paired,
+    pub largest_se: f64,
+}
+
+impl Loops {
+    /// `None` where no paired difference has a finite standard error.
+    pub fn find(paired: &[Paired], k: f64) -> Option<Loops> {
+        let with_se: Vec<(&Paired, f64)> = paired
+            .iter()
+            .filter_map(|p| Some((p, p.se.filter(|s| s.is_finite())?)))
+            .collect();
+        let (largest, largest_se) = with_se
+            .iter()
+            .max_by(|a, b| a.0.mean.total_cmp(&b.0.mean))
+            .map(|&(p, se)| (*p, se))?;
+        let at = with_se
+            .iter()
+            .filter(|(p, se)| p.mean > k * se)
+            .map(|(p, _)| p.gamma)
+            .collect();
+        Some(Loops {
+            strains: with_se.len(),
+            at,
+            largest,
+            largest_se,
+        })
+    }
+
+    /// Whether the number of strains with a loop lies within the tolerance `tol`.
+    pub fn within(&self, tol: [f64; 2]) -> bool {
+        let n = self.at.len() as f64;
+        n >= tol[0] && n <= tol[1]
+    }
+
+    /// One line: how many strains show a loop, where, and the largest difference.
+    pub fn text(&self, k: f64) -> String {
+        format!(
+            "up - down exceeds {k} standard errors at {} of {} strains{}; largest {} +- {} at gamma {}",
+            self.at.len(),
+            self.strains,
+            if self.at.is_empty() {
+                String::new()
+            } else {
+                format!(" (gamma {})", span(&self.at))
+            },
+            sig(self.largest.mean),
+            sig(self.largest_se),
+            self.largest.gamma
+        )
+    }
 }
 
 /// One method's measurement: its text and verdict, or `None` when the method has no data for
@@ -24,8 +87,8 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
         .methods
         .get(h.nominal)
         .ok_or("the nominal point is not among the methods")?;
-    let per: Vec<PerMethod> = match c.id.as_str() {
-        "max_gain_replay" => h
+    let per: Vec<PerMethod> = match c.id {
+        ClaimId::MaxGainReplay => h
             .methods
             .iter()
             .map(|m| {
@@ -60,7 +123,7 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
                 Some((text, verdict))
             })
             .collect(),
-        "random_later_replay" => h
+        ClaimId::RandomLaterReplay => h
             .methods
             .iter()
             .map(|m| {
@@ -92,7 +155,7 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
                 Some((text, holds(ok)))
             })
             .collect(),
-        "larger_kick_earlier_replay" => h
+        ClaimId::LargerKickEarlierReplay => h
             .methods
             .iter()
             .map(|m| {
@@ -137,12 +200,8 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
                 Some((text, holds(ok)))
             })
             .collect(),
-        "hysteresis_replay" => {
-            let k = c
-                .criteria
-                .get("standard_errors")
-                .copied()
-                .ok_or("claim hysteresis_replay needs criteria.standard_errors")?;
+        ClaimId::HysteresisReplay => {
+            let k = c.criterion("standard_errors")?;
             h.methods
                 .iter()
                 .map(|m| {
@@ -169,7 +228,7 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
                 })
                 .collect()
         }
-        "fig1_mode_replay" => h
+        ClaimId::Fig1ModeReplay => h
             .methods
             .iter()
             .map(|m| {
@@ -199,7 +258,7 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
                 Some((text, verdict))
             })
             .collect(),
-        other => return Err(format!("no replay measurement for claim id `{other}`")),
+        other => return Err(format!("claim {other} is not measured on the replay")),
     };
     let Some((_, verdict)) = per.get(h.nominal).cloned().flatten() else {
         return Err(format!(
@@ -229,16 +288,12 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
     vars.insert("nominal".to_string(), label(nominal));
     Ok(Measurement {
         text: format!("{}; reproduced by: {reproduced_by}", text.join("; ")),
+        short: format!(
+            "{} on {}; reproduced by: {reproduced_by}",
+            verdict.label(),
+            label(nominal)
+        ),
         outcome: Outcome::Graded(verdict),
         vars,
     })
-}
-
-/// A qualitative rule's verdict.
-fn holds(ok: bool) -> Verdict {
-    if ok {
-        Verdict::Reproduced
-    } else {
-        Verdict::Differs
-    }
 }
