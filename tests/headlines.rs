@@ -5,7 +5,7 @@
 
 use std::path::Path;
 use wrinkling::headlines::Headline;
-use wrinkling::verify;
+use wrinkling::report::{self, Claims};
 
 const FIGURES: [&str; 8] = [
     "fig1_snapshots",
@@ -32,12 +32,12 @@ fn committed_paper_headlines_parse() {
 
 #[test]
 fn paper_headline_numbers() {
-    let claims = verify::load_claims(Path::new("paper/claims.toml")).unwrap();
-    let r = verify::report(&claims, Path::new("figures/paper"), "paper", "").unwrap();
+    let claims = Claims::load(Path::new("paper/claims.toml")).unwrap();
+    let r = report::report(&claims, Path::new("figures/paper"), "paper", "").unwrap();
     let lines: Vec<String> = r
         .checked
         .iter()
-        .map(|c| format!("{} [{}]: {}", c.id, c.verdict.label(), c.reproduced))
+        .map(|c| format!("{} [{}]: {}", c.id, c.verdict.label(), c.text))
         .collect();
     insta::assert_snapshot!("paper_headlines", lines.join("\n"));
 }

@@ -6,9 +6,9 @@ use std::path::Path;
 use wrinkling::headlines::Headline;
 use wrinkling::io::cache::Key;
 use wrinkling::model::{Dims, Material, Model};
+use wrinkling::report::{self, Claims, Verdict};
 use wrinkling::scene::task::Task;
 use wrinkling::solve::{Settings, SolverKind, StopReason};
-use wrinkling::verify::{self, Verdict};
 
 fn quick_tasks(name: &str) -> Vec<Task> {
     let e = wrinkling::figures::find(name).unwrap();
@@ -135,8 +135,15 @@ fn method(
 /// The replay claims grade the nominal method only, and list which methods reproduce.
 #[test]
 fn replay_claims_grade_the_nominal_point_and_name_the_reproducing_methods() {
-    let claims = verify::load_claims(Path::new("paper/claims.toml")).unwrap();
-    let claim = |id: &str| claims.claim.iter().find(|c| c.id == id).unwrap().clone();
+    let claims = Claims::load(Path::new("paper/claims.toml")).unwrap();
+    let claim = |id: &str| {
+        claims
+            .claim
+            .iter()
+            .find(|c| c.id.name() == id)
+            .unwrap()
+            .clone()
+    };
     let h = |nominal: usize| {
         Headline::parse(
             "figR_cg_replay",
@@ -152,7 +159,7 @@ fn replay_claims_grade_the_nominal_point_and_name_the_reproducing_methods() {
         .unwrap()
     };
     let gain = claim("max_gain_replay");
-    let m = verify::measure(&gain, &h(1)).unwrap();
+    let m = report::measure(&gain, &h(1)).unwrap();
     assert_eq!(m.verdict(&gain), Verdict::Reproduced, "{}", m.text);
     assert!(
         m.text
@@ -162,44 +169,44 @@ fn replay_claims_grade_the_nominal_point_and_name_the_reproducing_methods() {
     );
     assert!(m.text.contains("[differs]"), "{}", m.text);
     assert_eq!(
-        verify::measure(&gain, &h(2)).unwrap().verdict(&gain),
+        report::measure(&gain, &h(2)).unwrap().verdict(&gain),
         Verdict::Differs
     );
     // Onset: flat over the whole grid is not "later within 100x"; 63x is.
     let later = claim("random_later_replay");
     assert_eq!(
-        verify::measure(&later, &h(1)).unwrap().verdict(&later),
+        report::measure(&later, &h(1)).unwrap().verdict(&later),
         Verdict::Differs
     );
     assert_eq!(
-        verify::measure(&later, &h(2)).unwrap().verdict(&later),
+        report::measure(&later, &h(2)).unwrap().verdict(&later),
         Verdict::Reproduced
     );
     // A larger kick that wrinkles where the smaller stays flat is earlier; the converged
     // reference has one kick and no verdict of its own here.
     let kick = claim("larger_kick_earlier_replay");
-    let m = verify::measure(&kick, &h(1)).unwrap();
+    let m = report::measure(&kick, &h(1)).unwrap();
     assert_eq!(m.verdict(&kick), Verdict::Reproduced, "{}", m.text);
     assert!(!m.text.contains("newton"), "{}", m.text);
     // Fig. 1: a flat state has no mode.
     let mode = claim("fig1_mode_replay");
-    let m = verify::measure(&mode, &h(1)).unwrap();
+    let m = report::measure(&mode, &h(1)).unwrap();
     assert_eq!(m.verdict(&mode), Verdict::Differs, "{}", m.text);
     assert!(m.text.contains("flat at gamma 0.12"), "{}", m.text);
     // No down-sweeps: hysteresis cannot be measured.
     let hyst = claim("hysteresis_replay");
-    assert!(verify::measure(&hyst, &h(1)).is_err());
+    assert!(report::measure(&hyst, &h(1)).is_err());
 }
 
 /// A loop in the paired difference counts for the replay's hysteresis only on a path that
 /// wrinkles: flat up-sweeps have no threshold, whatever their unconverged states differ by.
 #[test]
 fn a_replay_loop_needs_a_wrinkling_threshold() {
-    let claims = verify::load_claims(Path::new("paper/claims.toml")).unwrap();
+    let claims = Claims::load(Path::new("paper/claims.toml")).unwrap();
     let hyst = claims
         .claim
         .iter()
-        .find(|c| c.id == "hysteresis_replay")
+        .find(|c| c.id.name() == "hysteresis_replay")
         .unwrap()
         .clone();
     let h = |onset_hi: Option<f64>| {
@@ -215,14 +222,14 @@ fn a_replay_loop_needs_a_wrinkling_threshold() {
         )
         .unwrap()
     };
-    let wrinkled = verify::measure(&hyst, &h(Some(12.6))).unwrap();
+    let wrinkled = report::measure(&hyst, &h(Some(12.6))).unwrap();
     assert_eq!(
         wrinkled.verdict(&hyst),
         Verdict::Reproduced,
         "{}",
         wrinkled.text
     );
-    let flat = verify::measure(&hyst, &h(None)).unwrap();
+    let flat = report::measure(&hyst, &h(None)).unwrap();
     assert_eq!(flat.verdict(&hyst), Verdict::Differs, "{}", flat.text);
     assert!(
         flat.text.contains("no wrinkling threshold"),

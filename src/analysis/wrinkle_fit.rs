@@ -431,7 +431,10 @@ mod tests {
         let w = fit_free_angle(&nodes, &z, lx, ly, 4).unwrap();
         assert_eq!(w.n, 2);
         assert!((w.angle_deg - 40.0).abs() < 1e-6, "{w:?}");
-        assert!((w.amplitude - 0.02).abs() < 1e-9 && w.r2 > 1.0 - 1e-9, "{w:?}");
+        assert!(
+            (w.amplitude - 0.02).abs() < 1e-9 && w.r2 > 1.0 - 1e-9,
+            "{w:?}"
+        );
         // The fixed 45-degree fit of the same field explains less and finds a smaller A.
         let fixed = fit_wrinkles(&nodes, &z, lx, ly, 4, Direction::Minus).unwrap();
         assert!(fixed.best().r2 < w.r2 && fixed.best().amplitude < w.amplitude);

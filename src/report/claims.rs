@@ -124,7 +124,10 @@ impl ClaimId {
             PreconditionNoCollapse => "fig3b_collapse_random",
             StretchingDominated => "figS_crossover",
             Hysteresis | Barrier => "figB_barrier",
-            MaxGainReplay | RandomLaterReplay | LargerKickEarlierReplay | HysteresisReplay
+            MaxGainReplay
+            | RandomLaterReplay
+            | LargerKickEarlierReplay
+            | HysteresisReplay
             | Fig1ModeReplay => "figR_cg_replay",
         }
     }
@@ -315,7 +318,9 @@ impl Claim {
             ));
         }
         if self.tolerance.is_some() && self.tolerance_reason.is_none() {
-            return Err(format!("claim {id}: a tolerance needs its tolerance_reason"));
+            return Err(format!(
+                "claim {id}: a tolerance needs its tolerance_reason"
+            ));
         }
         if let Some(t) = self.tolerance {
             if t.iter().any(|x| x.is_nan()) || t[0] > t[1] {

@@ -213,10 +213,7 @@ fn differences(md: &mut String, ctx: &Context) {
     let _ = writeln!(md, "## Where we differ, and why\n");
     for (c, k) in differ {
         let status = c.explanation_status.unwrap_or(Status::None);
-        let why = k
-            .why
-            .clone()
-            .unwrap_or_else(|| "No cause is known.".into());
+        let why = k.why.clone().unwrap_or_else(|| "No cause is known.".into());
         let test = match (status, &c.explanation_test) {
             (Status::Tested, Some(t)) => format!(" *Tested by*: {t}."),
             (Status::Hypothesis, Some(t)) => format!(" *Would be tested by*: {t}."),
@@ -363,7 +360,11 @@ fn cost(md: &mut String, ctx: &Context) {
                 .iter()
                 .map(|(w, n)| format!("{w:.1} s for {}", n.join(", ")))
                 .collect();
-            let _ = writeln!(md, "Wall time of the runs that drew them: {}.\n", each.join("; "));
+            let _ = writeln!(
+                md,
+                "Wall time of the runs that drew them: {}.\n",
+                each.join("; ")
+            );
         }
     }
     let _ = writeln!(

@@ -88,7 +88,12 @@ impl Measurement {
             .join(", ");
         let shown: Vec<f64> = values.iter().filter_map(|m| m.value).collect();
         let short = if shown.len() < values.len() {
-            format!("{} ({} of {} measured)", span(&shown), shown.len(), values.len())
+            format!(
+                "{} ({} of {} measured)",
+                span(&shown),
+                shown.len(),
+                values.len()
+            )
         } else {
             span(&shown)
         };

@@ -171,12 +171,16 @@ mod tests {
         let m = crate::report::measure(&c, &barrier(-1.0, serde_json::json!([]))).unwrap();
         assert_eq!(m.verdict(&c), Verdict::Differs, "{}", m.text);
         assert!(m.text.contains("at no strain where the up-sweep was flat"));
-        assert_eq!(m.short, "wrinkles persist below the onset in 0 of 1 realisations");
+        assert_eq!(
+            m.short,
+            "wrinkles persist below the onset in 0 of 1 realisations"
+        );
         let h = barrier(5.0, serde_json::json!([[8e-4, 2e-9], [1e-3, 5e-9]]));
         let m = crate::report::measure(&c, &h).unwrap();
         assert_eq!(m.verdict(&c), Verdict::Reproduced, "{}", m.text);
         assert!(
-            m.text.contains("at 2 strains where the up-sweep was flat (gamma 8.00e-4 .. 0.00100"),
+            m.text
+                .contains("at 2 strains where the up-sweep was flat (gamma 8.00e-4 .. 0.00100"),
             "{}",
             m.text
         );

@@ -50,7 +50,12 @@ pub fn regular(c: &Claim, h: &CollapseRegular) -> Result<Measurement, String> {
             }
             let f = h.modes_within_one_of_eq2 as f64 / h.modes_total as f64;
             let label = format!("{} of {} states", h.modes_within_one_of_eq2, h.modes_total);
-            Ok(Measurement::values(vec![one(label, "fraction", Some(f), None)]))
+            Ok(Measurement::values(vec![one(
+                label,
+                "fraction",
+                Some(f),
+                None,
+            )]))
         }
         ClaimId::CollapseMax => {
             if h.peaks.is_empty() {
@@ -138,7 +143,16 @@ pub fn regular(c: &Claim, h: &CollapseRegular) -> Result<Measurement, String> {
             Ok(m.with("lo_x4", sig(4.0 * lo))
                 .with("hi_x4", sig(4.0 * hi))
                 .with("all", all)
-                .with("peak_modes", span(&h.peaks.iter().filter(|p| p.overall.is_some()).map(|p| f64::from(p.n_at_largest)).collect::<Vec<_>>())))
+                .with(
+                    "peak_modes",
+                    span(
+                        &h.peaks
+                            .iter()
+                            .filter(|p| p.overall.is_some())
+                            .map(|p| f64::from(p.n_at_largest))
+                            .collect::<Vec<_>>(),
+                    ),
+                ))
         }
         _ => Err(elsewhere(c)),
     }

@@ -336,7 +336,10 @@ mod claim_tests {
         );
         let (text, verdict) = v(serde_json::json!([[8.4, 12.6], [0.5, 4.0]]));
         assert_eq!(verdict, Verdict::Differs, "{text}");
-        assert!(text.contains("strain 4.00 .. 12.6 plate thresholds, last flat strain 0.500 .. 8.40"), "{text}");
+        assert!(
+            text.contains("strain 4.00 .. 12.6 plate thresholds, last flat strain 0.500 .. 8.40"),
+            "{text}"
+        );
         assert_eq!(v(serde_json::json!([[50.0, 120.0]])).1, Verdict::Differs);
         let (text, verdict) = v(serde_json::json!([[2.0, 3.0], [12.6, null]]));
         assert_eq!(verdict, Verdict::Differs);
@@ -363,14 +366,24 @@ mod claim_tests {
         )
         .unwrap();
         assert_eq!(m.verdict(&earlier), Verdict::Reproduced, "{}", m.text);
-        assert!(m.text.contains("kick 1e-6 L: 2.50 plate thresholds"), "{}", m.text);
-        let same = two(serde_json::json!([[2.0, 3.0]]), serde_json::json!([[2.0, 3.0]]));
+        assert!(
+            m.text.contains("kick 1e-6 L: 2.50 plate thresholds"),
+            "{}",
+            m.text
+        );
+        let same = two(
+            serde_json::json!([[2.0, 3.0]]),
+            serde_json::json!([[2.0, 3.0]]),
+        );
         assert_eq!(
             measure(&earlier, &same).unwrap().verdict(&earlier),
             Verdict::Differs,
             "equal onsets are not earlier"
         );
-        let flat = two(serde_json::json!([[2.0, 3.0]]), serde_json::json!([[12.0, null]]));
+        let flat = two(
+            serde_json::json!([[2.0, 3.0]]),
+            serde_json::json!([[12.0, null]]),
+        );
         assert_eq!(
             measure(&earlier, &flat).unwrap().verdict(&earlier),
             Verdict::Differs
