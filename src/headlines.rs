@@ -188,6 +188,9 @@ pub struct LinearModulus {
     pub se: Option<f64>,
     /// Mean over realisations of G(largest strain) / G(smallest) - 1: how far from linear.
     pub drift: f64,
+    /// Mean over realisations of G of the affinely deformed, unrelaxed network at the smallest
+    /// strain over the affine formula: what the formula misses without any relaxation.
+    pub unrelaxed_ratio: f64,
 }
 
 /// Fig. 3(a): amplitudes of regular networks rescaled by xi.
@@ -382,9 +385,19 @@ pub struct Bistability {
     #[serde(deserialize_with = "required")]
     pub down_lowest_wrinkled: Option<f64>,
     /// The strains both sweeps visited at which the up-sweep is flat and the reverse sweep
-    /// wrinkled (both by the criterion), with `E_up - E_down` there (mu L): wrinkles that
-    /// persist below the onset.
-    pub persists: Vec<(f64, f64)>,
+    /// wrinkled (both by the criterion): wrinkles that persist below the onset.
+    pub persists: Vec<Persisting>,
+}
+
+/// The reverse sweep's state at a strain where the up-sweep was flat.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq)]
+pub struct Persisting {
+    pub gamma: f64,
+    /// Its fitted amplitude and max|z| (L).
+    pub amplitude: f64,
+    pub max_z: f64,
+    /// `E_up - E_down` (mu L): how much lower the reverse sweep's state lies.
+    pub e_up_minus_down: f64,
 }
 
 /// An `Option` field that must be present (as `null` when undefined): serde would otherwise

@@ -162,5 +162,11 @@ fn readme_results_block_is_generated() {
     assert_eq!(rows.len(), r.checked.len());
     for row in rows {
         assert!(row.len() < 400, "{row}");
+        // Four cells: a `|` inside one is escaped.
+        let bars = row
+            .match_indices('|')
+            .filter(|(i, _)| !row[..*i].ends_with('\\'))
+            .count();
+        assert_eq!(bars, 5, "{row}");
     }
 }

@@ -3,7 +3,7 @@
 //! planar shear modulus of the same networks in the linear regime, against the affine formula.
 
 use crate::headlines::{extra, finite, Density, EnergyRatio, LinearModulus};
-use crate::model::Dims;
+use crate::model::{Dims, Material, Model};
 use crate::scene::config::Range;
 use crate::scene::continuum::Continuum;
 use crate::scene::figure::{Data, Figure};
@@ -92,15 +92,24 @@ impl Figure for Fig {
             {
                 match converged(out, "linear planar") {
                     Ok(rows) => {
-                        let c = Continuum::of(
-                            &NetworkSpec::random(eta, cfg.lx, cfg.ly, seed),
-                            cfg.sweep.lb,
-                        )?;
-                        let g = |r: &crate::protocol::sweep::SweepRow| {
-                            2.0 * r.e_total / (c.lx * c.ly * r.gamma * r.gamma)
-                        };
+                        let spec = NetworkSpec::random(eta, cfg.lx, cfg.ly, seed);
+                        let c = Continuum::of(&spec, cfg.sweep.lb)?;
+                        let g = |e: f64, gamma: f64| 2.0 * e / (c.lx * c.ly * gamma * gamma);
                         if let (Some(a), Some(b)) = (rows.first(), rows.last()) {
-                            linear.push((g(a) / c.g, g(b) / g(a) - 1.0, a.gamma, b.gamma));
+                            // The same network sheared affinely to the first strain, unrelaxed.
+                            let net = spec.build()?;
+                            let mut model =
+                                Model::new(&net, Material::from_lb(cfg.sweep.lb), Dims::Planar);
+                            model.gamma = a.gamma;
+                            let affine = model.energies(&vec![0.0; model.dim()]).total();
+                            let ga = g(a.e_total, a.gamma);
+                            linear.push((
+                                ga / c.g,
+                                g(b.e_total, b.gamma) / ga - 1.0,
+                                a.gamma,
+                                b.gamma,
+                                g(affine, a.gamma) / c.g,
+                            ));
                         }
                     }
                     Err(e) => failed.push(format!("seed {seed}: {e}")),
@@ -139,9 +148,10 @@ impl Figure for Fig {
                 .filter(|p| p.1.is_finite())
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             let max_ratio = mean.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
-            let linear_modulus = linear.first().map(|&(_, _, lo, hi)| {
+            let linear_modulus = linear.first().map(|&(_, _, lo, hi, _)| {
                 let ratios: Vec<f64> = linear.iter().map(|l| l.0).collect();
                 let drifts: Vec<f64> = linear.iter().map(|l| l.1).collect();
+                let unrelaxed: Vec<f64> = linear.iter().map(|l| l.4).collect();
                 let (ratio, spread) = mean_std(&ratios);
                 LinearModulus {
                     gamma: (lo, hi),
@@ -149,6 +159,7 @@ impl Figure for Fig {
                     ratio,
                     se: (ratios.len() >= 2).then(|| spread / (ratios.len() as f64).sqrt()),
                     drift: mean_std(&drifts).0,
+                    unrelaxed_ratio: mean_std(&unrelaxed).0,
                 }
             });
             densities.push(Density {

@@ -9,7 +9,7 @@
 //! reverse sweep stays wrinkled at a strain at which the up-sweep was still flat.
 
 use crate::analysis::fits::{extrapolate_gamma_c, GammaCFit, OnsetWindow};
-use crate::headlines::{extra, finite, Barrier, Bistability};
+use crate::headlines::{extra, finite, Barrier, Bistability, Persisting};
 use crate::model::Dims;
 use crate::protocol::perturb::Perturbation;
 use crate::protocol::sweep::SweepRow;
@@ -243,7 +243,12 @@ fn bistability(
         .filter(|r| !wrinkled(r))
         .filter_map(|u| {
             let d = down.iter().find(|d| same(d.gamma, u.gamma))?;
-            wrinkled(&d).then_some((u.gamma, u.e_total - d.e_total))
+            wrinkled(&d).then_some(Persisting {
+                gamma: u.gamma,
+                amplitude: d.amplitude,
+                max_z: d.max_z,
+                e_up_minus_down: u.e_total - d.e_total,
+            })
         })
         .collect();
     let out_of_plane = |r: &&SweepRow| r.max_z > cfg.flat_z;

@@ -279,6 +279,9 @@ pub struct Claim {
     /// The computation that shows the cause (tested) or would test it (hypothesis).
     #[serde(default)]
     pub explanation_test: Option<String>,
+    /// The explanation is a caveat printed also when the claim is reproduced.
+    #[serde(default)]
+    pub caveat: bool,
     #[serde(default)]
     pub history: Vec<History>,
 }
@@ -405,6 +408,7 @@ pub fn test_claim(id: ClaimId, tolerance: Option<[f64; 2]>) -> Claim {
         explanation: None,
         explanation_status: None,
         explanation_test: None,
+        caveat: false,
         history: Vec::new(),
     }
 }

@@ -3,7 +3,7 @@
 //! figures cost.
 
 use super::claims::{Change, Claim, Status};
-use super::verdict::{interval, Verdict, VERDICTS};
+use super::verdict::{count, interval, Verdict, VERDICTS};
 use super::{Checked, Context, FigureData};
 use crate::headlines::Headline;
 use std::fmt::Write as _;
@@ -132,8 +132,8 @@ fn summary(md: &mut String, ctx: &Context) {
             c.id,
             if c.must_hold { " (must hold)" } else { "" },
             kind_label(c),
-            c.published,
-            k.short,
+            cell(&c.published),
+            cell(&k.short),
             k.verdict.label()
         );
     }
@@ -146,6 +146,11 @@ fn kind_label(c: &Claim) -> &'static str {
         super::Kind::Own => "own",
         super::Kind::Replay => "replay",
     }
+}
+
+/// `text` for a Markdown table cell: a `|` in it would end the cell.
+pub fn cell(text: &str) -> String {
+    text.replace('|', "\\|")
 }
 
 /// The tolerance in words with its reason.
@@ -184,11 +189,11 @@ fn by_figure(md: &mut String, ctx: &Context) {
                 "| **{}**{}: {} | {} | {} | {} | {} | {} |",
                 c.id,
                 if c.must_hold { " (must hold)" } else { "" },
-                c.statement,
-                c.source,
-                c.published,
-                k.text,
-                tolerance_text(c),
+                cell(&c.statement),
+                cell(&c.source),
+                cell(&c.published),
+                cell(&k.text),
+                cell(&tolerance_text(c)),
                 k.verdict.label()
             );
         }
@@ -203,15 +208,29 @@ fn by_figure(md: &mut String, ctx: &Context) {
 }
 
 fn differences(md: &mut String, ctx: &Context) {
-    let differ: Vec<(&Claim, &Checked)> = ctx
-        .pairs()
-        .filter(|(_, k)| matches!(k.verdict, Verdict::Differs | Verdict::Consistent))
-        .collect();
-    if differ.is_empty() {
-        return;
+    for (title, verdicts) in [
+        (
+            "Where we differ, and why",
+            &[Verdict::Differs, Verdict::Consistent][..],
+        ),
+        ("Reproduced, with a caveat", &[Verdict::Reproduced][..]),
+    ] {
+        let of: Vec<(&Claim, &Checked)> = ctx
+            .pairs()
+            .filter(|(c, k)| {
+                verdicts.contains(&k.verdict) && (k.verdict != Verdict::Reproduced || c.caveat)
+            })
+            .collect();
+        if !of.is_empty() {
+            let _ = writeln!(md, "## {title}\n");
+            explained(md, &of);
+        }
     }
-    let _ = writeln!(md, "## Where we differ, and why\n");
-    for (c, k) in differ {
+}
+
+/// One item per claim: its verdict, its explanation's status, the explanation and its test.
+fn explained(md: &mut String, of: &[(&Claim, &Checked)]) {
+    for &(c, k) in of {
         let status = c.explanation_status.unwrap_or(Status::None);
         let why = k.why.clone().unwrap_or_else(|| "No cause is known.".into());
         let test = match (status, &c.explanation_test) {
@@ -241,12 +260,12 @@ fn dropped(h: &Headline) -> Vec<String> {
     };
     match h {
         Headline::EnergyRatio(h) => {
-            let kept: Vec<String> = h
+            let each: Vec<String> = h
                 .densities
                 .iter()
                 .map(|d| format!("{} of {} (eta {})", d.realisations, d.seeds, d.eta))
                 .collect();
-            let mut v = vec![format!("keeps {} realisations", kept.join(", "))];
+            let mut v = vec![format!("keeps {} realisations", each.join(", "))];
             v.extend(
                 h.densities
                     .iter()
@@ -255,22 +274,31 @@ fn dropped(h: &Headline) -> Vec<String> {
             );
             v
         }
-        Headline::Hysteresis(h) => vec![format!(
-            "up and down sweeps of {} of {} realisations{}",
+        Headline::Hysteresis(h) => vec![kept(
+            "swept up and down",
             h.realisations,
             h.seeds,
-            reasons(&h.failed)
+            &reasons(&h.failed),
         )],
-        Headline::Barrier(h) => vec![format!(
-            "{} of {} realisations{}",
+        Headline::Barrier(h) => vec![kept(
+            "measured",
             h.realisations.len(),
             h.seeds,
-            reasons(&h.failed)
+            &reasons(&h.failed),
         )],
         Headline::CollapseRegular(h) if !h.failed.is_empty() => {
             vec![format!("curves: {}", h.failed.join("; "))]
         }
         _ => Vec::new(),
+    }
+}
+
+/// `all 10 realisations swept up and down`, or `9 of 10 ... (why)`.
+fn kept(what: &str, kept: usize, of: usize, why: &str) -> String {
+    if kept == of && why.is_empty() {
+        format!("all {} {what}", count(of, "realisation"))
+    } else {
+        format!("{kept} of {} {what}{why}", count(of, "realisation"))
     }
 }
 

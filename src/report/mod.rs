@@ -37,7 +37,7 @@ pub struct Checked {
     /// The measurement in one line, for tables.
     pub short: String,
     pub must_hold: bool,
-    /// Why the claim differs, filled from its measurement (differs and consistent only).
+    /// Why the claim differs (or, for one reproduced, its caveat), filled from its measurement.
     pub why: Option<String>,
 }
 
@@ -181,8 +181,14 @@ pub fn report(
             }
             _ => text,
         };
-        let why = match (verdict, &c.explanation, &measured) {
-            (Verdict::Differs | Verdict::Consistent, Some(t), Some(Ok(m))) => Some(
+        // Why it differs, or the caveat of a claim reproduced only by the letter of its rule.
+        let explains = match verdict {
+            Verdict::Differs | Verdict::Consistent => true,
+            Verdict::Reproduced => c.caveat,
+            Verdict::NotComputed => false,
+        };
+        let why = match (&c.explanation, &measured) {
+            (Some(t), Some(Ok(m))) if explains => Some(
                 fill(t, m)
                     .map_err(|e| Error::Config(format!("claims.toml, claim {}: {e}", c.id)))?,
             ),

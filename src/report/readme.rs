@@ -32,8 +32,8 @@ pub fn block(ctx: &Context) -> String {
             s,
             "| {}{kind} | {} | {} | {} |",
             c.id,
-            c.published,
-            k.short,
+            super::markdown::cell(&c.published),
+            super::markdown::cell(&k.short),
             k.verdict.label()
         );
     }

@@ -289,8 +289,7 @@ pub fn measure(c: &Claim, h: &CgReplay) -> Result<Measurement, String> {
     Ok(Measurement {
         text: format!("{}; reproduced by: {reproduced_by}", text.join("; ")),
         short: format!(
-            "{} on {}; reproduced by: {reproduced_by}",
-            verdict.label(),
+            "graded on {}; reproduced by: {reproduced_by}",
             label(nominal)
         ),
         outcome: Outcome::Graded(verdict),

@@ -257,6 +257,15 @@ pub fn mean_se(v: &[f64]) -> (f64, Option<f64>) {
     (mean, Some((var / n).sqrt()))
 }
 
+/// `n thing` or `n things`.
+pub fn count(n: usize, thing: &str) -> String {
+    if n == 1 {
+        format!("1 {thing}")
+    } else {
+        format!("{n} {thing}s")
+    }
+}
+
 /// An interval in words: `exactly 3`, `at least 1`, `0.5 to 1`.
 pub fn interval(t: [f64; 2]) -> String {
     match (t[0].is_finite(), t[1].is_finite()) {

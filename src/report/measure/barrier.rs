@@ -3,9 +3,9 @@
 //! strains has both states as minima (where a barrier between them could exist).
 
 use super::elsewhere;
-use crate::headlines::Barrier;
+use crate::headlines::{Barrier, Persisting};
 use crate::report::claims::{Claim, ClaimId};
-use crate::report::verdict::{sig, span, Measurement, Verdict};
+use crate::report::verdict::{count, sig, span, Measurement, Verdict};
 
 pub fn measure(c: &Claim, h: &Barrier) -> Result<Measurement, String> {
     if h.realisations.is_empty() {
@@ -23,13 +23,16 @@ pub fn measure(c: &Claim, h: &Barrier) -> Result<Measurement, String> {
                     let persists = if b.persists.is_empty() {
                         "at no strain where the up-sweep was flat".to_string()
                     } else {
-                        let g: Vec<f64> = b.persists.iter().map(|p| p.0).collect();
-                        let de: Vec<f64> = b.persists.iter().map(|p| p.1).collect();
+                        let of = |f: fn(&Persisting) -> f64| {
+                            span(&b.persists.iter().map(f).collect::<Vec<_>>())
+                        };
                         format!(
-                            "at {} strains where the up-sweep was flat (gamma {}; E_up - E_down {} mu L)",
-                            g.len(),
-                            span(&g),
-                            span(&de)
+                            "at {} where the up-sweep was flat (gamma {}: A {} L, max|z| {} L, E_up - E_down {} mu L)",
+                            count(b.persists.len(), "strain"),
+                            of(|p| p.gamma),
+                            of(|p| p.amplitude),
+                            of(|p| p.max_z),
+                            of(|p| p.e_up_minus_down),
                         )
                     };
                     format!(
@@ -46,6 +49,13 @@ pub fn measure(c: &Claim, h: &Barrier) -> Result<Measurement, String> {
                 .iter()
                 .filter(|b| !b.persists.is_empty())
                 .count();
+            // Beside it, not graded: those whose persisting state is also out of plane by the
+            // figure's flat_z (max|z|), the criterion of the barrier claim.
+            let out_of_plane = h
+                .realisations
+                .iter()
+                .filter(|b| b.persists.iter().any(|p| p.max_z > h.flat_z))
+                .count();
             let text = format!(
                 "{} (up grid step {}, reverse grid step {})",
                 parts.join("; "),
@@ -53,11 +63,21 @@ pub fn measure(c: &Claim, h: &Barrier) -> Result<Measurement, String> {
                 sig(h.down_step)
             );
             let short = format!(
-                "wrinkles persist below the onset in {with} of {} realisations",
-                h.realisations.len()
+                "wrinkles persist below the onset in {with} of {} realisations ({out_of_plane} with max|z| above {} L)",
+                h.realisations.len(),
+                sig(h.flat_z)
             );
+            let all: Vec<&Persisting> = h.realisations.iter().flat_map(|b| &b.persists).collect();
+            let of =
+                |f: fn(&Persisting) -> f64| span(&all.iter().map(|p| f(p)).collect::<Vec<_>>());
             Ok(Measurement::holds(text, short, with > 0)
+                .with("persist_gamma", of(|p| p.gamma))
+                .with("persist_a", of(|p| p.amplitude))
+                .with("persist_z", of(|p| p.max_z))
+                .with("persist_de", of(|p| p.e_up_minus_down))
+                .with("flat_z", sig(h.flat_z))
                 .with("with", with.to_string())
+                .with("out_of_plane", out_of_plane.to_string())
                 .with("realisations", h.realisations.len().to_string()))
         }
         ClaimId::Barrier => {
@@ -173,16 +193,29 @@ mod tests {
         assert!(m.text.contains("at no strain where the up-sweep was flat"));
         assert_eq!(
             m.short,
-            "wrinkles persist below the onset in 0 of 1 realisations"
+            "wrinkles persist below the onset in 0 of 1 realisations (0 with max|z| above 1.00e-6 L)"
         );
-        let h = barrier(5.0, serde_json::json!([[8e-4, 2e-9], [1e-3, 5e-9]]));
+        let h = barrier(
+            5.0,
+            serde_json::json!([
+                { "gamma": 8e-4, "amplitude": 1e-4, "max_z": 2e-4, "e_up_minus_down": 2e-9 },
+                { "gamma": 1e-3, "amplitude": 2e-9, "max_z": 3e-9, "e_up_minus_down": 0.0 },
+            ]),
+        );
         let m = crate::report::measure(&c, &h).unwrap();
         assert_eq!(m.verdict(&c), Verdict::Reproduced, "{}", m.text);
         assert!(
-            m.text
-                .contains("at 2 strains where the up-sweep was flat (gamma 8.00e-4 .. 0.00100"),
+            m.text.contains(
+                "at 2 strains where the up-sweep was flat (gamma 8.00e-4 .. 0.00100: A 2.00e-9 .. 1.00e-4 L"
+            ),
             "{}",
             m.text
+        );
+        // Out of plane by max|z| as well: counted beside the verdict.
+        assert!(
+            m.short.ends_with("(1 with max|z| above 1.00e-6 L)"),
+            "{}",
+            m.short
         );
         // A renamed key is a parse error, not a missing measurement.
         let mut v = serde_json::to_value(match h {

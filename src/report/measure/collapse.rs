@@ -100,7 +100,22 @@ pub fn regular(c: &Claim, h: &CollapseRegular) -> Result<Measurement, String> {
                 _ => Measurement::graded(text, short, Verdict::NotComputed),
             };
             let num = |r: &Reading| r.mean.map_or("none".into(), sig);
+            // xi at the maxima, as xi_range measures it, and the branch reading with l_c in xi
+            // halved (xi x 4, sqrt(gamma~) / 2), for the explanation.
+            let xi: Vec<f64> = h
+                .peaks
+                .iter()
+                .filter(|p| p.overall.is_some())
+                .map(|p| p.xi_at_largest)
+                .collect();
+            let x4: Vec<f64> = xi.iter().map(|x| 4.0 * x).collect();
             Ok(m.with("branch", num(&branch))
+                .with(
+                    "branch_half",
+                    branch.mean.map_or("none".into(), |b| sig(b / 2.0)),
+                )
+                .with("xi", span(&xi))
+                .with("xi_x4", span(&x4))
                 .with("branch_curves", branch.curves.to_string())
                 .with("n1", num(&n1))
                 .with("n1_curves", n1.curves.to_string())
@@ -125,6 +140,14 @@ pub fn regular(c: &Claim, h: &CollapseRegular) -> Result<Measurement, String> {
             let (lo, hi) = xi
                 .iter()
                 .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+            // The largest xi a curve can reach is that of n = 1 (xi ~ sqrt(lambda_n), lambda_n
+            // = lambda_1 / n): curves below the tolerance's lower end at every mode.
+            let below = h
+                .peaks
+                .iter()
+                .filter(|p| p.xi_at_largest * f64::from(p.n_at_largest).sqrt() < c.tol()[0])
+                .map(|p| format!("eta' {} l_b {}", p.eta_prime, p.lb))
+                .collect::<Vec<_>>();
             let all = match h.xi_range {
                 (Some(a), Some(b)) => format!("{} .. {}", sig(a), sig(b)),
                 _ => "none".into(),
@@ -134,13 +157,21 @@ pub fn regular(c: &Claim, h: &CollapseRegular) -> Result<Measurement, String> {
                 one("largest".into(), "hi", Some(hi), None),
             ]);
             m.text = format!(
-                "xi at the maxima of {} curves: {} (smallest) .. {} (largest); over every wrinkled state: {all}",
+                "xi at the maxima of {} curves: {} (smallest) .. {} (largest); over every wrinkled state: {all}; {} of {} curves lie below the published lower end at every mode (their xi at n = 1){}",
                 xi.len(),
                 sig(lo),
-                sig(hi)
+                sig(hi),
+                below.len(),
+                h.peaks.len(),
+                if below.is_empty() {
+                    String::new()
+                } else {
+                    format!(": {}", below.join(", "))
+                }
             );
             m.short = format!("{} .. {}", sig(lo), sig(hi));
             Ok(m.with("lo_x4", sig(4.0 * lo))
+                .with("below", below.len().to_string())
                 .with("hi_x4", sig(4.0 * hi))
                 .with("all", all)
                 .with(

@@ -3,7 +3,7 @@
 use super::{each, elsewhere, eta_label};
 use crate::headlines::{Density, EnergyRatio};
 use crate::report::claims::{Claim, ClaimId};
-use crate::report::verdict::{sig, Measured, Measurement, Verdict};
+use crate::report::verdict::{count, sig, Measured, Measurement, Verdict};
 
 pub fn measure(c: &Claim, h: &EnergyRatio) -> Result<Measurement, String> {
     // Standard error of the maximal gain: none from one realisation.
@@ -40,11 +40,12 @@ pub fn measure(c: &Claim, h: &EnergyRatio) -> Result<Measurement, String> {
                 let lin = d.linear_modulus.as_ref();
                 let label = match lin {
                     Some(l) => format!(
-                        "{label}: G/G_affine at gamma {}, {} realisations; G changes by {}% up to gamma {}; {} at gamma {}",
+                        "{label}: G/G_affine at gamma {}, {}; G changes by {}% up to gamma {}; the same network sheared affinely and not relaxed {}; {} at gamma {}",
                         l.gamma.0,
-                        l.realisations,
+                        count(l.realisations, "realisation"),
                         sig(100.0 * l.drift),
                         l.gamma.1,
+                        sig(l.unrelaxed_ratio),
                         d.shear_modulus_ratio.map_or("none".into(), sig),
                         at(d.curve.first().map(|p| p.0)),
                     ),
@@ -62,7 +63,23 @@ pub fn measure(c: &Claim, h: &EnergyRatio) -> Result<Measurement, String> {
                 .iter()
                 .map(|d| d.shear_modulus_ratio.map_or("none".into(), sig))
                 .collect();
-            Ok(m.with("at_first_strain", nonlinear.join(", ")))
+            let unrelaxed: Vec<String> = h
+                .densities
+                .iter()
+                .filter_map(|d| d.linear_modulus.as_ref().map(|l| sig(l.unrelaxed_ratio)))
+                .collect();
+            let ratios: Vec<String> = h
+                .densities
+                .iter()
+                .map(|d| {
+                    d.linear_modulus
+                        .as_ref()
+                        .map_or("none".into(), |l| sig(l.ratio))
+                })
+                .collect();
+            Ok(m.with("at_first_strain", nonlinear.join(", "))
+                .with("ratios", ratios.join(", "))
+                .with("unrelaxed", unrelaxed.join(", ")))
         }
         ClaimId::DenserGainMore => {
             // One realisation has no standard error: NaN, which no comparison meets.

@@ -4,7 +4,7 @@
 use super::elsewhere;
 use crate::headlines::{Hysteresis, Onset};
 use crate::report::claims::{Claim, ClaimId};
-use crate::report::verdict::{mean_se, sig, span, Measurement, Verdict};
+use crate::report::verdict::{count, mean_se, sig, span, Measurement, Verdict};
 
 pub fn measure(c: &Claim, h: &Hysteresis) -> Result<Measurement, String> {
     let tol = c.tol();
@@ -19,10 +19,10 @@ pub fn measure(c: &Claim, h: &Hysteresis) -> Result<Measurement, String> {
             let hi: Vec<f64> = b.iter().filter_map(|x| x.1).collect();
             let flat = b.len() - hi.len();
             let mut text = format!(
-                "first wrinkled strain {} plate thresholds, last flat strain {}, over {} realisations (kick {:e} L)",
+                "first wrinkled strain {} plate thresholds, last flat strain {}, over {} (kick {:e} L)",
                 span(&hi),
                 span(&lo),
-                b.len(),
+                count(b.len(), "realisation"),
                 o.eps
             );
             if flat > 0 {
