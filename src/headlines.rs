@@ -260,74 +260,6 @@ pub struct CrossoverDensity {
     pub extra: Map<String, Value>,
 }
 
-/// Replay of Figs. 2(b)/(c) with conjugate gradients (figR_cg_replay): one entry per method,
-/// the converged reference first.
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
-pub struct CgReplay {
-    /// Index in `methods` of the CG point the replay claims are graded on.
-    pub nominal: usize,
-    pub methods: Vec<ReplayMethod>,
-    #[serde(flatten)]
-    pub extra: Map<String, Value>,
-}
-
-/// One minimiser setting with one kick, over the replay's networks.
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
-pub struct ReplayMethod {
-    /// `cg`, or the reference's solver name.
-    pub solver: String,
-    pub ftol: f64,
-    /// Iteration cap per increment.
-    pub max_iter: usize,
-    pub perturb: String,
-    pub eps: f64,
-    /// Fraction of the recorded increments (wrinkled and planar up-sweeps) whose minimisation
-    /// met its tolerance.
-    #[serde(deserialize_with = "required")]
-    pub converged_fraction: Option<f64>,
-    pub densities: Vec<ReplayDensity>,
-    /// First wrinkled strain of the up-sweeps' grid, per realisation (all densities).
-    pub onset: Onset,
-    /// Paired difference up - down of E_wr/E_pl (networks swept down only).
-    pub paired: Vec<Paired>,
-    /// Per Fig. 1 strain the selected mode of Fig. 1's network, `None` where it is not wrinkled.
-    pub fig1_modes: Vec<(f64, Option<u32>)>,
-}
-
-impl ReplayMethod {
-    /// The legend name of a method: `newton (converged), kick 1e-10`,
-    /// `CG f 1e-4 cap 1000 kick 1e-10`.
-    pub fn label(&self) -> String {
-        if self.solver == "cg" {
-            format!(
-                "CG f {:e} cap {} kick {:e}",
-                self.ftol, self.max_iter, self.eps
-            )
-        } else {
-            format!("{} (converged), kick {:e}", self.solver, self.eps)
-        }
-    }
-}
-
-/// One density's realisation-mean E_wr/E_pl under one method.
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
-pub struct ReplayDensity {
-    pub eta: f64,
-    pub realisations: usize,
-    #[serde(deserialize_with = "required")]
-    pub max_gain: Option<f64>,
-    /// Standard error of the mean ratio at the strain of the maximal gain.
-    #[serde(deserialize_with = "required")]
-    pub max_gain_se: Option<f64>,
-    #[serde(deserialize_with = "required")]
-    pub gamma_of_max_gain: Option<f64>,
-    /// Mean over strains and realisations of E_pl / E_pl(converged) - 1.
-    #[serde(deserialize_with = "required")]
-    pub planar_excess: Option<f64>,
-    /// (gamma, mean, spread) of E_wr/E_pl.
-    pub curve: Vec<(f64, f64, f64)>,
-}
-
 /// Fig. B: whether the wrinkled state outlives the planar state's instability on the way
 /// down, i.e. whether both are minima in a window of strains (where a barrier would separate
 /// them).
@@ -381,6 +313,9 @@ pub struct Bistability {
     pub up_last_flat: Option<f64>,
     #[serde(deserialize_with = "required")]
     pub up_first_wrinkled: Option<f64>,
+    /// The up-sweep's amplitude at its first wrinkled strain (L).
+    #[serde(deserialize_with = "required")]
+    pub onset_amplitude: Option<f64>,
     /// Lowest strain of the reverse sweep that the same criterion calls wrinkled.
     #[serde(deserialize_with = "required")]
     pub down_lowest_wrinkled: Option<f64>,
@@ -500,7 +435,6 @@ pub enum Headline {
     CollapseRegular(CollapseRegular),
     CollapseRandom(CollapseRandom),
     Crossover(Crossover),
-    CgReplay(CgReplay),
     Barrier(Barrier),
     KickScan(KickScan),
 }
@@ -520,7 +454,6 @@ impl Headline {
             "fig3a_collapse_regular" => Headline::CollapseRegular(p(figure, v)?),
             "fig3b_collapse_random" => Headline::CollapseRandom(p(figure, v)?),
             "figS_crossover" => Headline::Crossover(p(figure, v)?),
-            "figR_cg_replay" => Headline::CgReplay(p(figure, v)?),
             "figB_barrier" => Headline::Barrier(p(figure, v)?),
             "figK_kick_scan" => Headline::KickScan(p(figure, v)?),
             other => return Err(format!("no headline type for figure `{other}`")),

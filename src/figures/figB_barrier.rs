@@ -277,6 +277,7 @@ fn bistability(
             None => up.last().map(|r| r.gamma),
         },
         up_first_wrinkled: onset.map(|i| up[i].gamma),
+        onset_amplitude: onset.map(|i| up[i].amplitude),
         down_lowest_wrinkled: down
             .iter()
             .filter(wrinkled)

@@ -307,11 +307,6 @@ impl Figure for Fig {
     }
 }
 
-/// A wrinkle persists on the way down while its amplitude is at least this fraction of the
-/// one the up sweep found at its onset: the same wrinkle, not the remnant of `1e-8` or so
-/// that a force test accepts below the threshold where the flat state is a minimum again.
-const PERSISTS: f64 = 0.1;
-
 /// One loop's onset, loop and gain, strains over `gc`.
 fn result(criterion: &WrinkleCriterion, seed: u64, l: &KickLoop, gc: f64) -> KickResult {
     let down_ref = &l.kick_amplitude[l.up.len()..];
@@ -340,7 +335,7 @@ fn result(criterion: &WrinkleCriterion, seed: u64, l: &KickLoop, gc: f64) -> Kic
     let remnant_low = lowest(&|r, a| KickLoop::wrinkled(criterion, r, a));
     let onset_amplitude = l.onset.map_or(f64::INFINITY, |i| l.up[i].amplitude);
     let loop_low = lowest(&|r, a| {
-        KickLoop::wrinkled(criterion, r, a) && r.amplitude >= PERSISTS * onset_amplitude
+        KickLoop::wrinkled(criterion, r, a) && criterion.persists(r.amplitude, onset_amplitude)
     });
     let gain_at = |i: usize| {
         let (w, p) = (l.up.get(i)?, l.planar.get(i)?);
@@ -504,7 +499,7 @@ fn draw(
             2,
         ));
         if let Some(i) = l.onset {
-            let a = PERSISTS * l.up[i].amplitude;
+            let a = crate::protocol::threshold::PERSIST_FRACTION * l.up[i].amplitude;
             let (lo, hi) = (l.up[0].gamma / gc, l.up[l.up.len() - 1].gamma / gc);
             loop_chart.series.push(Series::new(
                 "a tenth of the onset's amplitude",

@@ -13,9 +13,6 @@ pub mod fig3b_collapse_random;
 pub mod figS_crossover;
 // Named after its file stem and binary, as figS_crossover.
 #[allow(non_snake_case)]
-pub mod figR_cg_replay;
-// Named after its file stem and binary, as figS_crossover.
-#[allow(non_snake_case)]
 pub mod figB_barrier;
 // Named after its file stem and binary, as figS_crossover.
 #[allow(non_snake_case)]
@@ -49,8 +46,8 @@ const fn entry<F: Figure>() -> Entry {
     }
 }
 
-/// Every figure of the paper, in the paper's order, then the replay of its minimiser and
-/// the search for the barrier behind hysteresis.
+/// Every figure of the paper, in the paper's order, then the search for the barrier behind
+/// hysteresis and the onset under kicks of minimisers judged by their force test.
 pub const ALL: &[Entry] = &[
     entry::<fig1_snapshots::Fig>(),
     entry::<fig2a_critical_shear::Fig>(),
@@ -59,8 +56,6 @@ pub const ALL: &[Entry] = &[
     entry::<fig3a_collapse_regular::Fig>(),
     entry::<fig3b_collapse_random::Fig>(),
     entry::<figS_crossover::Fig>(),
-    // Not a figure of the paper: its protocol replayed with the paper's minimiser.
-    entry::<figR_cg_replay::Fig>(),
     // Not a figure of the paper: the barrier its explanation of hysteresis needs.
     entry::<figB_barrier::Fig>(),
     // Not a figure of the paper: the onset under kicks of minimisers judged by their force test.

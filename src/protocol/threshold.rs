@@ -109,7 +109,20 @@ impl WrinkleCriterion {
     pub fn is_wrinkled(&self, row: &SweepRow, eps: f64) -> bool {
         row.amplitude > self.amp_factor * eps && row.r2 >= self.min_r2
     }
+
+    /// Whether a state on the way back down still carries the wrinkle an up sweep found at its
+    /// onset (amplitude `onset`): an amplitude of at least [`PERSIST_FRACTION`] of it. Below
+    /// the threshold the flat state is a minimum again and a wrinkle decays; a force test
+    /// accepts its remnant (measured: A of 1e-9 .. 1e-8 L against 1e-3 L at the onset) as soon
+    /// as its forces are below the tolerance, and the criterion above, made for kicked states,
+    /// still calls such a remnant wrinkled.
+    pub fn persists(&self, amplitude: f64, onset: f64) -> bool {
+        amplitude >= PERSIST_FRACTION * onset
+    }
 }
+
+/// See [`WrinkleCriterion::persists`]: the same wrinkle within a decade of its onset's size.
+pub const PERSIST_FRACTION: f64 = 0.1;
 
 /// The random-perturbation onset `gamma_{c,r}`.
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -39,11 +39,10 @@ pub enum ClaimId {
     RandomLaterReplay,
     LargerKickEarlierReplay,
     HysteresisReplay,
-    Fig1ModeReplay,
 }
 
 impl ClaimId {
-    pub const ALL: [ClaimId; 28] = [
+    pub const ALL: [ClaimId; 27] = [
         ClaimId::AlphaRegular,
         ClaimId::AlphaPlate,
         ClaimId::AlphaRandom,
@@ -71,7 +70,6 @@ impl ClaimId {
         ClaimId::RandomLaterReplay,
         ClaimId::LargerKickEarlierReplay,
         ClaimId::HysteresisReplay,
-        ClaimId::Fig1ModeReplay,
     ];
 
     /// Its id in `claims.toml`.
@@ -104,7 +102,6 @@ impl ClaimId {
             ClaimId::RandomLaterReplay => "random_later_replay",
             ClaimId::LargerKickEarlierReplay => "larger_kick_earlier_replay",
             ClaimId::HysteresisReplay => "hysteresis_replay",
-            ClaimId::Fig1ModeReplay => "fig1_mode_replay",
         }
     }
 
@@ -124,11 +121,9 @@ impl ClaimId {
             PreconditionNoCollapse => "fig3b_collapse_random",
             StretchingDominated => "figS_crossover",
             Hysteresis | Barrier => "figB_barrier",
-            MaxGainReplay
-            | RandomLaterReplay
-            | LargerKickEarlierReplay
-            | HysteresisReplay
-            | Fig1ModeReplay => "figR_cg_replay",
+            MaxGainReplay | RandomLaterReplay | LargerKickEarlierReplay | HysteresisReplay => {
+                "figK_kick_scan"
+            }
         }
     }
 
@@ -137,7 +132,6 @@ impl ClaimId {
         match self {
             ClaimId::Wrinkles45 => &["angle_deviation_deg"],
             ClaimId::PathDependence => &["familywise_p"],
-            ClaimId::HysteresisReplay => &["standard_errors"],
             ClaimId::Barrier => &["grid_steps"],
             _ => &[],
         }
@@ -248,6 +242,11 @@ pub struct History {
 pub struct FigureNote {
     pub name: String,
     pub shows: String,
+    /// A preset whose run of this figure holds more than the one being reported on (a scan
+    /// too long for the paper preset): its JSON, `figures/<fuller>/<name>.json`, is read where
+    /// it exists, and the report says which was read.
+    #[serde(default)]
+    pub fuller: Option<String>,
 }
 
 #[derive(Deserialize, Debug, Clone)]

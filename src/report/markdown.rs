@@ -170,8 +170,15 @@ fn by_figure(md: &mut String, ctx: &Context) {
         let mine: Vec<(&Claim, &Checked)> =
             ctx.pairs().filter(|(c, _)| c.figure == f.name).collect();
         let _ = writeln!(md, "### {}\n\n{}.\n", f.name, f.shows);
+        if f.preset != ctx.preset && f.record.is_some() {
+            let _ = writeln!(
+                md,
+                "Read from the `{}` preset's run (`figures/{}/{}.json`), which holds more than the {} preset's.\n",
+                f.preset, f.preset, f.name, ctx.preset
+            );
+        }
         if f.record.is_some() {
-            let _ = writeln!(md, "![{}]({}{}.svg)\n", f.name, ctx.image_prefix, f.name);
+            let _ = writeln!(md, "![{}]({})\n", f.name, f.image);
         } else {
             let _ = writeln!(md, "Not run for this preset.\n");
         }
@@ -196,6 +203,16 @@ fn by_figure(md: &mut String, ctx: &Context) {
                 cell(&tolerance_text(c)),
                 k.verdict.label()
             );
+        }
+        if let Some(Ok(Headline::KickScan(k))) = &f.headline {
+            let gain = ctx
+                .claims
+                .claim
+                .iter()
+                .find(|c| c.id == super::ClaimId::MaxGainReplay)
+                .and_then(|c| c.tolerance)
+                .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+            let _ = writeln!(md, "\nEvery scan point:\n\n{}", super::kick::table(k, gain));
         }
         if let Some(Ok(h)) = &f.headline {
             let dropped = dropped(h);

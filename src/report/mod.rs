@@ -46,6 +46,10 @@ pub struct Checked {
 pub struct FigureData {
     pub name: String,
     pub shows: String,
+    /// The preset whose run was read (the reported one, or the figure's fuller one), and the
+    /// path of its image from the report.
+    pub preset: String,
+    pub image: String,
     pub record: Option<Record>,
     pub headline: Option<Result<Headline, String>>,
 }
@@ -134,13 +138,34 @@ pub fn report(
         .figure
         .iter()
         .map(|f| {
-            let record = load_record(fig_dir, &f.name)?;
+            // The fuller preset's run lies beside this preset's directory.
+            let fuller = f.fuller.as_ref().and_then(|p| {
+                let dir = fig_dir.parent()?.join(p);
+                dir.join(format!("{}.json", f.name))
+                    .exists()
+                    .then(|| (p.clone(), dir))
+            });
+            let (read_preset, dir, image) = match &fuller {
+                Some((p, dir)) => (
+                    p.clone(),
+                    dir.clone(),
+                    format!("{image_prefix}../{p}/{}.svg", f.name),
+                ),
+                None => (
+                    preset.to_string(),
+                    fig_dir.to_path_buf(),
+                    format!("{image_prefix}{}.svg", f.name),
+                ),
+            };
+            let record = load_record(&dir, &f.name)?;
             let headline = record
                 .as_ref()
                 .map(|r| Headline::parse(&f.name, &r.headline));
             Ok(FigureData {
                 name: f.name.clone(),
                 shows: f.shows.clone(),
+                preset: read_preset,
+                image,
                 record,
                 headline,
             })

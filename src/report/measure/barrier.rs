@@ -3,7 +3,8 @@
 //! strains has both states as minima (where a barrier between them could exist).
 
 use super::elsewhere;
-use crate::headlines::{Barrier, Persisting};
+use crate::headlines::{Barrier, Bistability, Persisting};
+use crate::protocol::threshold::WrinkleCriterion;
 use crate::report::claims::{Claim, ClaimId};
 use crate::report::verdict::{count, sig, span, Measurement, Verdict};
 
@@ -14,25 +15,39 @@ pub fn measure(c: &Claim, h: &Barrier) -> Result<Measurement, String> {
     match c.id {
         ClaimId::Hysteresis => {
             // A loop at the threshold: a strain both sweeps visited where the up-sweep is
-            // still flat and the reverse sweep, from beyond the onset, wrinkled.
+            // still flat and the reverse sweep, from beyond the onset, still carries the
+            // wrinkle the up-sweep found (a tenth of its onset amplitude or more); the
+            // criterion's other wrinkled states there are remnants, listed beside it.
+            fn kept(b: &Bistability) -> Vec<&Persisting> {
+                let criterion = WrinkleCriterion::default();
+                b.persists
+                    .iter()
+                    .filter(|p| {
+                        b.onset_amplitude
+                            .is_some_and(|a| criterion.persists(p.amplitude, a))
+                    })
+                    .collect()
+            }
             let strain = |g: Option<f64>| g.map_or("never".into(), sig);
             let parts: Vec<String> = h
                 .realisations
                 .iter()
                 .map(|b| {
+                    let of = |ps: &[Persisting], f: fn(&Persisting) -> f64| {
+                        span(&ps.iter().map(f).collect::<Vec<_>>())
+                    };
                     let persists = if b.persists.is_empty() {
                         "at no strain where the up-sweep was flat".to_string()
                     } else {
-                        let of = |f: fn(&Persisting) -> f64| {
-                            span(&b.persists.iter().map(f).collect::<Vec<_>>())
-                        };
                         format!(
-                            "at {} where the up-sweep was flat (gamma {}: A {} L, max|z| {} L, E_up - E_down {} mu L)",
+                            "at {} where the up-sweep was flat (gamma {}: A {} L, max|z| {} L, E_up - E_down {} mu L), {} of them with a tenth of the onset amplitude ({} L) or more",
                             count(b.persists.len(), "strain"),
-                            of(|p| p.gamma),
-                            of(|p| p.amplitude),
-                            of(|p| p.max_z),
-                            of(|p| p.e_up_minus_down),
+                            of(&b.persists, |p| p.gamma),
+                            of(&b.persists, |p| p.amplitude),
+                            of(&b.persists, |p| p.max_z),
+                            of(&b.persists, |p| p.e_up_minus_down),
+                            kept(b).len(),
+                            b.onset_amplitude.map_or("?".into(), sig),
                         )
                     };
                     format!(
@@ -47,14 +62,12 @@ pub fn measure(c: &Claim, h: &Barrier) -> Result<Measurement, String> {
             let with = h
                 .realisations
                 .iter()
-                .filter(|b| !b.persists.is_empty())
+                .filter(|b| !kept(b).is_empty())
                 .count();
-            // Beside it, not graded: those whose persisting state is also out of plane by the
-            // figure's flat_z (max|z|), the criterion of the barrier claim.
-            let out_of_plane = h
+            let remnants = h
                 .realisations
                 .iter()
-                .filter(|b| b.persists.iter().any(|p| p.max_z > h.flat_z))
+                .filter(|b| !b.persists.is_empty() && kept(b).is_empty())
                 .count();
             let text = format!(
                 "{} (up grid step {}, reverse grid step {})",
@@ -63,21 +76,25 @@ pub fn measure(c: &Claim, h: &Barrier) -> Result<Measurement, String> {
                 sig(h.down_step)
             );
             let short = format!(
-                "wrinkles persist below the onset in {with} of {} realisations ({out_of_plane} with max|z| above {} L)",
+                "the wrinkle persists below the onset in {with} of {} realisations ({remnants} more keep only a remnant)",
                 h.realisations.len(),
-                sig(h.flat_z)
             );
             let all: Vec<&Persisting> = h.realisations.iter().flat_map(|b| &b.persists).collect();
             let of =
                 |f: fn(&Persisting) -> f64| span(&all.iter().map(|p| f(p)).collect::<Vec<_>>());
+            let onsets: Vec<f64> = h
+                .realisations
+                .iter()
+                .filter_map(|b| b.onset_amplitude)
+                .collect();
             Ok(Measurement::holds(text, short, with > 0)
                 .with("persist_gamma", of(|p| p.gamma))
                 .with("persist_a", of(|p| p.amplitude))
                 .with("persist_z", of(|p| p.max_z))
                 .with("persist_de", of(|p| p.e_up_minus_down))
-                .with("flat_z", sig(h.flat_z))
+                .with("onset_a", span(&onsets))
                 .with("with", with.to_string())
-                .with("out_of_plane", out_of_plane.to_string())
+                .with("remnants", remnants.to_string())
                 .with("realisations", h.realisations.len().to_string()))
         }
         ClaimId::Barrier => {

@@ -25,9 +25,8 @@ pub fn measure(c: &Claim, h: &Headline) -> Result<Measurement, String> {
         Headline::CollapseRegular(h) => collapse::regular(c, h),
         Headline::CollapseRandom(h) => collapse::random(c, h),
         Headline::Crossover(h) => crossover::measure(c, h),
-        Headline::CgReplay(h) => super::replay::measure(c, h),
         Headline::Barrier(h) => barrier::measure(c, h),
-        Headline::KickScan(_) => Err(elsewhere(c)),
+        Headline::KickScan(h) => super::replay::measure(c, h),
     }
 }
 
