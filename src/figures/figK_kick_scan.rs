@@ -231,8 +231,8 @@ impl Figure for Fig {
                 })
                 .collect();
             let label = match f.kind {
-                NetworkKind::Random => format!("random η = {}, l_b = {}", f.eta, f.lb),
-                NetworkKind::Triangular => format!("triangular η' = {}, l_b = {}", f.eta, f.lb),
+                NetworkKind::Random => format!("random eta {}, l_b {}", f.eta, f.lb),
+                NetworkKind::Triangular => format!("triangular eta' {}, l_b {}", f.eta, f.lb),
             };
             let mut points = Vec::new();
             for (m, per_kick) in f.methods.iter().zip(&fp.loops) {
@@ -515,14 +515,4 @@ fn draw(
         (2800, 700),
     )?;
     Ok(())
-}
-
-/// The number of kick loops of a configuration, for tests.
-pub fn loops(cfg: &Config) -> Result<usize, Error> {
-    let (plan, _) = cfg.plan()?;
-    Ok(plan
-        .tasks()
-        .iter()
-        .filter(|t| matches!(t, crate::scene::task::Task::Kick(_)))
-        .count())
 }

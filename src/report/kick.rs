@@ -22,6 +22,7 @@
 //!   10% to 20%"): every realisation's gain at its onset lies in the claim's tolerance and is
 //!   at least its gain at the strains recorded after the onset.
 
+use super::verdict::sig;
 use crate::headlines::{KickFamily, KickPoint, KickScan};
 use crate::network::NetworkKind;
 
@@ -48,14 +49,6 @@ pub struct Reading {
     pub holds: Option<bool>,
 }
 
-fn sig(x: f64) -> String {
-    if x == 0.0 || (1e-3..1e4).contains(&x.abs()) {
-        format!("{}", (x * 1000.0).round() / 1000.0)
-    } else {
-        format!("{x:.2e}")
-    }
-}
-
 /// The minimiser of a point in words: `CG`, `CG + Hessian preconditioner, planar start`.
 pub fn minimiser(p: &KickPoint) -> String {
     let mut s = match p.preconditioner.as_str() {
@@ -70,6 +63,18 @@ pub fn minimiser(p: &KickPoint) -> String {
 
 fn method(p: &KickPoint) -> String {
     format!("{}, kick {}, ftol {:e}", minimiser(p), p.kick, p.ftol)
+}
+
+/// A scan point in a few words: `CG eps 1e-10 ftol 1e-8`, `CG+hessian ...`, `CG (planar
+/// start) ...`.
+pub fn short(r: &Reading) -> String {
+    r.method
+        .replace(", flat states from the planar minimum", " (planar start)")
+        .replace(" + hessian preconditioner", "+Hessian")
+        .replace(" + jacobi preconditioner", "+Jacobi")
+        .replace(", kick random:", " eps ")
+        .replace(", kick sine:", " sine ")
+        .replace(", ftol", " ftol")
 }
 
 fn is_random(p: &KickPoint) -> bool {

@@ -8,7 +8,7 @@
 //! networks" (a random point), larger kicks earlier in any family.
 
 use super::claims::{Claim, ClaimId};
-use super::kick::{read, Reading, Statement};
+use super::kick::{read, short, Reading, Statement};
 use super::verdict::{holds, Measurement, Outcome};
 use crate::headlines::KickScan;
 use crate::network::NetworkKind;
@@ -46,30 +46,47 @@ pub fn measure(c: &Claim, h: &KickScan) -> Result<Measurement, String> {
     } else {
         needs.iter().all(|&k| !by(Some(k)).is_empty())
     };
-    let name = |r: &Reading| format!("{}: {}", r.family, r.method);
-    let all = by(None);
-    let reproduced_by = if all.is_empty() {
-        "none".to_string()
-    } else {
-        all.iter().map(|r| name(r)).collect::<Vec<_>>().join("; ")
-    };
-    let counted: Vec<&Reading> = readings.iter().filter(|r| r.holds.is_some()).collect();
-    let text = readings
+    let mut families: Vec<&str> = Vec::new();
+    for r in &readings {
+        if !families.contains(&r.family.as_str()) {
+            families.push(&r.family);
+        }
+    }
+    let shown: Vec<String> = families
         .iter()
-        .map(|r| {
+        .map(|f| {
+            let of: Vec<&Reading> = readings.iter().filter(|r| r.family == *f).collect();
+            let yes: Vec<String> = of
+                .iter()
+                .filter(|r| r.holds == Some(true))
+                .map(|r| short(r))
+                .collect();
+            let measured = of.iter().filter(|r| r.holds.is_some()).count();
             format!(
-                "{}: {} [{}]",
-                name(r),
-                r.value,
-                match r.holds {
-                    Some(true) => "shows it",
-                    Some(false) => "does not",
-                    None => "not a measurement",
+                "{f}: {} of {measured}{}",
+                yes.len(),
+                if yes.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", yes.join(", "))
                 }
             )
         })
-        .collect::<Vec<_>>()
-        .join("; ");
+        .collect();
+    let reproduced_by = if by(None).is_empty() {
+        "none".to_string()
+    } else {
+        by(None)
+            .iter()
+            .map(|r| format!("{} {}", r.family, short(r)))
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
+    let counted: Vec<&Reading> = readings.iter().filter(|r| r.holds.is_some()).collect();
+    let text = format!(
+        "scan points that show it, of those that are measurements: {} (every point's reading: the table under figK_kick_scan)",
+        shown.join("; ")
+    );
     let per_kind: Vec<String> = [NetworkKind::Triangular, NetworkKind::Random]
         .iter()
         .filter_map(|&k| {
@@ -90,7 +107,7 @@ pub fn measure(c: &Claim, h: &KickScan) -> Result<Measurement, String> {
     let mut vars = BTreeMap::new();
     vars.insert("reproduced_by".to_string(), reproduced_by.clone());
     Ok(Measurement {
-        text: format!("{text}; reproduced by: {reproduced_by}"),
+        text,
         short: format!("shown by {}", per_kind.join(", ")),
         outcome: Outcome::Graded(holds(ok)),
         vars,
