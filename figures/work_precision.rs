@@ -8,8 +8,8 @@
 //! is not run at tighter ones (it would only burn the budget again); the table says so.
 //! A solver named `<solver>+tangent` first takes the sweep's tangent-predictor step
 //! ([`wrinkling::protocol::predictor`], its cost included) on the increments (a) and (b), whose
-//! previous minimum it needs; `<newton method>+nd` uses [`Ordering::NestedDissection`] (the
-//! default ordering before `wrinkling-9`) instead of the automatic one (combinable, in this
+//! previous minimum it needs; `<newton method>+nd` uses [`Ordering::NestedDissection`] instead
+//! of the automatic one (combinable, in this
 //! order: `newton+nd+tangent`). Problems (a), (b) and (d) start from minima prepared by the
 //! default solver, so their starts change when it does.
 
@@ -66,8 +66,8 @@ struct Case {
 struct Method {
     kind: SolverKind,
     tangent: bool,
-    /// Newton with [`Ordering::NestedDissection`], the default ordering before `wrinkling-9`
-    /// (now [`Ordering::Auto`]), for side-by-side comparisons.
+    /// Newton with [`Ordering::NestedDissection`] instead of [`Ordering::Auto`], for
+    /// side-by-side comparisons.
     coarse: bool,
 }
 

@@ -166,7 +166,7 @@ mod tests {
     use super::{sweep_spec, Range, SolverConfig};
 
     /// The predictor is off unless a configuration asks for it, and a configuration that does
-    /// not name it writes the same text as before the option existed.
+    /// not name it writes nothing about it.
     #[test]
     fn the_tangent_predictor_is_opt_in_and_invisible_when_off() {
         let off: SolverConfig =

@@ -9,7 +9,7 @@
 //! progress; otherwise it names why it failed and the caller's state is untouched.
 //!
 //! Near a minimum the energy stops resolving its own changes long before the gradient does
-//! (the "honest precision"): differences below [`ENERGY_RESOLUTION`]` |E|` are then
+//! (a precision it cannot honestly claim): differences below [`ENERGY_RESOLUTION`]` |E|` are then
 //! judged by the trapezoid rule on the slopes (Hager & Zhang's approximate Wolfe idea), and a
 //! step is accepted only if the computed energy rose by no more than [`ENERGY_NOISE`]` |E|`
 //! (so the energy is monotone up to its own round-off). Non-finite trial values are

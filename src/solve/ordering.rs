@@ -23,7 +23,7 @@ pub enum Ordering {
     /// faer's approximate minimum degree on the scalar pattern.
     Amd,
     /// Our nested dissection on the node graph (see [`nested_dissection`]), with leaves of 64
-    /// nodes and median separators ([`Dissection::COARSE`]); the default up to `wrinkling-8`.
+    /// nodes and median separators ([`Dissection::COARSE`]).
     NestedDissection,
     /// The same dissected down to leaves of 2 nodes, separators the thinnest level within a
     /// 20/80 balance ([`Dissection::FINE`]): 18-31% fewer entries of `L` than
@@ -139,7 +139,7 @@ pub struct Dissection {
 }
 
 impl Dissection {
-    /// [`Ordering::NestedDissection`], the default before `Auto` (every result cached before `wrinkling-9` used it).
+    /// [`Ordering::NestedDissection`]: leaves of 64 nodes, median separators.
     pub const COARSE: Dissection = Dissection {
         leaf: 64,
         balance: None,
