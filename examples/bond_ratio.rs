@@ -2,7 +2,8 @@
 //! cache (`data/`): how the README's "Collapsed bonds" figures were measured.
 //! `cargo run --release --example bond_ratio [DIR]` prints one line per entry.
 use wrinkling::model::Model;
-use wrinkling::scene::task::{decode_state, NetworkSpec, STATE_FILE};
+use wrinkling::network::NetworkSpec;
+use wrinkling::scene::output::{decode_state, STATE_FILE};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = std::env::args().nth(1).unwrap_or_else(|| "data".into());

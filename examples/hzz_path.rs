@@ -7,9 +7,9 @@
 //! nested_dissection).
 
 use wrinkling::model::Material;
+use wrinkling::network::NetworkSpec;
 use wrinkling::protocol::threshold::{self, HessianSearch};
 use wrinkling::scene::continuum::Continuum;
-use wrinkling::scene::task::NetworkSpec;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();

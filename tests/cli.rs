@@ -631,8 +631,8 @@ fn sweep_writes_parquet_with_its_parameters_and_continues_from_its_state() {
 fn a_cli_sweep_repeats_a_figure_task_bit_for_bit() {
     use wrinkling::io::parquet;
     use wrinkling::model::{Dims, Material};
+    use wrinkling::network::NetworkSpec;
     use wrinkling::scene::config::{sweep_spec, SolverConfig};
-    use wrinkling::scene::task::NetworkSpec;
     use wrinkling::solve::SolverKind;
     let solver = SolverConfig {
         kind: SolverKind::Newton,

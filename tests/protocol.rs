@@ -16,13 +16,13 @@ use proptest::prelude::*;
 use wrinkling::analysis::fits::OnsetWindow;
 use wrinkling::analysis::wrinkle_fit;
 use wrinkling::model::{Dims, Material, Model};
+use wrinkling::network::NetworkSpec;
 use wrinkling::network::{random, triangular, Network};
 use wrinkling::protocol::perturb::Perturbation;
 use wrinkling::protocol::precondition::{self, LatticeField};
 use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
 use wrinkling::protocol::threshold::{self, HessianSearch, WrinkleCriterion};
 use wrinkling::scene::continuum::Continuum;
-use wrinkling::scene::task::NetworkSpec;
 use wrinkling::solve::{Settings, SolverKind};
 use wrinkling::theory;
 

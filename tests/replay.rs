@@ -89,7 +89,7 @@ fn a_cg_replay_task_repeats_bit_for_bit() {
     short.sweep.path.truncate(2);
     let t = Task::Sweep(short);
     let run = || match t.compute(None, &mut |_| {}).unwrap() {
-        wrinkling::scene::task::Output::Sweep { rows, end } => (rows, end),
+        wrinkling::scene::output::Output::Sweep { rows, end } => (rows, end),
         other => panic!("{other:?}"),
     };
     let (a, ea) = run();

@@ -6,8 +6,9 @@ use wrinkling::figures::{self, Entry};
 use wrinkling::io::cache::{Cache, Lookup};
 use wrinkling::scene::costs::{CostTable, TaskCost};
 use wrinkling::scene::graph::Graph;
+use wrinkling::scene::output::decode;
 use wrinkling::scene::runner::Runner;
-use wrinkling::scene::task::{decode, Task};
+use wrinkling::scene::task::Task;
 use wrinkling::Error;
 
 /// A figure with its configuration file and tasks.

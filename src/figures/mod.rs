@@ -20,8 +20,9 @@ pub mod figB_barrier;
 
 use crate::error::Error;
 use crate::scene::figure::{self, Figure, Record};
+use crate::scene::output::Output;
 use crate::scene::runner::Cost;
-use crate::scene::task::{Output, Task};
+use crate::scene::task::Task;
 use std::path::Path;
 use std::sync::Arc;
 

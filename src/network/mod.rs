@@ -6,11 +6,13 @@
 //! minimum image in `x`), so the energy never has to difference wrapped positions.
 
 pub mod random;
+mod spec;
 pub mod topology;
 pub mod triangular;
 
 use serde::{Deserialize, Serialize};
 
+pub use spec::NetworkSpec;
 pub use topology::{build, RawFilament};
 
 /// The role of a node in the mechanics.

@@ -1,8 +1,8 @@
 //! Continuum predictions for a realised network (docs/model.md, "Continuum theory"; computed by [`theory::Predictions`]), with the
 //! realised density and aspect ratio, as every figure compares against them.
 
-use super::task::NetworkSpec;
 use crate::error::Error;
+use crate::network::NetworkSpec;
 use crate::theory;
 
 #[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]

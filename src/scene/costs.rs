@@ -3,8 +3,8 @@
 //! (`paper/task_costs/<preset>.json`) so that a run can be scheduled and planned before any of
 //! it is in the cache.
 
+use super::output::Output;
 use super::runner::{recorded_factorizations, recorded_seconds};
-use super::task::Output;
 use crate::error::Error;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;

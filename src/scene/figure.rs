@@ -6,9 +6,10 @@
 //! task into the cache, so the same tasks can be handed to a cluster scheduler unchanged (one
 //! array job per key) before the figure is drawn from the cache.
 
+use super::output::Output;
 use super::plot::Canvas;
 use super::runner::{Cost, Runner};
-use super::task::{Output, Task};
+use super::task::Task;
 use crate::error::Error;
 use crate::io::cache::Key;
 use clap::Parser;

@@ -10,8 +10,9 @@
 //! parent's result), so the figures drawn afterwards are the same bits as the per-figure runs'.
 
 use super::costs::CostTable;
+use super::output::Output;
 use super::runner::{add_data_cost, by_depth, for_each_isolated, Cost, Runner};
-use super::task::{Output, Task};
+use super::task::Task;
 use crate::error::Error;
 use crate::io::cache::Key;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};

@@ -8,7 +8,8 @@
 //! in the cache and computes only the rest. Results do not depend on the thread count (each
 //! task is a deterministic function of its description).
 
-use super::task::{decode, encode, Output, Task};
+use super::output::{decode, encode, Output};
+use super::task::Task;
 use crate::error::Error;
 use crate::io::cache::{Cache, Key, Outcome};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};

@@ -1,7 +1,7 @@
 //! Small statistics of figure data: means and spreads over realisations, energy ratios of
 //! matched sweeps.
 
-use super::task::Output;
+use super::output::Output;
 use crate::error::Error;
 use crate::protocol::sweep::SweepRow;
 

@@ -9,67 +9,15 @@
 
 use crate::error::{check_positive, Error};
 use crate::model::{Dims, Material};
-use crate::network::{random, triangular, Network, NetworkKind};
 use crate::protocol::precondition;
-use crate::protocol::relax::State;
 use crate::protocol::sweep::{self, SweepRow, SweepSpec};
-use crate::protocol::threshold::{self, HessianSearch, HessianThreshold};
+use crate::protocol::threshold::{self, HessianSearch};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-/// A network realisation: a pure function of these fields (docs/model.md).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct NetworkSpec {
-    pub kind: NetworkKind,
-    /// Random: `eta`; triangular: `eta'` (an integer).
-    pub eta: f64,
-    pub lx: f64,
-    pub ly: f64,
-    /// Seed of a random network (0 for triangular ones, which have none).
-    pub seed: u64,
-}
-
-impl NetworkSpec {
-    pub fn random(eta: f64, lx: f64, ly: f64, seed: u64) -> Self {
-        NetworkSpec {
-            kind: NetworkKind::Random,
-            eta,
-            lx,
-            ly,
-            seed,
-        }
-    }
-
-    pub fn triangular(eta_prime: u32, lx: f64, ly: f64) -> Self {
-        NetworkSpec {
-            kind: NetworkKind::Triangular,
-            eta: eta_prime as f64,
-            lx,
-            ly,
-            seed: 0,
-        }
-    }
-
-    pub fn build(&self) -> Result<Network, Error> {
-        match self.kind {
-            NetworkKind::Random => random::generate(self.eta, self.lx, self.ly, self.seed),
-            NetworkKind::Triangular => {
-                if self.eta.fract() != 0.0 || self.eta < 3.0 || self.eta > 1e6 {
-                    return Err(Error::invalid("eta'", self.eta, "must be an integer >= 3"));
-                }
-                triangular::generate(self.eta as u32, self.lx, self.ly)
-            }
-        }
-    }
-
-    /// A short label: `random eta=47 seed 3`, `triangular eta'=30`.
-    pub fn label(&self) -> String {
-        match self.kind {
-            NetworkKind::Random => format!("random eta={} seed {}", self.eta, self.seed),
-            NetworkKind::Triangular => format!("triangular eta'={}", self.eta),
-        }
-    }
-}
+// A task's network and its output, under the names figures take a task's parts by.
+pub use super::output::Output;
+pub use crate::network::NetworkSpec;
 
 /// Where a sweep starts.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -128,47 +76,6 @@ impl HessianTask {
 pub enum Task {
     Sweep(SweepTask),
     Hessian(HessianTask),
-}
-
-/// What a task produced.
-#[derive(Clone, Debug)]
-pub enum Output {
-    Sweep {
-        rows: Vec<SweepRow>,
-        end: State,
-    },
-    Hessian(HessianThreshold),
-    /// The task failed with this error (deterministically: a failure is a result too, cached
-    /// like any other so a rerun does not repeat it; figures report it).
-    Failed(String),
-}
-
-impl Output {
-    pub fn rows(&self) -> Result<&[SweepRow], Error> {
-        match self {
-            Output::Sweep { rows, .. } => Ok(rows),
-            Output::Failed(e) => Err(Error::Other(format!("the task failed: {e}"))),
-            Output::Hessian(_) => Err(Error::Other("a threshold task has no sweep rows".into())),
-        }
-    }
-
-    pub fn end(&self) -> Result<&State, Error> {
-        match self {
-            Output::Sweep { end, .. } => Ok(end),
-            Output::Failed(e) => Err(Error::Other(format!("the task failed: {e}"))),
-            Output::Hessian(_) => Err(Error::Other("a threshold task has no end state".into())),
-        }
-    }
-
-    pub fn threshold(&self) -> Result<&HessianThreshold, Error> {
-        match self {
-            Output::Hessian(t) => Ok(t),
-            Output::Failed(e) => Err(Error::Other(format!("the task failed: {e}"))),
-            Output::Sweep { .. } => {
-                Err(Error::Other("a sweep task has no Hessian threshold".into()))
-            }
-        }
-    }
 }
 
 impl Task {
@@ -275,102 +182,6 @@ impl Task {
             }
         }
     }
-}
-
-/// Payload file names in a cache entry.
-pub const ROWS_FILE: &str = "rows.parquet";
-pub const STATE_FILE: &str = "state.bin";
-pub const THRESHOLD_FILE: &str = "threshold.json";
-pub const FAILED_FILE: &str = "failed.txt";
-
-const STATE_MAGIC: &[u8; 8] = b"WRKSTAT1";
-
-/// The cache payload of an output; `params` (the task description) goes into the Parquet
-/// metadata so a table found on disk says how it was made.
-pub fn encode(out: &Output, params: &serde_json::Value) -> Result<Vec<(String, Vec<u8>)>, Error> {
-    Ok(match out {
-        Output::Sweep { rows, end } => vec![
-            (
-                ROWS_FILE.into(),
-                crate::io::parquet::to_bytes(rows, params)?,
-            ),
-            (STATE_FILE.into(), encode_state(end)),
-        ],
-        Output::Hessian(t) => {
-            let mut b = serde_json::to_vec_pretty(t)
-                .map_err(|e| Error::Other(format!("threshold encoding: {e}")))?;
-            b.push(b'\n');
-            vec![(THRESHOLD_FILE.into(), b)]
-        }
-        Output::Failed(e) => vec![(FAILED_FILE.into(), e.as_bytes().to_vec())],
-    })
-}
-
-/// Decodes a payload written by [`encode`]; any mismatch is an error naming the file.
-pub fn decode(entry: &crate::io::cache::Entry) -> Result<Output, Error> {
-    if let Some(b) = entry.file(FAILED_FILE) {
-        return Ok(Output::Failed(String::from_utf8_lossy(b).into_owned()));
-    }
-    if let Some(b) = entry.file(THRESHOLD_FILE) {
-        let t = serde_json::from_slice(b)
-            .map_err(|e| Error::Other(format!("{THRESHOLD_FILE}: {e}")))?;
-        return Ok(Output::Hessian(t));
-    }
-    let rows = entry
-        .file(ROWS_FILE)
-        .ok_or_else(|| Error::Other(format!("cache entry without {ROWS_FILE}")))?;
-    let table = crate::io::parquet::from_bytes(rows)?;
-    let rows = crate::io::parquet::rows(&table.frame)?;
-    let state = entry
-        .file(STATE_FILE)
-        .ok_or_else(|| Error::Other(format!("cache entry without {STATE_FILE}")))?;
-    Ok(Output::Sweep {
-        rows,
-        end: decode_state(state)?,
-    })
-}
-
-/// Exact binary form of a state: magic, dims, `gamma`, `mu`, `kappa`, `n`, then `n` floats,
-/// all little-endian.
-fn encode_state(s: &State) -> Vec<u8> {
-    let mut b = Vec::with_capacity(8 + 1 + 32 + 8 * s.x.len());
-    b.extend_from_slice(STATE_MAGIC);
-    b.push(s.dims.per_node() as u8);
-    for v in [s.gamma, s.material.mu, s.material.kappa] {
-        b.extend_from_slice(&v.to_le_bytes());
-    }
-    b.extend_from_slice(&(s.x.len() as u64).to_le_bytes());
-    for v in &s.x {
-        b.extend_from_slice(&v.to_le_bytes());
-    }
-    b
-}
-
-/// Decodes [`STATE_FILE`] as written by [`encode`]; a malformed file is an error naming it.
-pub fn decode_state(b: &[u8]) -> Result<State, Error> {
-    let bad = |why: &str| Error::Other(format!("{STATE_FILE}: {why}"));
-    if b.len() < 41 || &b[..8] != STATE_MAGIC {
-        return Err(bad("not a state (magic or length)"));
-    }
-    let dims = match b[8] {
-        2 => Dims::Planar,
-        3 => Dims::Spatial,
-        _ => return Err(bad("unknown dimension")),
-    };
-    let f = |i: usize| f64::from_le_bytes(b[i..i + 8].try_into().expect("8 bytes"));
-    let n = u64::from_le_bytes(b[33..41].try_into().expect("8 bytes")) as usize;
-    if b.len() != 41 + 8 * n {
-        return Err(bad("length does not match its count"));
-    }
-    Ok(State {
-        dims,
-        gamma: f(9),
-        material: Material {
-            mu: f(17),
-            kappa: f(25),
-        },
-        x: (0..n).map(|k| f(41 + 8 * k)).collect(),
-    })
 }
 
 /// The shared sweep settings of the energy-ratio figures (2b, 2c, S, 1): random networks swept
@@ -527,120 +338,5 @@ impl Precondition {
                 Ok(Task::Sweep(quiet.task(net, Dims::Spatial, rest, start)?))
             })
             .collect()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::io::cache::Entry;
-    use crate::protocol::threshold::HzzPoint;
-
-    /// A cached threshold must decode to the bits that were computed (JSON parsing is exact
-    /// only with serde_json's `float_roundtrip`; without it this value came back 1 ulp off).
-    #[test]
-    fn cached_outputs_decode_to_the_computed_bits() {
-        // Thresholds the quick fig2a computed (gamma_c, lambda_below, bracket start), and
-        // extremes.
-        let awkward = [
-            0.00028536183876885654,
-            1.1148119910530292e-17,
-            0.00028536181995066664,
-            0.0010215423510091942,
-            1.8506304553187382e-16,
-            0.0010215420499224289,
-            8.09426128715991e-05,
-            1.6323487909531617e-16,
-            8.094258269002257e-05,
-            0.000341782466813885,
-            4.964329359689834e-16,
-            0.00034178240277138564,
-            3.114554607958957e-05,
-            5.9973814960153766e-12,
-            3.114553725349193e-05,
-            0.00012459212833654674,
-            5.3503055651734295e-12,
-            0.00012459209683731662,
-            9.956630183087614e-05,
-            1.7000840139680057e-16,
-            9.95662774741246e-05,
-            3.132016361515666e-05,
-            2.0285178628923085e-16,
-            3.1320163615097604e-05,
-            0.0004985277575847293,
-            3.130360004307253e-12,
-            0.0004985276838295091,
-            0.0001252907603764507,
-            1.0599194256558951e-10,
-            0.00012529063693655261,
-            0.0005013248796127959,
-            2.446812378399636e-16,
-            0.0005013248796116556,
-            0.0012532551086812795,
-            1.448895069970763e-16,
-            0.0012532545108807128,
-            1.0 / 3.0,
-            -7.1e-300,
-        ];
-        let t = HessianThreshold {
-            gamma_c: awkward[0],
-            bracket: (awkward[1], awkward[2]),
-            lambda_below: awkward[3],
-            lambda_above: f64::MIN_POSITIVE,
-            points: awkward
-                .iter()
-                .map(|&v| HzzPoint {
-                    gamma: v,
-                    lambda_min: -v,
-                    lambda_error: v * 1e-3,
-                    negative: 3,
-                    energy: v,
-                    converged: true,
-                })
-                .collect(),
-            seconds: 0.1,
-            factorizations: 17,
-        };
-        let files = encode(&Output::Hessian(t.clone()), &serde_json::json!({})).unwrap();
-        let Output::Hessian(back) = decode(&Entry { files }).unwrap() else {
-            panic!("not a threshold")
-        };
-        let bits = |h: &HessianThreshold| {
-            let mut b = vec![
-                h.gamma_c,
-                h.bracket.0,
-                h.bracket.1,
-                h.lambda_below,
-                h.lambda_above,
-            ];
-            for p in &h.points {
-                b.extend([p.gamma, p.lambda_min, p.lambda_error, p.energy]);
-            }
-            b.into_iter().map(f64::to_bits).collect::<Vec<_>>()
-        };
-        assert_eq!(bits(&back), bits(&t));
-        assert_eq!(back.factorizations, 17);
-        // An entry recorded before the count decodes with none.
-        let mut old = serde_json::to_value(&t).unwrap();
-        old.as_object_mut().unwrap().remove("factorizations");
-        let old: HessianThreshold = serde_json::from_value(old).unwrap();
-        assert_eq!((old.factorizations, old.gamma_c), (0, t.gamma_c));
-
-        let end = State {
-            dims: Dims::Spatial,
-            gamma: awkward[0],
-            material: Material::from_lb(2.5e-3),
-            x: awkward.to_vec(),
-        };
-        let back = decode_state(&encode_state(&end)).unwrap();
-        assert_eq!(
-            back.x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-            end.x.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-        );
-        assert_eq!(back.gamma.to_bits(), end.gamma.to_bits());
-        assert!(
-            decode_state(&encode_state(&end)[..40]).is_err(),
-            "truncated state refused"
-        );
     }
 }
