@@ -1,4 +1,5 @@
-//! Errors that name the offending parameter and the rule it broke.
+//! Errors that name the offending parameter and the rule it broke. At the crate root: every
+//! layer returns them.
 
 use std::path::PathBuf;
 

@@ -1,5 +1,6 @@
 //! Accurate, order-fixed summation: energy ratios such as `E_wr / E_pl` near 1 need sums of
-//! ~10^5 terms accurate to ~1e-13, and results must not depend on the thread count.
+//! ~10^5 terms accurate to ~1e-13, and results must not depend on the thread count. At the
+//! crate root, below every layer: networks, the model, the solvers and the analysis sum with it.
 
 /// Interleaved lanes of [`sum`] and [`dot`]: independent chains of additions, which the
 /// compiler vectorises without reordering any of them.

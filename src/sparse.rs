@@ -1,5 +1,7 @@
 //! A symmetric sparse matrix stored as its upper triangle in compressed columns (CSC), the form
-//! sparse Cholesky/LDL^T factorisations take. Row indices are sorted within each column.
+//! sparse Cholesky/LDL^T factorisations take. Row indices are sorted within each column. At the
+//! crate root: the model builds these matrices and the solvers factorise them, and neither layer
+//! depends on the other.
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SymCsc {

@@ -1,5 +1,7 @@
 //! Continuum elasticity theory (CET) of a sheared, wrinkling plate: docs/model.md section
-//! "Continuum elasticity theory (CET) predictions" and the paper's eqs. (1)-(4).
+//! "Continuum elasticity theory (CET) predictions" and the paper's eqs. (1)-(4). At the crate
+//! root: no layer's own, the protocol (the affine modulus), the analysis (the collapse) and the
+//! figures all compare with it.
 //!
 //! Pure functions of the material and cell parameters, and [`Predictions`], the one place that
 //! applies them to a realised network (units `L = mu = 1`). Besides the paper's closed forms, [`plate_threshold`] computes the *converged*
