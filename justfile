@@ -81,13 +81,18 @@ bench-energy:
 network kind eta seed out:
     cargo run --release -- network --kind {{kind}} --eta {{eta}} --seed {{seed}} --out {{out}}
 
-# Work-precision benchmark of all solvers on issue 3's problems (a)-(f); long (hours).
+# Work-precision benchmark of all solvers on the reference problems (a)-(g) of
+# benches/work_precision.rs (paper/work_precision.*); long (hours).
 bench:
-    cargo run --release --bin work_precision -- --out paper
+    cargo bench --bench work_precision -- --out paper
 
 # The same, quick: problems a, c, e, three tolerances, 20 s budget per run.
 bench-quick:
-    cargo run --release --bin work_precision -- --quick --out paper
+    cargo bench --bench work_precision -- --quick --out paper
+
+# Cost of one relaxation against the cell side (docs/scaling.{md,json,svg}); long.
+bench-scaling sides="1.5,3,6":
+    cargo bench --bench scaling -- --sides {{sides}} --out docs
 
 # Print a rows.parquet as a table: just rows data/<key>/rows.parquet gamma e_total iterations
 rows file *columns:
