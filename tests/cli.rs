@@ -789,3 +789,48 @@ fn a_kick_that_folded_the_shortest_bond_reaches_the_gentle_minimum() {
     );
     std::fs::remove_dir_all(&net).unwrap();
 }
+
+/// A sweep's `FROM:TO:STEP` records the strains a figure configuration's range of the same
+/// numbers gives, to the bit (`0.01 + 5 x 0.01` is 0.06 in both), up or down.
+#[test]
+fn a_cli_range_records_the_strains_of_a_configurations_range() {
+    use wrinkling::io::parquet;
+    use wrinkling::scene::config::Range;
+    let net = lattice("range-net");
+    let want: Vec<u64> = Range {
+        from: 0.01,
+        to: 0.07,
+        step: 0.01,
+    }
+    .values()
+    .unwrap()
+    .iter()
+    .map(|v| v.to_bits())
+    .collect();
+    for down in [false, true] {
+        let out = scratch(&format!("range-sweep-{down}"));
+        let mut args = vec![
+            "--lb",
+            "2e-3",
+            "--mode",
+            "planar",
+            "--gammas",
+            "0.01:0.07:0.01",
+        ];
+        if down {
+            args.push("--down");
+        }
+        sweep(&net, &args, &out, None);
+        let t = parquet::read(&out.join("rows.parquet")).unwrap();
+        let mut got: Vec<u64> = f64_column(&t, "gamma")
+            .iter()
+            .map(|v| v.to_bits())
+            .collect();
+        if down {
+            got.reverse();
+        }
+        assert_eq!(got, want, "down {down}");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+    std::fs::remove_dir_all(&net).unwrap();
+}

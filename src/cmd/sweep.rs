@@ -7,12 +7,12 @@ use super::args::{
 use super::Failure;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
-use wrinkling::error::check_finite;
 use wrinkling::model::{Dims, Material};
 use wrinkling::network::Network;
 use wrinkling::protocol::perturb::Perturbation;
 use wrinkling::protocol::relax;
 use wrinkling::protocol::sweep::{self, PerturbWhen, Stepping, SweepSpec};
+use wrinkling::scene::config;
 use wrinkling::{io, Error};
 
 #[derive(clap::Args)]
@@ -25,8 +25,9 @@ pub struct SweepArgs {
     pub lb: f64,
     #[arg(long, value_enum)]
     pub mode: Mode,
-    /// Strains to record: A:B:STEP (inclusive range, STEP > 0, either direction) or a
-    /// comma-separated list, visited in the order given.
+    /// Strains to record: FROM:TO:STEP (FROM, FROM + STEP, ... up to TO, TO included when it
+    /// is on the grid, FROM <= TO; the strains a figure configuration's range gives) or a
+    /// comma-separated list, visited in the order given (decreasing with --down).
     #[arg(long, value_parser = gammas, allow_hyphen_values = true)]
     pub gammas: Gammas,
     /// Visit the strains in decreasing order (a reverse sweep, e.g. from --from).
@@ -76,45 +77,9 @@ pub enum When {
 #[derive(Clone)]
 pub struct Gammas(Vec<f64>);
 
-/// `A:B:STEP` (inclusive, either direction) or a comma-separated list of strains.
+/// `FROM:TO:STEP` or a comma-separated list of strains ([`config::strains`]).
 fn gammas(s: &str) -> Result<Gammas, String> {
-    gamma_list(s).map(Gammas)
-}
-
-fn gamma_list(s: &str) -> Result<Vec<f64>, String> {
-    let num = |t: &str| -> Result<f64, String> {
-        let v: f64 = t
-            .trim()
-            .parse()
-            .map_err(|_| format!("'{t}' is not a number"))?;
-        check_finite("gamma", v).map_err(|_| "must be finite".to_string())
-    };
-    let parts: Vec<&str> = s.split(':').collect();
-    match parts.as_slice() {
-        [a, b, step] => {
-            let (a, b, step) = (num(a)?, num(b)?, num(step)?);
-            if step <= 0.0 {
-                return Err("STEP of A:B:STEP must be > 0".into());
-            }
-            let n = ((b - a).abs() / step + 1e-9).floor();
-            if n > 1e6 {
-                return Err("A:B:STEP gives more than a million strains".into());
-            }
-            let dir = if b >= a { 1.0 } else { -1.0 };
-            let mut v: Vec<f64> = (0..=n as usize)
-                .map(|k| a + dir * step * k as f64)
-                .collect();
-            if (v[v.len() - 1] - b).abs() > 1e-9 * step {
-                v.push(b);
-            } else {
-                let last = v.len() - 1;
-                v[last] = b;
-            }
-            Ok(v)
-        }
-        [_] => s.split(',').map(num).collect(),
-        _ => Err("must be A:B:STEP or a comma-separated list".into()),
-    }
+    config::strains(s).map(Gammas).map_err(|e| e.to_string())
 }
 
 pub fn run(a: SweepArgs) -> Result<(), Failure> {

@@ -2,7 +2,8 @@
 //! table per preset (`[paper]`, `[quick]`), every parameter spelled out, unknown keys refused.
 //!
 //! Shared pieces of a configuration ([`Range`], [`SolverConfig`]) live here so every figure
-//! spells strains and solver settings the same way.
+//! spells strains and solver settings the same way; the command line reads its strains
+//! through the same [`Range`] ([`strains`]), so a range gives the same bits there.
 
 use crate::error::{check_positive, Error};
 use crate::solve::ldlt::Ordering;
@@ -55,7 +56,27 @@ pub struct Range {
     pub step: f64,
 }
 
+/// Most strains a range may hold.
+pub const MAX_STRAINS: usize = 100_000;
+
 impl Range {
+    /// `FROM:TO:STEP`, as the command line writes a range (checked by [`Range::values`]).
+    pub fn parse(s: &str) -> Result<Range, Error> {
+        let num = |name: &str, t: &str| -> Result<f64, Error> {
+            t.trim()
+                .parse()
+                .map_err(|_| Error::invalid(name, format!("'{t}'"), "must be a number"))
+        };
+        match s.split(':').collect::<Vec<_>>().as_slice() {
+            [from, to, step] => Ok(Range {
+                from: num("range from", from)?,
+                to: num("range to", to)?,
+                step: num("range step", step)?,
+            }),
+            _ => Err(Error::invalid("range", s, "must be FROM:TO:STEP")),
+        }
+    }
+
     pub fn values(&self) -> Result<Vec<f64>, Error> {
         crate::error::check_finite("range from", self.from)?;
         crate::error::check_finite("range to", self.to)?;
@@ -64,17 +85,18 @@ impl Range {
             return Err(Error::invalid(
                 "range to",
                 self.to,
-                "must not be below `from`",
+                "must not be below `from` (a sweep visits a range downwards with --down)",
             ));
         }
-        let n = ((self.to - self.from) / self.step + 1e-9).floor() as usize;
-        if n > 100_000 {
+        let n = ((self.to - self.from) / self.step + 1e-9).floor();
+        if n >= MAX_STRAINS as f64 {
             return Err(Error::invalid(
                 "range step",
                 self.step,
                 "gives more than 1e5 strains",
             ));
         }
+        let n = n as usize;
         // Snapped to 12 decimals below the step's, so that 0.01 + 5 x 0.01 is 0.06 (not
         // 0.060000000000000005) and configured strains such as a `gamma0` can name it.
         let scale = 10f64.powi(12 - self.step.log10().floor() as i32);
@@ -82,6 +104,24 @@ impl Range {
             .map(|k| ((self.from + k as f64 * self.step) * scale).round() / scale)
             .collect())
     }
+}
+
+/// Strains as the command line gives them: a range `FROM:TO:STEP` ([`Range::values`], the
+/// strains a configuration's range gives) or a comma-separated list, in the order given; every
+/// value finite.
+pub fn strains(s: &str) -> Result<Vec<f64>, Error> {
+    if s.contains(':') {
+        return Range::parse(s)?.values();
+    }
+    s.split(',')
+        .map(|t| {
+            let v: f64 = t
+                .trim()
+                .parse()
+                .map_err(|_| Error::invalid("strain", format!("'{t}'"), "must be a number"))?;
+            crate::error::check_finite("strain", v)
+        })
+        .collect()
 }
 
 /// The minimiser and its stopping criteria.
@@ -242,5 +282,36 @@ mod tests {
             .iter()
             .enumerate()
             .all(|(k, &x)| x == 1.0 + 0.5 * k as f64));
+    }
+
+    /// The command line's `FROM:TO:STEP` is a configuration's range: the same strains, to
+    /// the bit; lists are kept in their order; bad ranges are refused with the rule they break.
+    #[test]
+    fn command_line_strains_are_a_configurations_range() {
+        use super::strains;
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (text, range) in [
+            ("0.01:0.2:0.01", (0.01, 0.2, 0.01)),
+            ("0.0025:0.2:0.0025", (0.0025, 0.2, 0.0025)),
+            ("0:0.002:0.001", (0.0, 0.002, 0.001)),
+            ("0.01:0.065:0.01", (0.01, 0.065, 0.01)),
+        ] {
+            let (from, to, step) = range;
+            let cfg = Range { from, to, step }.values().unwrap();
+            assert_eq!(bits(&strains(text).unwrap()), bits(&cfg), "{text}");
+        }
+        assert_eq!(strains("0.01:0.07:0.01").unwrap()[5], 0.06);
+        assert_eq!(strains("0.004, 0,0.002").unwrap(), vec![0.004, 0.0, 0.002]);
+        for (bad, why) in [
+            ("0.05:0.02:0.01", "--down"),
+            ("0:0.002:0", "> 0"),
+            ("0:1e9:1e-3", "1e5"),
+            ("0:0.002", "FROM:TO:STEP"),
+            ("0,nan", "finite"),
+            ("0:x:1", "number"),
+        ] {
+            let e = strains(bad).unwrap_err().to_string();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
     }
 }
