@@ -15,7 +15,7 @@ use std::time::Instant;
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network;
 use wrinkling::protocol::perturb::Perturbation;
-use wrinkling::solve::newton::{NewtonOptions, NewtonSolver};
+use wrinkling::solve::newton::{NewtonOptions, NewtonSettings, NewtonSolver};
 use wrinkling::solve::Settings;
 
 #[derive(Parser)]
@@ -71,7 +71,10 @@ fn main() -> anyhow::Result<()> {
     let settings = Settings {
         ftol: 1e-8,
         max_seconds: 36000.0,
-        confirm_minimum: true,
+        newton: NewtonSettings {
+            confirm_minimum: true,
+            ..NewtonSettings::default()
+        },
         ..Settings::default()
     };
     let mut rows = Vec::new();

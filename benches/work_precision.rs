@@ -23,6 +23,7 @@ use wrinkling::network::{self, Network};
 use wrinkling::protocol::perturb::Perturbation;
 use wrinkling::protocol::predictor::Predictor;
 use wrinkling::solve::ldlt::Ordering;
+use wrinkling::solve::newton::NewtonSettings;
 use wrinkling::solve::{Settings, SolverKind};
 
 #[derive(Parser)]
@@ -355,8 +356,11 @@ fn main() -> anyhow::Result<()> {
                 let settings = Settings {
                     ftol,
                     max_seconds: budget,
-                    confirm_minimum: solver.tangent,
-                    ordering: solver.ordering(),
+                    newton: NewtonSettings {
+                        confirm_minimum: solver.tangent,
+                        ordering: solver.ordering(),
+                        ..NewtonSettings::default()
+                    },
                     ..Settings::default()
                 };
                 let predicted = match case.gamma_prev {

@@ -29,9 +29,9 @@ fn main() -> anyhow::Result<()> {
         search.lanczos_steps = s.parse()?;
     }
     if let Some(o) = args.get(4) {
-        search.settings.ordering = Some(serde_json::from_value(serde_json::json!(o))?);
+        search.settings.newton.ordering = Some(serde_json::from_value(serde_json::json!(o))?);
     }
-    let ordering = search.settings.ordering.unwrap_or_default();
+    let ordering = search.settings.newton.ordering();
     let h = threshold::hessian_threshold(&net, Material::from_lb(lb), &search)?;
     println!(
         "eta {eta} seed {seed} l_b {lb} ({ordering:?}): gamma_c {:.6e} = {:.4} plate ({plate:.4e}), {:.1} s",

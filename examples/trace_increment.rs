@@ -12,7 +12,7 @@ use wrinkling::network;
 use wrinkling::protocol::predictor::Predictor;
 use wrinkling::protocol::sweep;
 use wrinkling::scene::config::{sweep_spec, SolverConfig};
-use wrinkling::solve::newton::{NewtonOptions, NewtonSolver};
+use wrinkling::solve::newton::{Method, NewtonOptions, NewtonSolver};
 use wrinkling::solve::SolverKind;
 
 fn main() -> anyhow::Result<()> {
@@ -54,7 +54,7 @@ fn main() -> anyhow::Result<()> {
     let mut model = Model::new(&net, material, Dims::Spatial);
     let mut x = res.end.x.clone();
     let mut solver = NewtonSolver::new(match kind {
-        SolverKind::NewtonLdlt => NewtonOptions::modified(),
+        SolverKind::NewtonLdlt => NewtonOptions::of(Method::ModifiedLdlt),
         _ => NewtonOptions::default(),
     });
     let g0 = res.end.gamma;

@@ -19,8 +19,8 @@ use wrinkling::model::{Dims, Material, Model};
 use wrinkling::protocol::predictor::Predictor;
 use wrinkling::protocol::sweep::{self, PerturbWhen, SweepSpec};
 use wrinkling::scene::task::{Start, Task};
-use wrinkling::solve::newton::{NewtonOptions, NewtonSolver};
-use wrinkling::solve::{Settings, SolverKind};
+use wrinkling::solve::newton::{Method, NewtonOptions, NewtonSolver, ProjectedOptions};
+use wrinkling::solve::SolverKind;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -93,19 +93,17 @@ fn main() -> anyhow::Result<()> {
             sweep::perturbation_stream(spec.seed, spec.path[0], k as u64),
         )?;
     }
-    let ordering = spec.settings.ordering.unwrap_or_default();
+    let ordering = spec.settings.newton.ordering();
     if spec.tangent_predictor {
         Predictor::with_ordering(ordering).apply(&mut model, &mut x, gamma0);
     }
-    let settings = Settings {
-        confirm_minimum: spec.tangent_predictor || spec.settings.confirm_minimum,
-        unstable_start,
-        ..spec.settings.clone()
-    };
-    let mut opt = match spec.solver {
-        SolverKind::NewtonLdlt => NewtonOptions::modified(),
-        _ => NewtonOptions::default(),
-    };
+    let mut settings = spec.settings.clone();
+    settings.newton.confirm_minimum |= spec.tangent_predictor;
+    settings.newton.unstable_start = unstable_start;
+    let mut opt = ProjectedOptions::default();
+    if spec.solver == SolverKind::NewtonLdlt && !options.is_empty() {
+        bail!("the options KEY=VALUE are the projected method's");
+    }
     for o in options {
         let (key, value) = o.split_once('=').context("an option is KEY=VALUE")?;
         match key {
@@ -118,7 +116,10 @@ fn main() -> anyhow::Result<()> {
             _ => bail!("unknown option {key}"),
         }
     }
-    let mut solver = NewtonSolver::new(opt);
+    let mut solver = NewtonSolver::new(match spec.solver {
+        SolverKind::NewtonLdlt => NewtonOptions::of(Method::ModifiedLdlt),
+        _ => opt.into(),
+    });
     println!("it E fmax alpha kind neg step_max step_dof evals");
     let r = solver.minimize_observed(&mut model, &mut x, &settings, &mut |it| {
         println!(

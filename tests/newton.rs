@@ -7,17 +7,16 @@ use proptest::prelude::*;
 use wrinkling::model::{Curvature, Dims, Material, Model};
 use wrinkling::network::{random, triangular};
 use wrinkling::solve::ldlt::{ModifiedLdlt, Ordering, PivotRule};
-use wrinkling::solve::newton::{Iterate, Method, NewtonOptions, NewtonSolver, StepKind};
+use wrinkling::solve::newton::{
+    Iterate, Method, NewtonOptions, NewtonSettings, NewtonSolver, ProjectedOptions, StepKind,
+};
 use wrinkling::solve::{Problem, Settings, StopReason};
 use wrinkling::sparse::SymCsc;
 
 const METHODS: [Method; 2] = [Method::Projected, Method::ModifiedLdlt];
 
 fn solver(method: Method) -> NewtonSolver {
-    NewtonSolver::new(NewtonOptions {
-        method,
-        ..NewtonOptions::default()
-    })
+    NewtonSolver::new(NewtonOptions::of(method))
 }
 
 /// `E = x^T A x / 2 - b^T x` with a tridiagonal SPD `A` and `b = A x*`.
@@ -432,7 +431,10 @@ fn both_methods_reach_a_wrinkled_minimum() {
         model.gamma = 0.05;
         let mut x = pseudo_random_z(&model);
         let settings = Settings {
-            confirm_minimum: true,
+            newton: NewtonSettings {
+                confirm_minimum: true,
+                ..NewtonSettings::default()
+            },
             ..tight()
         };
         let (r, seen) = run_observed(method, &mut model, &mut x, &settings);
@@ -455,7 +457,7 @@ fn both_methods_reach_a_wrinkled_minimum() {
 /// pseudo-random `z` with `options`, the minimum confirmed; checks that it converged to a
 /// minimum with the energy never raised, and returns the report and the solver's counters.
 fn relax_small_triangular(
-    options: NewtonOptions,
+    options: ProjectedOptions,
     label: &str,
 ) -> (
     wrinkling::solve::Report,
@@ -463,7 +465,10 @@ fn relax_small_triangular(
 ) {
     let net = triangular::generate(10, 1.5, 1.5).unwrap();
     let settings = Settings {
-        confirm_minimum: true,
+        newton: NewtonSettings {
+            confirm_minimum: true,
+            ..NewtonSettings::default()
+        },
         ..tight()
     };
     let mut model = Model::new(&net, Material::from_lb(5e-3), Dims::Spatial);
@@ -486,9 +491,9 @@ fn quasi_newton_chords_reach_the_minimum_of_plain_chords() {
     let mut runs = Vec::new();
     for memory in [0, 8] {
         let label = format!("memory {memory}");
-        let options = NewtonOptions {
+        let options = ProjectedOptions {
             chord_memory: memory,
-            ..NewtonOptions::default()
+            ..ProjectedOptions::default()
         };
         let (r, stats) = relax_small_triangular(options, &label);
         assert!(stats.chords > 0, "{label}: no chord step");
@@ -505,9 +510,9 @@ fn quasi_newton_chords_reach_the_minimum_of_plain_chords() {
 fn chords_kept_up_by_a_falling_force_reach_the_same_minimum() {
     let mut runs = Vec::new();
     for contraction in [0.0, 0.25] {
-        let options = NewtonOptions {
+        let options = ProjectedOptions {
             chord_contraction: contraction,
-            ..NewtonOptions::default()
+            ..ProjectedOptions::default()
         };
         let (r, stats) = relax_small_triangular(options, &format!("contraction {contraction}"));
         runs.push((r.energy, r.factorizations, stats.chords));
@@ -531,13 +536,16 @@ fn an_unstable_start_hint_saves_the_failing_test_and_keeps_the_path() {
         if !hint {
             let negative = negative_pivots(&mut model, &x);
             assert!(
-                negative > NewtonOptions::default().few_negative,
+                negative > ProjectedOptions::default().few_negative,
                 "{negative}"
             );
         }
         let settings = Settings {
-            confirm_minimum: true,
-            unstable_start: hint,
+            newton: NewtonSettings {
+                confirm_minimum: true,
+                unstable_start: hint,
+                ..NewtonSettings::default()
+            },
             ..tight()
         };
         let mut seen = Vec::new();
@@ -897,7 +905,10 @@ fn the_automatic_ordering_keeps_the_one_with_less_fill() {
             .nnz_l();
         let settings = Settings {
             ftol: 1e-10,
-            ordering: Some(ordering),
+            newton: NewtonSettings {
+                ordering: Some(ordering),
+                ..NewtonSettings::default()
+            },
             ..Settings::default()
         };
         let mut solver = solver(Method::ModifiedLdlt);
@@ -1076,7 +1087,10 @@ fn a_saddle_within_rounding_is_left_along_negative_curvature() {
         let mut p = Saddle::with_offset(1.0);
         let mut x = vec![1e-20, 0.5];
         let settings = Settings {
-            confirm_minimum: true,
+            newton: NewtonSettings {
+                confirm_minimum: true,
+                ..NewtonSettings::default()
+            },
             ..tight()
         };
         let mut seen = Vec::new();
@@ -1115,7 +1129,10 @@ fn a_saddle_below_ftol_is_left_when_the_minimum_must_be_confirmed() {
         assert!(r.converged && r.iterations == 0, "{method:?}: {r:?}");
         assert_eq!(x, start, "accepted where it started");
         let settings = Settings {
-            confirm_minimum: true,
+            newton: NewtonSettings {
+                confirm_minimum: true,
+                ..NewtonSettings::default()
+            },
             ..tight()
         };
         let mut x = start.clone();

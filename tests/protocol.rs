@@ -187,7 +187,7 @@ fn random_hessian_threshold_does_not_depend_on_the_ordering() {
     for ordering in [Ordering::Auto, Ordering::NestedDissection] {
         let mut search = HessianSearch::around(plate);
         search.gamma_start = search.gamma_step;
-        search.settings.ordering = Some(ordering);
+        search.settings.newton.ordering = Some(ordering);
         let t = std::time::Instant::now();
         let h = threshold::hessian_threshold(&net, Material::from_lb(lb), &search).unwrap();
         println!(
@@ -402,17 +402,13 @@ fn reverse_sweep_stays_wrinkled_below_random_onset() {
     let t = std::time::Instant::now();
     let hess = threshold::hessian_threshold(&net, mat, &HessianSearch::around(0.01)).unwrap();
     let up_path = linspace(0.0025, 0.08, 32);
-    let onset = threshold::random_onset(
-        &net,
-        mat,
-        &up_path,
+    let search = threshold::OnsetSearch {
+        path: &up_path,
         eps,
-        1,
-        WrinkleCriterion::default(),
-        SolverKind::Newton,
-        &settings,
-    )
-    .unwrap();
+        seed: 1,
+        criterion: WrinkleCriterion::default(),
+    };
+    let onset = threshold::random_onset(&net, mat, &search, SolverKind::Newton, &settings).unwrap();
     let gcr = onset.gamma_cr.expect("wrinkles on the path");
     println!(
         "random eta 24 1x1 l_b 3e-3: gamma_c hessian {:.4e}, gamma_c,r {:.4e} (eps {eps}), {:.1} s",
@@ -771,7 +767,7 @@ fn tangent_predictor_keeps_the_minima_and_saves_iterations() {
     // predictor reaches depends on the rounding of its factorisations: with METIS's ordering
     // (the default) it stops in the higher one, with the fine dissection both sweeps stay on
     // one branch, which is what this test compares.
-    without.settings.ordering = Some(wrinkling::solve::ldlt::Ordering::FineDissection);
+    without.settings.newton.ordering = Some(wrinkling::solve::ldlt::Ordering::FineDissection);
     let with = SweepSpec {
         tangent_predictor: true,
         ..without.clone()

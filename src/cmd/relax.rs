@@ -42,13 +42,16 @@ pub fn run(a: &RelaxArgs) -> Result<(), Failure> {
     let dims = dims_of(a.mode, a.perturb)?;
     warn_fold(a.perturb, &net);
     let settings = a.minimiser.settings()?;
+    let shear = relax::AffineShear {
+        dims,
+        gamma: a.gamma,
+        perturb: a.perturb,
+        seed: a.seed,
+    };
     let mut run = relax::affine_relax(
         &net,
         Material::from_lb(a.lb),
-        dims,
-        a.gamma,
-        a.perturb,
-        a.seed,
+        &shear,
         a.minimiser.solver,
         &settings,
     )?;

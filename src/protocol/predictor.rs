@@ -16,7 +16,7 @@
 use crate::model::Model;
 use crate::numerics::max_abs;
 use crate::solve::ldlt::{ModifiedLdlt, Ordering};
-use crate::solve::newton::NewtonOptions;
+use crate::solve::newton::SharedOptions;
 use std::time::Instant;
 
 /// Halvings of the predicted step before it is given up (the state stays affine).
@@ -48,7 +48,7 @@ impl Predictor {
 
     /// Moves `x` (the previous minimum, at `model.gamma` after the affine step to it) along
     /// `-H(x, gamma_prev)^{-1} g(x, gamma)`, halving the step until both the energy and the max
-    /// force fall. The pivots are modified as in Newton's method ([`NewtonOptions`] defaults), so
+    /// force fall. The pivots are modified as in Newton's method ([`SharedOptions`] defaults), so
     /// the direction descends even if the previous state was not a minimum. The force test
     /// matters: from the flat reference state `H_zz` is singular, the floored pivots turn the
     /// random kick's forces into huge `z` steps, and a step cut until only the energy falls
@@ -56,19 +56,16 @@ impl Predictor {
     /// max force 7e4 after 1000 Newton iterations at `gamma = 0.01`, 1e11 at 0.02).
     pub fn apply(&mut self, model: &mut Model, x: &mut [f64], gamma_prev: f64) -> Prediction {
         let t = Instant::now();
-        let opt = NewtonOptions {
-            ordering: self.ordering,
-            ..NewtonOptions::default()
-        };
+        let opt = SharedOptions::default();
         let gamma = model.gamma;
         model.gamma = gamma_prev;
         let h = model.hessian(x);
         if !self
             .ldlt
             .as_ref()
-            .is_some_and(|l| l.matches(h, opt.pivot_rule, opt.ordering))
+            .is_some_and(|l| l.matches(h, opt.pivot_rule, self.ordering))
         {
-            self.ldlt = ModifiedLdlt::analyse_with(h, opt.pivot_rule, opt.ordering).ok();
+            self.ldlt = ModifiedLdlt::analyse_with(h, opt.pivot_rule, self.ordering).ok();
         }
         let mut out = Prediction::default();
         let Some(ldlt) = self.ldlt.as_mut() else {

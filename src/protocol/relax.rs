@@ -213,18 +213,30 @@ impl Relaxed {
     }
 }
 
-/// Shears the reference state affinely to `gamma` in one step, perturbs it, and minimises.
-#[allow(clippy::too_many_arguments)]
+/// The start of [`affine_relax`]: the reference state sheared affinely to `gamma` in `dims`,
+/// perturbed by `perturb` (seed `seed`).
+#[derive(Clone, Copy, Debug)]
+pub struct AffineShear {
+    pub dims: Dims,
+    pub gamma: f64,
+    pub perturb: Perturbation,
+    pub seed: u64,
+}
+
+/// Shears the reference state affinely in one step, perturbs it, and minimises.
 pub fn affine_relax(
     net: &Network,
     material: Material,
-    dims: Dims,
-    gamma: f64,
-    perturb: Perturbation,
-    seed: u64,
+    shear: &AffineShear,
     solver: SolverKind,
     settings: &Settings,
 ) -> Result<Relaxed, Error> {
+    let AffineShear {
+        dims,
+        gamma,
+        perturb,
+        seed,
+    } = *shear;
     crate::error::check_finite("gamma", gamma)?;
     settings.check_solver(solver)?;
     let mut model = Model::new(net, material, dims);

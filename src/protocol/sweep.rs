@@ -136,7 +136,7 @@ pub struct SweepRow {
 pub struct SweepResult {
     pub rows: Vec<SweepRow>,
     pub end: State,
-    /// The hint the next increment would get ([`Settings::unstable_start`]).
+    /// The hint the next increment would get ([`crate::solve::newton::NewtonSettings::unstable_start`]).
     pub unstable_start: bool,
 }
 
@@ -183,7 +183,7 @@ pub fn run(
     let mut step_index: u64 = 0;
     let mut step = spec.stepping.max_step;
     let mut dz_prev = crate::numerics::max_abs(&model.z(&x));
-    let mut predictor = Predictor::with_ordering(spec.settings.ordering.unwrap_or_default());
+    let mut predictor = Predictor::with_ordering(spec.settings.newton.ordering());
     // Whether the last start the minimiser tested was unstable: after an affine step the next
     // start most likely is too (3D random networks: 42-76 negative pivots at every start).
     let mut unstable_start = false;
@@ -216,11 +216,9 @@ pub fn run(
             if predicted {
                 acc.add_prediction(&predictor.apply(&mut model, &mut x, gamma0));
             }
-            let settings = Settings {
-                confirm_minimum: predicted || spec.settings.confirm_minimum,
-                unstable_start,
-                ..spec.settings.clone()
-            };
+            let mut settings = spec.settings.clone();
+            settings.newton.confirm_minimum |= predicted;
+            settings.newton.unstable_start = unstable_start;
             let mut report = spec.solver.minimize(&mut model, &mut x, &settings);
             unstable_start = report.unstable_start.unwrap_or(unstable_start);
             flag_collapse(&model, &x, &mut report);

@@ -124,20 +124,32 @@ pub struct RandomOnset {
     pub end: crate::protocol::relax::State,
 }
 
-/// Upward sweep over `path` with `z += eps N(0,1)` (seed `seed + step`) before every
+/// What [`random_onset`] sweeps: the strains `path` (increasing), the kick `eps` and its seed,
+/// and when a state counts as wrinkled.
+#[derive(Clone, Copy, Debug)]
+pub struct OnsetSearch<'a> {
+    pub path: &'a [f64],
+    pub eps: f64,
+    pub seed: u64,
+    pub criterion: WrinkleCriterion,
+}
+
+/// Upward sweep over `search.path` with `z += eps N(0,1)` (seed `seed + step`) before every
 /// minimisation; `gamma_{c,r}` is the first recorded strain that [`WrinkleCriterion`] calls
 /// wrinkled. The sweep stops there.
-#[allow(clippy::too_many_arguments)]
 pub fn random_onset(
     net: &Network,
     material: Material,
-    path: &[f64],
-    eps: f64,
-    seed: u64,
-    criterion: WrinkleCriterion,
+    search: &OnsetSearch,
     solver: SolverKind,
     settings: &Settings,
 ) -> Result<RandomOnset, Error> {
+    let OnsetSearch {
+        path,
+        eps,
+        seed,
+        criterion,
+    } = *search;
     check_positive("eps", eps)?;
     let mut rows = Vec::new();
     let mut state = None;
@@ -367,7 +379,7 @@ impl PlanarPath<'_> {
                 &hzz,
                 self.search.lanczos_steps,
                 0.1 * MARGINAL,
-                self.search.settings.ordering.unwrap_or_default(),
+                self.search.settings.newton.ordering(),
             )?);
         }
         let eig = self.eigen.as_mut().expect("set above");

@@ -7,6 +7,7 @@
 
 use crate::error::{check_positive, Error};
 use crate::solve::ldlt::Ordering;
+use crate::solve::newton::NewtonSettings;
 use crate::solve::{Settings, SolverKind};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -136,10 +137,10 @@ pub struct SolverConfig {
     /// unless set, and then absent from the written configuration.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub tangent_predictor: bool,
-    /// [`Settings::confirm_minimum`] for every relaxation (the predictor implies it).
+    /// [`NewtonSettings::confirm_minimum`] for every relaxation (the predictor implies it).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub confirm_minimum: bool,
-    /// [`Settings::ordering`]: `"metis"`, `"nested_dissection"`, `"fine_dissection"`, `"amd"`
+    /// [`NewtonSettings::ordering`]: `"metis"`, `"nested_dissection"`, `"fine_dissection"`, `"amd"`
     /// or `"auto"`; unset, Newton's default (`auto`), and then absent from the written
     /// configuration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -157,8 +158,11 @@ impl SolverConfig {
             ftol: self.ftol,
             max_iter: self.max_iter,
             max_seconds: self.max_seconds,
-            confirm_minimum: self.confirm_minimum,
-            ordering: self.ordering,
+            newton: NewtonSettings {
+                confirm_minimum: self.confirm_minimum,
+                ordering: self.ordering,
+                ..NewtonSettings::default()
+            },
             ..Settings::default()
         };
         settings.check_solver(self.kind)?;
@@ -238,7 +242,7 @@ mod tests {
         let off: SolverConfig =
             toml::from_str("kind = \"newton\"\nftol = 1e-8\nmax_iter = 10\nmax_seconds = 5.0")
                 .unwrap();
-        assert_eq!(off.settings().unwrap().ordering, None);
+        assert_eq!(off.settings().unwrap().newton.ordering, None);
         assert!(!serde_json::to_string(&off.settings().unwrap())
             .unwrap()
             .contains("ordering"));
@@ -247,7 +251,7 @@ mod tests {
         )
         .unwrap();
         let s = on.settings().unwrap();
-        assert_eq!(s.ordering, Some(crate::solve::ldlt::Ordering::Auto));
+        assert_eq!(s.newton.ordering, Some(crate::solve::ldlt::Ordering::Auto));
         assert!(serde_json::to_string(&s)
             .unwrap()
             .contains("\"ordering\":\"auto\""));

@@ -11,7 +11,7 @@
 //! A run with no energy decrease and no new lowest max force for
 //! [`super::linesearch::STALL_STEPS`] steps stops as [`StopReason::Stagnated`].
 
-use super::linesearch::{LineSearch, Run, WolfeParams};
+use super::linesearch::{Line, LineSearch, Run, WolfeParams};
 use super::{Problem, Report, Settings, StopReason};
 use crate::numerics::{dot, max_abs};
 
@@ -50,13 +50,18 @@ pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Repo
             None => (1.0 / fmax).min(1.0),
         };
         let alpha0 = guess(dphi0);
-        let mut r = ls.search(p, x, f, &d, dphi0, alpha0, &WolfeParams::CG);
+        let mut r = ls.search(p, &Line::new(x, f, &d, dphi0), alpha0, &WolfeParams::CG);
         run.evaluations += r.evaluations;
         if !r.outcome.accepted() && !steepest {
             restart(&mut d, &g);
             dphi0 = -gg;
             steepest = true;
-            r = ls.search(p, x, f, &d, dphi0, guess(dphi0), &WolfeParams::CG);
+            r = ls.search(
+                p,
+                &Line::new(x, f, &d, dphi0),
+                guess(dphi0),
+                &WolfeParams::CG,
+            );
             run.evaluations += r.evaluations;
         }
         if let Some(reason) = r.outcome.stop_reason() {

@@ -9,7 +9,7 @@
 //! the energy's round-off, [`super::linesearch::ENERGY_NOISE`]) and stall detection are as in
 //! [`super::cg`].
 
-use super::linesearch::{LineSearch, Run, WolfeParams};
+use super::linesearch::{Line, LineSearch, Run, WolfeParams};
 use super::{Problem, Report, Settings, StopReason};
 use crate::error::Error;
 use crate::numerics::{dot, max_abs};
@@ -55,14 +55,16 @@ fn solve(p: &mut dyn Problem, x: &mut [f64], settings: &Settings, m: usize) -> R
             hist.direction(&g, &mut d);
             dphi0 = dot(&g, &d);
         }
-        let mut r = ls.search(p, x, f, &d, dphi0, hist.alpha0(fmax), &WolfeParams::LBFGS);
+        let line = Line::new(x, f, &d, dphi0);
+        let mut r = ls.search(p, &line, hist.alpha0(fmax), &WolfeParams::LBFGS);
         run.evaluations += r.evaluations;
         if !r.outcome.accepted() && hist.len > 0 {
             // A stale curvature model can point badly: retry once from steepest descent.
             hist.clear();
             hist.direction(&g, &mut d);
             dphi0 = dot(&g, &d);
-            r = ls.search(p, x, f, &d, dphi0, hist.alpha0(fmax), &WolfeParams::LBFGS);
+            let line = Line::new(x, f, &d, dphi0);
+            r = ls.search(p, &line, hist.alpha0(fmax), &WolfeParams::LBFGS);
             run.evaluations += r.evaluations;
         }
         if let Some(reason) = r.outcome.stop_reason() {

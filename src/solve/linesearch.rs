@@ -89,6 +89,26 @@ pub struct SearchResult {
     pub evaluations: usize,
 }
 
+/// A search line: from `x` (energy `energy`) along `dir`, directional derivative `slope`.
+#[derive(Clone, Copy)]
+pub struct Line<'a> {
+    pub x: &'a [f64],
+    pub dir: &'a [f64],
+    pub energy: f64,
+    pub slope: f64,
+}
+
+impl<'a> Line<'a> {
+    pub fn new(x: &'a [f64], energy: f64, dir: &'a [f64], slope: f64) -> Self {
+        Line {
+            x,
+            dir,
+            energy,
+            slope,
+        }
+    }
+}
+
 /// Workspace of the line search: the trial point and its gradient, allocated once.
 pub struct LineSearch {
     pub x: Vec<f64>,
@@ -146,19 +166,20 @@ impl LineSearch {
         }
     }
 
-    /// Searches along `dir` from `x` (energy `f0`, directional derivative `dphi0`), starting
-    /// with step `alpha0`.
-    #[allow(clippy::too_many_arguments)]
+    /// Searches along `line` ([`Line`]), starting with step `alpha0`.
     pub fn search(
         &mut self,
         p: &mut dyn Problem,
-        x: &[f64],
-        f0: f64,
-        dir: &[f64],
-        dphi0: f64,
+        line: &Line,
         alpha0: f64,
         params: &WolfeParams,
     ) -> SearchResult {
+        let Line {
+            x,
+            dir,
+            energy: f0,
+            slope: dphi0,
+        } = *line;
         let mut evals = 0usize;
         let fail = |outcome, evaluations| SearchResult {
             outcome,
@@ -492,7 +513,7 @@ mod tests {
         let d = [-g[0], -g[1]];
         let dphi0 = dot(&g, &d);
         let mut ls = LineSearch::new(2);
-        let r = ls.search(&mut p, &x, f0, &d, dphi0, alpha0, params);
+        let r = ls.search(&mut p, &Line::new(&x, f0, &d, dphi0), alpha0, params);
         assert!(r.outcome.accepted());
         // The workspace holds the accepted point and its gradient.
         let mut g2 = [0.0; 2];
@@ -521,15 +542,8 @@ mod tests {
     fn not_descent_is_reported_without_evaluations() {
         let mut p = Quartic;
         let mut ls = LineSearch::new(2);
-        let r = ls.search(
-            &mut p,
-            &[1.0, 1.0],
-            1.5,
-            &[1.0, 0.0],
-            2.0,
-            1.0,
-            &WolfeParams::CG,
-        );
+        let line = Line::new(&[1.0, 1.0], 1.5, &[1.0, 0.0], 2.0);
+        let r = ls.search(&mut p, &line, 1.0, &WolfeParams::CG);
         assert_eq!(r.outcome, Outcome::NotDescent);
         assert_eq!(r.evaluations, 0);
     }
@@ -558,12 +572,14 @@ mod tests {
         let mut p = Walled;
         let mut ls = LineSearch::new(1);
         // Start at 0.9, direction +1, first trial far into the NaN region.
-        let r = ls.search(&mut p, &[0.9], 4.41, &[1.0], -4.2, 100.0, &WolfeParams::CG);
+        let line = Line::new(&[0.9], 4.41, &[1.0], -4.2);
+        let r = ls.search(&mut p, &line, 100.0, &WolfeParams::CG);
         assert!(r.outcome.accepted(), "{r:?}");
         assert!(ls.x[0] <= 1.0 && r.energy < 4.41);
         // At the wall itself nothing decreases.
         let f1 = p.energy(&[1.0]);
-        let r = ls.search(&mut p, &[1.0], f1, &[1.0], -4.0, 1.0, &WolfeParams::CG);
+        let line = Line::new(&[1.0], f1, &[1.0], -4.0);
+        let r = ls.search(&mut p, &line, 1.0, &WolfeParams::CG);
         assert_eq!(r.outcome, Outcome::NonFinite, "{r:?}");
     }
 }

@@ -1,9 +1,9 @@
 //! Solver settings and the report every solver returns.
 
-use super::ldlt::Ordering;
+use super::newton::NewtonSettings;
 use serde::{Deserialize, Serialize};
 
-/// Stopping criteria with the same meaning for every solver.
+/// Stopping criteria with the same meaning for every solver, and Newton's choices.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Settings {
     /// Converged when the max force (max-norm of the gradient) is at most
@@ -13,28 +13,11 @@ pub struct Settings {
     pub max_iter: usize,
     /// Wall-clock budget in seconds.
     pub max_seconds: f64,
-    /// Newton only: a force below `ftol` counts only when the last factorisation had no
-    /// negative pivot (with none yet, one is made first), so that a saddle whose unstable
-    /// component is tiny is not taken for a minimum. Measured: just above a wrinkling threshold
-    /// a sine-kicked flat state is left with forces of 5e-11 < `ftol` after one step along the
-    /// negative curvature, and the tangent predictor's linear step leaves 8e-12. Off unless
-    /// set, and then not written (see the README, "Saddles below ftol").
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub confirm_minimum: bool,
-    /// Newton (and the tangent predictor) only: the fill-reducing ordering, overriding the
-    /// solver's own ([`crate::solve::newton::NewtonOptions::ordering`]). The ordering changes
-    /// the path (it decides which pivots get modified), so it is part of a task's key; unset,
-    /// it is not written.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ordering: Option<Ordering>,
-    /// Projected Newton only, a hint from the caller, never written: the start point is
-    /// expected to have more negative curvature than a Newton step handles (a sweep's
-    /// increments start after an affine step; where the last tested start was so, the next
-    /// one is too), so the run begins with projected steps instead of a test of the exact
-    /// Hessian that would fail and cost a factorisation. Where the test would have failed the
-    /// path is the same.
-    #[serde(skip)]
-    pub unstable_start: bool,
+    /// Newton's own choices (confirming a minimum, the ordering); the other solvers refuse
+    /// them ([`Settings::check_solver`]). Flattened: a task records them beside the stopping
+    /// criteria, in one object.
+    #[serde(flatten)]
+    pub newton: NewtonSettings,
 }
 
 impl Default for Settings {
@@ -44,9 +27,7 @@ impl Default for Settings {
             floor_factor: 10.0,
             max_iter: 100_000,
             max_seconds: 600.0,
-            confirm_minimum: false,
-            ordering: None,
-            unstable_start: false,
+            newton: NewtonSettings::default(),
         }
     }
 }
@@ -59,7 +40,8 @@ impl Settings {
 
     /// Rejects Newton's options for another solver, which would ignore them.
     pub fn check_solver(&self, solver: super::SolverKind) -> Result<(), crate::Error> {
-        if !solver.is_newton() && (self.confirm_minimum || self.ordering.is_some()) {
+        let newton = &self.newton;
+        if !solver.is_newton() && (newton.confirm_minimum || newton.ordering.is_some()) {
             return Err(crate::Error::invalid(
                 "solver",
                 solver.name(),
@@ -77,7 +59,7 @@ pub enum StopReason {
     Converged,
     /// Newton only: on a positive definite Hessian the predicted decrease `-g.s/2` of full
     /// steps stayed below the energy's resolution (`16 eps |E|`) for
-    /// [`crate::solve::newton::NewtonOptions::resolved_iterations`] iterations: a minimum to
+    /// [`crate::solve::newton::SharedOptions::resolved_iterations`] iterations: a minimum to
     /// machine precision whose max force is what the arithmetic reaches (above `ftol` when
     /// the linear solve's rounding, not the positions', limits it). Counts as converged.
     Resolved,
@@ -145,7 +127,7 @@ pub struct Report {
     pub effective_tol: f64,
     pub seconds: f64,
     /// Projected Newton only: whether the exact Hessian at the start point had more negative
-    /// pivots than a Newton step handles ([`Settings::unstable_start`]); `None` where it was
+    /// pivots than a Newton step handles ([`NewtonSettings::unstable_start`]); `None` where it was
     /// not tested there.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub unstable_start: Option<bool>,

@@ -1,13 +1,24 @@
 //! A step out of a saddle along the most negative curvature of a modified `LBL^T` factorisation.
 
-use super::search::resolution;
-use super::{Iterate, NewtonSolver, Outcome, StepKind};
-use crate::numerics::{axpy, max_abs};
+use super::search::{resolution, Trial};
+use crate::numerics::axpy;
 use crate::solve::ldlt::ModifiedLdlt;
 use crate::solve::Problem;
 
 /// Saddle escapes per run before a stall is final.
 pub const MAX_ESCAPES: usize = 100;
+
+/// The first trial length's predicted decrease `|lambda| a^2 / 2`, in units of the energy's
+/// resolution: far enough above the rounding that a real decrease shows.
+const FIRST_DECREASE: f64 = 1e4;
+
+/// Halvings of the first length before the escape gives up: `2^-20` of it predicts a decrease
+/// far below the resolution.
+const MAX_HALVINGS: usize = 20;
+
+/// Doublings of an accepted length while the energy falls: `2^60` of it is beyond any length
+/// the cell allows, so the energy stops the doubling, not this count.
+const MAX_DOUBLINGS: usize = 60;
 
 /// An accepted [`escape_saddle`] step: its length along the direction, the energy reached,
 /// and its largest component with that component's index.
@@ -20,8 +31,8 @@ pub struct Escape {
 
 /// One step from a saddle along the most negative eigen-direction `d` of the last
 /// factorisation (Bunch-Kaufman only): first the length whose predicted decrease
-/// `|lambda| a^2 / 2` is 1e4 times the energy's resolution (halved while that does not lower
-/// the energy), then doubled while the energy keeps falling: energy evaluations instead of
+/// `|lambda| a^2 / 2` is [`FIRST_DECREASE`] times the energy's resolution (halved while that
+/// does not lower the energy), then doubled while the energy keeps falling: energy evaluations instead of
 /// the one factorisation per doubling the modified step takes. Returns the step, with `x`
 /// and `g` moved there, or `None` (and `x`, `g` untouched); and the evaluations made.
 /// Measured on a stagnated planar sweep (random `eta = 32` seed 3, 0.07 -> 0.08): the modified
@@ -33,9 +44,9 @@ pub fn escape_saddle(
     x: &mut [f64],
     g: &mut [f64],
     e: f64,
-    xt: &mut [f64],
-    gt: &mut [f64],
+    trial: &mut Trial,
 ) -> (Option<Escape>, usize) {
+    let (xt, gt) = (&mut trial.x, &mut trial.g);
     if !ldlt.can_split() {
         return (None, 0);
     }
@@ -52,9 +63,9 @@ pub fn escape_saddle(
         evals += 1;
         p.energy(xt)
     };
-    let mut a = (2e4 * resolution(e) / -lambda).sqrt();
+    let mut a = (2.0 * FIRST_DECREASE * resolution(e) / -lambda).sqrt();
     let mut best = None;
-    for _ in 0..20 {
+    for _ in 0..MAX_HALVINGS {
         let et = trial(a, xt);
         if et.is_finite() && et < e {
             best = Some((a, et));
@@ -65,7 +76,7 @@ pub fn escape_saddle(
     let Some((mut a, mut eb)) = best else {
         return (None, evals);
     };
-    for _ in 0..60 {
+    for _ in 0..MAX_DOUBLINGS {
         let et = trial(2.0 * a, xt);
         if !(et.is_finite() && et < eb) {
             break;
@@ -85,45 +96,4 @@ pub fn escape_saddle(
         step_dof,
     };
     (Some(step), evals + 1)
-}
-
-/// A step out of a saddle along the most negative curvature of the exact Hessian factorised
-/// in `solver.ldlt` at `x`, where that Hessian has `negative_pivots > 0` and the run has
-/// escaped fewer than [`MAX_ESCAPES`] times (`escapes`, counted here). Moves `x`, `g` and
-/// returns the new energy and max force, or `None` where no such step is taken.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn escape(
-    solver: &mut NewtonSolver,
-    p: &mut dyn Problem,
-    (x, g): (&mut [f64], &mut [f64]),
-    e: f64,
-    negative_pivots: usize,
-    escapes: &mut usize,
-    out: &mut Outcome,
-    observe: &mut dyn FnMut(&Iterate),
-) -> Option<(f64, f64)> {
-    if negative_pivots == 0 || *escapes >= MAX_ESCAPES {
-        return None;
-    }
-    let ldlt = solver.ldlt.as_mut()?;
-    let (mut xt, mut gt) = (vec![0.0; x.len()], vec![0.0; x.len()]);
-    let (step, evals) = escape_saddle(p, ldlt, x, g, e, &mut xt, &mut gt);
-    out.evaluations += evals;
-    let step = step?;
-    out.iterations += 1;
-    solver.stats.escapes += 1;
-    *escapes += 1;
-    let fmax = max_abs(g);
-    observe(&Iterate {
-        iteration: out.iterations,
-        energy: step.energy,
-        max_force: fmax,
-        alpha: step.alpha,
-        kind: StepKind::Escape,
-        negative_pivots,
-        step_max: step.step_max,
-        step_dof: step.step_dof,
-        evaluations: evals,
-    });
-    Some((step.energy, fmax))
 }

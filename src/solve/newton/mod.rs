@@ -21,6 +21,8 @@ use super::ldlt::{Inertia, ModifiedLdlt, Ordering, PivotRule};
 use super::{Problem, Report, Settings, StopReason};
 use crate::numerics::max_abs;
 use crate::sparse::SymCsc;
+use search::Accepted;
+use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
 use std::time::Instant;
 
@@ -46,15 +48,50 @@ pub enum ExactTest {
     Backoff,
 }
 
-/// Newton-specific knobs (the stopping criteria are the common [`Settings`]).
+/// What a task chooses for a Newton run beside the stopping criteria: recorded in its
+/// description, within [`Settings`] (as [`Settings::newton`]); the other solvers refuse them
+/// ([`Settings::check_solver`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct NewtonSettings {
+    /// A force below `ftol` counts only when the last factorisation had no negative pivot
+    /// (with none yet, one is made first), so that a saddle whose unstable component is tiny is
+    /// not taken for a minimum. Measured: just above a wrinkling threshold a sine-kicked flat
+    /// state is left with forces of 5e-11 < `ftol` after one step along the negative curvature,
+    /// and the tangent predictor's linear step leaves 8e-12. Off unless set, and then not
+    /// written (see the README, "Saddles below ftol").
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub confirm_minimum: bool,
+    /// The fill-reducing ordering of every factorisation (and the tangent predictor's); unset,
+    /// [`Ordering::default`]. It changes the path (it decides which pivots get modified), so it
+    /// is part of a task's key; unset, it is not written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ordering: Option<Ordering>,
+    /// Projected method only, a hint from the caller, never written: the start point is
+    /// expected to have more negative curvature than a Newton step handles (a sweep's
+    /// increments start after an affine step; where the last tested start was so, the next
+    /// one is too), so the run begins with projected steps instead of a test of the exact
+    /// Hessian that would fail and cost a factorisation. Where the test would have failed the
+    /// path is the same.
+    #[serde(skip)]
+    pub unstable_start: bool,
+}
+
+impl NewtonSettings {
+    /// The ordering of this run's factorisations.
+    pub fn ordering(&self) -> Ordering {
+        self.ordering.unwrap_or_default()
+    }
+}
+
+/// The constants both Newton methods share (a solver's, never part of a task's description).
 #[derive(Clone, Debug, PartialEq)]
-pub struct NewtonOptions {
-    pub method: Method,
+pub struct SharedOptions {
     /// Armijo constant: accept when `E(x + a s) <= E(x) + c1 a g.s`.
     pub c1: f64,
     /// Backtracking steps before the line search fails.
     pub max_backtracks: usize,
-    /// Modified method: doublings of an accepted full step on an indefinite Hessian (0: off).
+    /// Doublings of an accepted full step from the modified factorisation on an indefinite
+    /// Hessian (0: off).
     pub max_extrapolations: usize,
     /// Pivot floor relative to the largest diagonal entry of the matrix factorised. Must sit
     /// far below the softest physical curvature: on random `eta = 47` (`max |diag H| ~ 5e12`
@@ -70,44 +107,13 @@ pub struct NewtonOptions {
     /// then hovers at 5e-6..2e-5 (the ill-conditioned solve's rounding; the position-rounding
     /// floor estimate is 5e-9): measured on a 3D `eta = 47` increment, 40 of 142 iterations.
     pub resolved_iterations: usize,
-    /// Modified method: how the indefinite factorisation is made.
+    /// How the exact Hessian's indefinite factorisation is made.
     pub pivot_rule: PivotRule,
-    pub ordering: Ordering,
-    /// Projected method: no step changes any bond vector by more than this fraction of its
-    /// length (so no segment, however short, is folded through zero length by one step).
-    pub step_fraction: f64,
-    /// Projected method: doublings of an accepted projected step while the energy falls.
-    pub max_expansions: usize,
-    /// Projected method: when to test the exact Hessian.
-    pub exact_test: ExactTest,
-    /// Projected method: after a cut, also try the minimum of the parabola through the accepted
-    /// point ([`search::backtrack`]).
-    pub refine: bool,
-    /// Projected method: chord steps (the last factorisation with the new gradient) after each
-    /// factorised step, at most this many, each kept up only while it lowers the energy by at
-    /// least `chord_gain` times what the factorised step did.
-    pub chord_steps: usize,
-    pub chord_gain: f64,
-    /// Projected method: a chord step is also kept up while it cuts the max force to at most
-    /// this fraction (0: off). Near a minimum every step gains far less than the factorised
-    /// one before it (gains fall as the force squared), so the gain rule stops chords that
-    /// still converge fast, and where the gain is below the energy's resolution it says
-    /// nothing at all.
-    pub chord_contraction: f64,
-    /// Projected method: curvature pairs of the steps since the last factorisation that turn
-    /// a chord step into a quasi-Newton step with that factorisation as its initial Hessian
-    /// ([`memory`]); 0: plain chords.
-    pub chord_memory: usize,
-    /// Projected method: a tested Hessian with at most this many negative pivots gives a
-    /// modified step (a few unstable modes, which the flipped pivots leave fast); with more, a
-    /// projected step (many local instabilities, where flipped pivots scale the step badly).
-    pub few_negative: usize,
 }
 
-impl Default for NewtonOptions {
+impl Default for SharedOptions {
     fn default() -> Self {
-        NewtonOptions {
-            method: Method::default(),
+        SharedOptions {
             c1: 1e-4,
             max_backtracks: 60,
             max_extrapolations: 10,
@@ -115,7 +121,55 @@ impl Default for NewtonOptions {
             stall_iterations: 20,
             resolved_iterations: 3,
             pivot_rule: PivotRule::default(),
-            ordering: Ordering::default(),
+        }
+    }
+}
+
+impl SharedOptions {
+    /// Gives `ldlt` these options' pivot floor.
+    pub fn set_floors(&self, ldlt: &mut ModifiedLdlt) {
+        ldlt.rel_floor = self.rel_pivot_floor;
+    }
+}
+
+/// The constants of the projected method ([`projected`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProjectedOptions {
+    pub shared: SharedOptions,
+    /// No step changes any bond vector by more than this fraction of its length (so no
+    /// segment, however short, is folded through zero length by one step).
+    pub step_fraction: f64,
+    /// Doublings of an accepted projected step while the energy falls.
+    pub max_expansions: usize,
+    /// When to test the exact Hessian.
+    pub exact_test: ExactTest,
+    /// After a cut, also try the minimum of the parabola through the accepted point
+    /// ([`search::backtrack`]).
+    pub refine: bool,
+    /// Chord steps (the last factorisation with the new gradient) after each factorised step,
+    /// at most this many, each kept up only while it lowers the energy by at least
+    /// `chord_gain` times what the factorised step did.
+    pub chord_steps: usize,
+    pub chord_gain: f64,
+    /// A chord step is also kept up while it cuts the max force to at most this fraction (0:
+    /// off). Near a minimum every step gains far less than the factorised one before it (gains
+    /// fall as the force squared), so the gain rule stops chords that still converge fast, and
+    /// where the gain is below the energy's resolution it says nothing at all.
+    pub chord_contraction: f64,
+    /// Curvature pairs of the steps since the last factorisation that turn a chord step into a
+    /// quasi-Newton step with that factorisation as its initial Hessian ([`memory`]); 0: plain
+    /// chords.
+    pub chord_memory: usize,
+    /// A tested Hessian with at most this many negative pivots gives a modified step (a few
+    /// unstable modes, which the flipped pivots leave fast); with more, a projected step (many
+    /// local instabilities, where flipped pivots scale the step badly).
+    pub few_negative: usize,
+}
+
+impl Default for ProjectedOptions {
+    fn default() -> Self {
+        ProjectedOptions {
+            shared: SharedOptions::default(),
             step_fraction: 0.3,
             max_expansions: 60,
             exact_test: ExactTest::default(),
@@ -129,18 +183,58 @@ impl Default for NewtonOptions {
     }
 }
 
+/// The constants of the modified method ([`modified`]): the shared ones only.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ModifiedOptions {
+    pub shared: SharedOptions,
+}
+
+/// A Newton method and its constants: one options type per method.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NewtonOptions {
+    Projected(ProjectedOptions),
+    Modified(ModifiedOptions),
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        NewtonOptions::Projected(ProjectedOptions::default())
+    }
+}
+
+impl From<ProjectedOptions> for NewtonOptions {
+    fn from(o: ProjectedOptions) -> Self {
+        NewtonOptions::Projected(o)
+    }
+}
+
+impl From<ModifiedOptions> for NewtonOptions {
+    fn from(o: ModifiedOptions) -> Self {
+        NewtonOptions::Modified(o)
+    }
+}
+
 impl NewtonOptions {
-    /// The modified-`LBL^T` method with its defaults.
-    pub fn modified() -> Self {
-        NewtonOptions {
-            method: Method::ModifiedLdlt,
-            ..NewtonOptions::default()
+    /// `method` with its defaults.
+    pub fn of(method: Method) -> Self {
+        match method {
+            Method::Projected => ProjectedOptions::default().into(),
+            Method::ModifiedLdlt => ModifiedOptions::default().into(),
         }
     }
 
-    /// Gives `ldlt` these options' pivot floor.
-    pub fn set_floors(&self, ldlt: &mut ModifiedLdlt) {
-        ldlt.rel_floor = self.rel_pivot_floor;
+    pub fn method(&self) -> Method {
+        match self {
+            NewtonOptions::Projected(_) => Method::Projected,
+            NewtonOptions::Modified(_) => Method::ModifiedLdlt,
+        }
+    }
+
+    pub fn shared(&self) -> &SharedOptions {
+        match self {
+            NewtonOptions::Projected(o) => &o.shared,
+            NewtonOptions::Modified(o) => &o.shared,
+        }
     }
 }
 
@@ -231,8 +325,8 @@ pub struct NewtonSolver {
 
 thread_local! {
     static SOLVERS: RefCell<[NewtonSolver; 2]> = RefCell::new([
-        NewtonSolver::new(NewtonOptions::default()),
-        NewtonSolver::new(NewtonOptions::modified()),
+        NewtonSolver::new(NewtonOptions::of(Method::Projected)),
+        NewtonSolver::new(NewtonOptions::of(Method::ModifiedLdlt)),
     ]);
 }
 
@@ -243,11 +337,7 @@ pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings, method:
     let k = usize::from(method == Method::ModifiedLdlt);
     SOLVERS.with(|s| match s.try_borrow_mut() {
         Ok(mut solvers) => solvers[k].minimize(p, x, settings),
-        Err(_) => NewtonSolver::new(NewtonOptions {
-            method,
-            ..NewtonOptions::default()
-        })
-        .minimize(p, x, settings),
+        Err(_) => NewtonSolver::new(NewtonOptions::of(method)).minimize(p, x, settings),
     })
 }
 
@@ -326,16 +416,16 @@ impl Progress {
 }
 
 impl NewtonSolver {
-    pub fn new(options: NewtonOptions) -> Self {
+    pub fn new(options: impl Into<NewtonOptions>) -> Self {
         NewtonSolver {
-            options,
+            options: options.into(),
             ..Default::default()
         }
     }
 
     /// Entries of `L` of the cached analysis (0 before the first call).
     pub fn nnz_l(&self) -> usize {
-        let f = match self.options.method {
+        let f = match self.options.method() {
             Method::Projected => &self.projected,
             Method::ModifiedLdlt => &self.ldlt,
         };
@@ -364,9 +454,10 @@ impl NewtonSolver {
             tol,
             start,
         };
-        let (mut out, energy) = match self.options.method {
-            Method::Projected => projected::run(self, p, x, &mut g, &run, observe),
-            Method::ModifiedLdlt => modified::run(self, p, x, &mut g, &run, observe),
+        let walk = Walk::start(p, x, &mut g, observe);
+        let (mut out, energy) = match self.options.clone() {
+            NewtonOptions::Projected(opt) => projected::run(self, &opt, walk, &run),
+            NewtonOptions::Modified(opt) => modified::run(self, &opt, walk, &run),
         };
         // The floor is a property of the state: one estimated at the start (an affine state,
         // say) can be far below the floor at the minimum, where folded short segments amplify
@@ -391,7 +482,7 @@ impl NewtonSolver {
             }
         }
         Report {
-            solver: match self.options.method {
+            solver: match self.options.method() {
                 Method::Projected => "newton",
                 Method::ModifiedLdlt => "newton-ldlt",
             }
@@ -422,7 +513,7 @@ impl NewtonSolver {
         let inertia = factor(
             &mut self.ldlt,
             &mut self.stats,
-            &self.options,
+            self.options.shared(),
             h,
             rule,
             ordering,
@@ -440,34 +531,125 @@ impl NewtonSolver {
     }
 }
 
-/// The energy and max force at the start `x` (gradient into `g`), reported as iterate 0.
-fn start(
-    p: &mut dyn Problem,
-    x: &[f64],
-    g: &mut [f64],
-    observe: &mut dyn FnMut(&Iterate),
-) -> (f64, f64) {
-    let e = p.gradient(x, g);
-    let fmax = max_abs(g);
-    observe(&Iterate {
-        iteration: 0,
-        energy: e,
-        max_force: fmax,
-        alpha: 0.0,
-        kind: StepKind::Start,
-        negative_pivots: 0,
-        step_max: 0.0,
-        step_dof: 0,
-        evaluations: 1,
-    });
-    (e, fmax)
+/// The iterate of a run and what both methods keep about it: the problem, the position and
+/// its gradient, energy and max force, the counts, the progress, the observer.
+pub(crate) struct Walk<'a> {
+    pub p: &'a mut dyn Problem,
+    pub x: &'a mut [f64],
+    pub g: &'a mut [f64],
+    pub e: f64,
+    pub fmax: f64,
+    pub out: Outcome,
+    pub progress: Progress,
+    /// Saddle escapes of this run (a per-run budget: the solver outlives runs).
+    escapes: usize,
+    pub observe: &'a mut dyn FnMut(&Iterate),
+}
+
+impl<'a> Walk<'a> {
+    /// The walk at the start `x` (gradient into `g`), reported as iterate 0.
+    fn start(
+        p: &'a mut dyn Problem,
+        x: &'a mut [f64],
+        g: &'a mut [f64],
+        observe: &'a mut dyn FnMut(&Iterate),
+    ) -> Self {
+        let e = p.gradient(x, g);
+        let fmax = max_abs(g);
+        observe(&Iterate {
+            iteration: 0,
+            energy: e,
+            max_force: fmax,
+            alpha: 0.0,
+            kind: StepKind::Start,
+            negative_pivots: 0,
+            step_max: 0.0,
+            step_dof: 0,
+            evaluations: 1,
+        });
+        Walk {
+            p,
+            x,
+            g,
+            e,
+            fmax,
+            out: Outcome::new(),
+            progress: Progress::new(e, fmax),
+            escapes: 0,
+            observe,
+        }
+    }
+
+    /// Out of a saddle within rounding (a stall, or no acceptable step length on an indefinite
+    /// Hessian): a step along the most negative curvature of the exact Hessian factorised last
+    /// in `solver` at `x`, which has `negative` negative pivots ([`escape::escape_saddle`]),
+    /// counted as progress; `Err(otherwise)` where none is taken (no negative pivot, or
+    /// [`escape::MAX_ESCAPES`] of them this run, or no lower energy along it).
+    fn escape_or_stop(
+        &mut self,
+        solver: &mut NewtonSolver,
+        negative: usize,
+        otherwise: StopReason,
+    ) -> Result<(), StopReason> {
+        if negative == 0 || self.escapes >= escape::MAX_ESCAPES {
+            return Err(otherwise);
+        }
+        let Some(ldlt) = solver.ldlt.as_mut() else {
+            return Err(otherwise);
+        };
+        let mut trial = search::Trial::new(self.x.len());
+        let (step, evals) = escape::escape_saddle(self.p, ldlt, self.x, self.g, self.e, &mut trial);
+        self.out.evaluations += evals;
+        let step = step.ok_or(otherwise)?;
+        self.out.iterations += 1;
+        solver.stats.escapes += 1;
+        self.escapes += 1;
+        self.e = step.energy;
+        self.fmax = max_abs(self.g);
+        (self.observe)(&Iterate {
+            iteration: self.out.iterations,
+            energy: self.e,
+            max_force: self.fmax,
+            alpha: step.alpha,
+            kind: StepKind::Escape,
+            negative_pivots: negative,
+            step_max: step.step_max,
+            step_dof: step.step_dof,
+            evaluations: evals,
+        });
+        self.progress.reset(self.e, self.fmax);
+        Ok(())
+    }
+
+    /// Records an accepted iterate with the observer.
+    fn report(
+        &mut self,
+        step: &Accepted,
+        kind: StepKind,
+        negative_pivots: usize,
+        s: &[f64],
+        evals: usize,
+    ) {
+        let (step_max, step_dof) = search::largest(s, step.alpha);
+        (self.observe)(&Iterate {
+            iteration: self.out.iterations,
+            energy: self.e,
+            max_force: self.fmax,
+            alpha: step.alpha,
+            kind,
+            negative_pivots,
+            step_max,
+            step_dof,
+            evaluations: evals,
+        });
+    }
 }
 
 /// Factorises `h` into `slot` (analysed first if the pattern, rule or ordering changed).
 fn factor(
     slot: &mut Option<ModifiedLdlt>,
     stats: &mut NewtonStats,
-    options: &NewtonOptions,
+    options: &SharedOptions,
     h: &SymCsc,
     rule: PivotRule,
     ordering: Ordering,

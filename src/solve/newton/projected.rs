@@ -42,18 +42,23 @@
 //! so does one where neither a projected nor a modified step finds an acceptable length on an
 //! indefinite Hessian (a saddle within rounding). Problems without a projected Hessian get modified steps in its place.
 //!
-//! [`NewtonOptions::few_negative`]: super::NewtonOptions::few_negative
-//! [`NewtonOptions::chord_gain`]: super::NewtonOptions::chord_gain
-//! [`NewtonOptions::chord_contraction`]: super::NewtonOptions::chord_contraction
-//! [`Settings::unstable_start`]: crate::solve::Settings::unstable_start
-//! [`NewtonOptions::chord_memory`]: super::NewtonOptions::chord_memory
-//! [`NewtonOptions::step_fraction`]: super::NewtonOptions::step_fraction
-//! [`NewtonOptions::stall_iterations`]: super::NewtonOptions::stall_iterations
+//!
+//! One run is a [`Projected`] state: each iteration asks it for a direction, searches along it
+//! and accepts the step (or tries the other kind of direction, or escapes the saddle, or stops).
+//!
+//! [`NewtonOptions::few_negative`]: super::ProjectedOptions::few_negative
+//! [`NewtonOptions::chord_gain`]: super::ProjectedOptions::chord_gain
+//! [`NewtonOptions::chord_contraction`]: super::ProjectedOptions::chord_contraction
+//! [`Settings::unstable_start`]: super::NewtonSettings::unstable_start
+//! [`NewtonOptions::chord_memory`]: super::ProjectedOptions::chord_memory
+//! [`NewtonOptions::step_fraction`]: super::ProjectedOptions::step_fraction
+//! [`NewtonOptions::stall_iterations`]: super::SharedOptions::stall_iterations
 
-use super::escape::escape;
 use super::memory::Memory;
-use super::search::{backtrack, expand, largest, resolution, Accepted};
-use super::{ExactTest, Iterate, NewtonSolver, Outcome, Progress, Run, StepKind};
+use super::search::{
+    backtrack, expand, resolution, Accepted, Backtracking, Expansion, Line, Trial,
+};
+use super::{ExactTest, NewtonSolver, Outcome, ProjectedOptions, Run, StepKind, Walk};
 use crate::numerics::{dot, max_abs};
 use crate::solve::ldlt::{Ordering, PivotRule};
 use crate::solve::{Problem, StopReason};
@@ -100,6 +105,7 @@ impl Schedule {
 }
 
 /// A direction and what made it.
+#[derive(Clone, Copy)]
 struct Direction {
     kind: StepKind,
     slope: f64,
@@ -139,7 +145,7 @@ impl NewtonSolver {
         let inertia = super::factor(
             &mut self.projected,
             &mut self.stats,
-            &self.options,
+            self.options.shared(),
             h,
             PivotRule::Flip,
             ordering,
@@ -164,151 +170,240 @@ enum Next {
     Modified,
 }
 
+/// One run of the projected method: the walk and everything its next step depends on.
+struct Projected<'s, 'w> {
+    solver: &'s mut NewtonSolver,
+    opt: &'s ProjectedOptions,
+    walk: Walk<'w>,
+    run: &'s Run<'s>,
+    ordering: Ordering,
+    /// The floor-relaxed tolerance, raised where the run finds a higher floor than the start's.
+    tol: f64,
+    /// The direction, the trial point, and the iterate before the last step (for the
+    /// curvature pairs of [`Memory`]).
+    s: Vec<f64>,
+    trial: Trial,
+    x_prev: Vec<f64>,
+    g_prev: Vec<f64>,
+    schedule: Schedule,
+    /// Consecutive exact full steps whose gain the energy did not resolve.
+    resolved: usize,
+    /// Whether the exact Hessian at the current `x` is positive definite, once tested.
+    pd_here: Option<bool>,
+    /// Negative pivots of the exact Hessian at `x` (0 until tested; `solver.ldlt` holds it).
+    negative_here: usize,
+    next: Next,
+    /// The problem has a projected Hessian (until it says otherwise).
+    projectable: bool,
+    /// The previous direction failed (no descent, or no acceptable length) at this `x`.
+    failed_here: bool,
+    chord: Option<Chord>,
+    memory: Memory,
+}
+
+/// What an iteration's step did, when it does not go on to the next iteration as usual.
+enum Flow {
+    /// Start the next iteration now (another kind of direction, or after an escape).
+    Again,
+    Stop(StopReason),
+}
+
+/// A direction searched: what made it, the longest step allowed, the step accepted on it.
+struct Searched {
+    dir: Direction,
+    noisy: bool,
+    alpha_max: f64,
+    accepted: Accepted,
+    evaluations: usize,
+}
+
 /// The iteration; leaves `x` at the last accepted iterate and `g` its gradient, and returns the
 /// outcome and the energy.
 pub(super) fn run(
     solver: &mut NewtonSolver,
-    p: &mut dyn Problem,
-    x: &mut [f64],
-    g: &mut [f64],
+    opt: &ProjectedOptions,
+    walk: Walk,
     run: &Run,
-    observe: &mut dyn FnMut(&Iterate),
 ) -> (Outcome, f64) {
-    let settings = run.settings;
-    let opt = solver.options.clone();
-    let ordering = settings.ordering.unwrap_or(opt.ordering);
-    let n = x.len();
-    let mut out = Outcome::new();
-    let (mut e, mut fmax) = super::start(p, x, g, observe);
-    let mut s = vec![0.0; n];
-    let mut xt = vec![0.0; n];
-    let mut gt = vec![0.0; n];
-    let mut progress = Progress::new(e, fmax);
-    // The floor-relaxed tolerance, raised where the run finds a higher floor than the start's.
-    let mut tol = run.tol;
+    let n = walk.x.len();
     let mut schedule = Schedule::new(opt.exact_test);
-    if settings.unstable_start {
+    if run.settings.newton.unstable_start {
         // As after a failed test at the start.
         schedule.failed();
     }
-    let mut resolved = 0usize;
-    let mut escapes = 0usize;
-    // Whether the exact Hessian at the current `x` is positive definite, once tested.
-    let mut pd_here: Option<bool> = None;
-    // Negative pivots of the exact Hessian at `x` (0 until tested; `solver.ldlt` holds it).
-    let mut negative_here = 0usize;
-    let mut next = Next::Auto;
-    // The problem has a projected Hessian (until it says otherwise).
-    let mut projectable = true;
-    // The previous direction failed (no descent, or no acceptable length) at this `x`.
-    let mut failed_here = false;
-    let mut chord: Option<Chord> = None;
-    let mut memory = Memory::new(opt.chord_memory);
-    let (mut x_prev, mut g_prev) = (vec![0.0; n], vec![0.0; n]);
-    loop {
-        let within_ftol = fmax <= settings.ftol;
-        if within_ftol && (!settings.confirm_minimum || pd_here == Some(true)) {
-            out.reason = StopReason::Converged;
-            break;
+    let mut state = Projected {
+        ordering: run.settings.newton.ordering(),
+        solver,
+        opt,
+        walk,
+        run,
+        tol: run.tol,
+        s: vec![0.0; n],
+        trial: Trial::new(n),
+        x_prev: vec![0.0; n],
+        g_prev: vec![0.0; n],
+        schedule,
+        resolved: 0,
+        pd_here: None,
+        negative_here: 0,
+        next: Next::Auto,
+        projectable: true,
+        failed_here: false,
+        chord: None,
+        memory: Memory::new(opt.chord_memory),
+    };
+    let reason = loop {
+        match state.iterate() {
+            Ok(()) | Err(Flow::Again) => {}
+            Err(Flow::Stop(reason)) => break reason,
         }
-        let confirm = fmax <= tol;
-        if let Some(reason) = out.budget(e, fmax, settings, run.start) {
-            out.reason = reason;
-            break;
+    };
+    let mut out = state.walk.out;
+    out.reason = reason;
+    (out, state.walk.e)
+}
+
+impl Projected<'_, '_> {
+    /// One iteration: stop, or a direction searched and its step accepted (or the other kind
+    /// of direction next, or an escape from the saddle).
+    fn iterate(&mut self) -> Result<(), Flow> {
+        let settings = self.run.settings;
+        let within_ftol = self.walk.fmax <= settings.ftol;
+        if within_ftol && (!settings.newton.confirm_minimum || self.pd_here == Some(true)) {
+            return Err(Flow::Stop(StopReason::Converged));
         }
-        // The direction: from the modified factorisation of the exact Hessian where it has at
-        // most `few_negative` negative pivots (exact where none), else projected.
-        let test = match next {
-            Next::Auto => pd_here.is_none() && (schedule.due() || confirm || !projectable),
+        let confirm = self.walk.fmax <= self.tol;
+        let (e, fmax) = (self.walk.e, self.walk.fmax);
+        if let Some(reason) = self.walk.out.budget(e, fmax, settings, self.run.start) {
+            return Err(Flow::Stop(reason));
+        }
+        let dir = self.direction(within_ftol, confirm)?;
+        self.next = Next::Auto;
+        let searched = self.search(dir, confirm)?;
+        self.accept(searched)
+    }
+
+    /// The direction: a chord step while the last factorisation still serves; else from the
+    /// modified factorisation of the exact Hessian where it is tested and has at most
+    /// `few_negative` negative pivots (exact where none); else projected.
+    fn direction(&mut self, within_ftol: bool, confirm: bool) -> Result<Direction, Flow> {
+        let test = match self.next {
+            Next::Auto => {
+                self.pd_here.is_none() && (self.schedule.due() || confirm || !self.projectable)
+            }
             Next::Projected => false,
             Next::Modified => true,
         };
-        let mut dir = None;
         // A chord step: the last factorisation with the new gradient (a solve instead of a
         // factorisation), while it gains as much as the factorised step did.
-        if let Some(c) = chord.filter(|c| c.left > 0 && next == Next::Auto && !confirm) {
+        if let Some(c) = self
+            .chord
+            .filter(|c| c.left > 0 && self.next == Next::Auto && !confirm)
+        {
             let slot = if c.kind == StepKind::Projected {
-                &mut solver.projected
+                &mut self.solver.projected
             } else {
-                &mut solver.ldlt
+                &mut self.solver.ldlt
             };
-            let stats = &mut solver.stats;
-            memory.direction(g, &mut s, |q, s| super::solve(slot, stats, q, s));
-            dir = Some(Direction {
+            let stats = &mut self.solver.stats;
+            self.memory.direction(self.walk.g, &mut self.s, |q, s| {
+                super::solve(slot, stats, q, s)
+            });
+            return Ok(Direction {
                 kind: c.kind,
-                slope: dot(&s, g),
+                slope: dot(&self.s, self.walk.g),
                 negative_pivots: c.negative_pivots,
                 chord: true,
             });
-        } else if test {
-            let t = Instant::now();
-            let Some(h) = p.hessian(x) else {
-                out.reason = StopReason::LinearAlgebra;
-                break;
-            };
-            out.hessian_evaluations += 1;
-            solver.stats.hessian_seconds += t.elapsed().as_secs_f64();
-            let Ok(inertia) = solver.modified_factor(h, opt.pivot_rule, ordering) else {
-                out.reason = StopReason::LinearAlgebra;
-                break;
-            };
-            out.factorizations += 1;
-            solver.stats.exact_tests += 1;
-            pd_here = Some(inertia.negative == 0);
-            negative_here = inertia.negative;
-            if out.iterations == 0 && out.unstable_start.is_none() {
-                out.unstable_start = Some(inertia.negative > opt.few_negative);
-            }
-            if inertia.negative == 0 && within_ftol {
-                // A confirmed minimum: no step needed.
-                out.reason = StopReason::Converged;
-                break;
-            }
-            if inertia.negative <= opt.few_negative || next == Next::Modified || !projectable {
-                schedule.passed();
-                solver.modified_step(g, &mut s);
-                let exact = inertia.negative == 0 && inertia.floored == 0;
-                dir = Some(Direction {
-                    kind: if exact {
-                        StepKind::Exact
-                    } else {
-                        StepKind::Modified
-                    },
-                    slope: dot(&s, g),
-                    negative_pivots: inertia.negative,
-                    chord: false,
-                });
-            } else {
-                solver.stats.failed_tests += 1;
-                schedule.failed();
+        }
+        if test {
+            if let Some(dir) = self.tested(within_ftol)? {
+                return Ok(dir);
             }
         }
-        let dir = match dir {
-            Some(d) => d,
-            None => {
-                match solver.projected_step(p, x, g, &mut s, ordering, &mut out) {
-                    Ok(true) => {}
-                    Ok(false) => {
-                        // Without a projected Hessian the modified step takes its place.
-                        projectable = false;
-                        next = Next::Modified;
-                        continue;
-                    }
-                    Err(_) => {
-                        out.reason = StopReason::LinearAlgebra;
-                        break;
-                    }
-                }
-                schedule.stepped();
-                Direction {
-                    kind: StepKind::Projected,
-                    slope: dot(&s, g),
-                    negative_pivots: 0,
-                    chord: false,
-                }
-            }
+        self.projected()
+    }
+
+    /// Tests the exact Hessian at `x` (a modified factorisation, for its inertia): a confirmed
+    /// minimum stops the run; few negative pivots (or a modified step asked for) give the
+    /// modified step, exact where none; many give `None` (a projected step instead).
+    fn tested(&mut self, within_ftol: bool) -> Result<Option<Direction>, Flow> {
+        let linear_algebra = Flow::Stop(StopReason::LinearAlgebra);
+        let t = Instant::now();
+        let Some(h) = self.walk.p.hessian(self.walk.x) else {
+            return Err(linear_algebra);
         };
-        next = Next::Auto;
+        self.walk.out.hessian_evaluations += 1;
+        self.solver.stats.hessian_seconds += t.elapsed().as_secs_f64();
+        let rule = self.opt.shared.pivot_rule;
+        let Ok(inertia) = self.solver.modified_factor(h, rule, self.ordering) else {
+            return Err(linear_algebra);
+        };
+        let out = &mut self.walk.out;
+        out.factorizations += 1;
+        self.solver.stats.exact_tests += 1;
+        self.pd_here = Some(inertia.negative == 0);
+        self.negative_here = inertia.negative;
+        if out.iterations == 0 && out.unstable_start.is_none() {
+            out.unstable_start = Some(inertia.negative > self.opt.few_negative);
+        }
+        if inertia.negative == 0 && within_ftol {
+            // A confirmed minimum: no step needed.
+            return Err(Flow::Stop(StopReason::Converged));
+        }
+        if inertia.negative <= self.opt.few_negative
+            || self.next == Next::Modified
+            || !self.projectable
+        {
+            self.schedule.passed();
+            self.solver.modified_step(self.walk.g, &mut self.s);
+            let exact = inertia.negative == 0 && inertia.floored == 0;
+            return Ok(Some(Direction {
+                kind: if exact {
+                    StepKind::Exact
+                } else {
+                    StepKind::Modified
+                },
+                slope: dot(&self.s, self.walk.g),
+                negative_pivots: inertia.negative,
+                chord: false,
+            }));
+        }
+        self.solver.stats.failed_tests += 1;
+        self.schedule.failed();
+        Ok(None)
+    }
+
+    /// The projected step; without a projected Hessian, a modified step next instead.
+    fn projected(&mut self) -> Result<Direction, Flow> {
+        let w = &mut self.walk;
+        match self
+            .solver
+            .projected_step(w.p, w.x, w.g, &mut self.s, self.ordering, &mut w.out)
+        {
+            Ok(true) => {}
+            Ok(false) => {
+                // Without a projected Hessian the modified step takes its place.
+                self.projectable = false;
+                self.next = Next::Modified;
+                return Err(Flow::Again);
+            }
+            Err(_) => return Err(Flow::Stop(StopReason::LinearAlgebra)),
+        }
+        self.schedule.stepped();
+        Ok(Direction {
+            kind: StepKind::Projected,
+            slope: dot(&self.s, self.walk.g),
+            negative_pivots: 0,
+            chord: false,
+        })
+    }
+
+    /// Searches along `dir` from the largest length that changes no bond vector by more than
+    /// `step_fraction` of its length; where no length is acceptable, the other kind of
+    /// direction next, or (both failed here) an escape from the saddle, or the stop.
+    fn search(&mut self, dir: Direction, confirm: bool) -> Result<Searched, Flow> {
+        let (e, fmax) = (self.walk.e, self.walk.fmax);
         let noisy = -0.5 * dir.slope <= resolution(e);
         let descends = dir.slope.is_finite() && dir.slope < 0.0;
         if descends && noisy && dir.kind == StepKind::Exact && !dir.chord {
@@ -317,117 +412,127 @@ pub(super) fn run(
             // wrinkled minimum's above the flat affine state's). Judge the force against the
             // floor here.
             let converged = confirm || {
-                let floor = p.gradient_floor(x);
-                out.end_floor = Some(floor);
-                tol = tol.max(settings.effective_tol(floor));
-                fmax <= tol
+                let floor = self.walk.p.gradient_floor(self.walk.x);
+                self.walk.out.end_floor = Some(floor);
+                self.tol = self.tol.max(self.run.settings.effective_tol(floor));
+                fmax <= self.tol
             };
             if converged {
-                out.reason = StopReason::Converged;
-                break;
+                return Err(Flow::Stop(StopReason::Converged));
             }
         }
-        // No bond vector changes by more than `step_fraction` of its length.
         let found = if descends {
-            let alpha_max = p.step_limit(x, &s, opt.step_fraction);
+            let alpha_max = self
+                .walk
+                .p
+                .step_limit(self.walk.x, &self.s, self.opt.step_fraction);
+            let line = Line {
+                x: self.walk.x,
+                s: &self.s,
+                energy: e,
+                max_force: fmax,
+                slope: dir.slope,
+            };
+            let rule = Backtracking {
+                c1: self.opt.shared.c1,
+                max_backtracks: self.opt.shared.max_backtracks,
+                refine: self.opt.refine,
+            };
             let (found, evals) = backtrack(
-                p,
-                x,
-                &s,
-                (e, fmax, dir.slope),
+                self.walk.p,
+                &line,
                 alpha_max.min(1.0),
-                (opt.c1, opt.max_backtracks, opt.refine),
-                &mut xt,
-                &mut gt,
+                &rule,
+                &mut self.trial,
             );
-            out.evaluations += evals;
-            found.map(|acc| (acc, alpha_max, evals))
+            self.walk.out.evaluations += evals;
+            found.map(|accepted| Searched {
+                dir,
+                noisy,
+                alpha_max,
+                accepted,
+                evaluations: evals,
+            })
         } else {
             // Both matrices are positive (semi)definite, so only a breakdown of the
             // arithmetic lands here.
             None
         };
-        let Some((mut acc, alpha_max, evals)) = found else {
-            if dir.chord {
-                chord = None;
-                continue;
-            }
-            // Try the other kind of direction once at this point; where both fail on an
-            // indefinite Hessian, no change of the stable components is resolved: a saddle
-            // within rounding, left along its most negative curvature.
-            if failed_here {
-                let negative = if descends { negative_here } else { 0 };
-                let escaped = escape(
-                    solver,
-                    p,
-                    (x, g),
-                    e,
-                    negative,
-                    &mut escapes,
-                    &mut out,
-                    observe,
-                );
-                if let Some((energy, force)) = escaped {
-                    (e, fmax) = (energy, force);
-                    pd_here = None;
-                    negative_here = 0;
-                    failed_here = false;
-                    progress.reset(e, fmax);
-                    continue;
-                }
-                out.reason = if descends {
-                    StopReason::LineSearchFailed
-                } else {
-                    StopReason::LinearAlgebra
-                };
-                break;
-            }
-            failed_here = true;
-            next = if dir.kind == StepKind::Projected {
-                Next::Modified
+        if let Some(searched) = found {
+            return Ok(searched);
+        }
+        if dir.chord {
+            self.chord = None;
+            return Err(Flow::Again);
+        }
+        // Try the other kind of direction once at this point; where both fail on an
+        // indefinite Hessian, no change of the stable components is resolved: a saddle
+        // within rounding, left along its most negative curvature.
+        if self.failed_here {
+            let (negative, otherwise) = if descends {
+                (self.negative_here, StopReason::LineSearchFailed)
             } else {
-                Next::Projected
+                (0, StopReason::LinearAlgebra)
             };
-            continue;
+            return Err(self.escape_or_stop(negative, otherwise));
+        }
+        self.failed_here = true;
+        self.next = if dir.kind == StepKind::Projected {
+            Next::Modified
+        } else {
+            Next::Projected
         };
-        failed_here = false;
-        x_prev.copy_from_slice(x);
-        g_prev.copy_from_slice(g);
-        x.copy_from_slice(&xt);
-        g.copy_from_slice(&gt);
+        Err(Flow::Again)
+    }
+
+    /// Moves to the accepted point (doubling a full projected or indefinite modified step while
+    /// the energy falls), updates the chord, the counts and the observer, and judges the
+    /// progress: a stall asks for a modified step, or (one stalled) escapes the saddle.
+    fn accept(&mut self, found: Searched) -> Result<(), Flow> {
+        let Searched {
+            dir,
+            noisy,
+            alpha_max,
+            accepted: mut acc,
+            evaluations: evals,
+        } = found;
+        let opt = self.opt;
+        self.failed_here = false;
+        let w = &mut self.walk;
+        self.x_prev.copy_from_slice(w.x);
+        self.g_prev.copy_from_slice(w.g);
+        w.x.copy_from_slice(&self.trial.x);
+        w.g.copy_from_slice(&self.trial.g);
         let expand_max = match dir.kind {
             StepKind::Projected => opt.max_expansions,
-            StepKind::Modified if dir.negative_pivots > 0 => opt.max_extrapolations,
+            StepKind::Modified if dir.negative_pivots > 0 => opt.shared.max_extrapolations,
             _ => 0,
         };
         if acc.alpha == 1.0 && expand_max > 0 && !noisy {
-            let (a, k, doublings) = expand(
-                p,
-                x,
-                g,
-                &s,
-                acc,
-                (expand_max, alpha_max),
-                (run.start, settings.max_seconds),
-                &mut xt,
-                &mut gt,
-            );
+            let limits = Expansion {
+                max: expand_max,
+                alpha_max,
+                start: self.run.start,
+                max_seconds: self.run.settings.max_seconds,
+            };
+            let (a, k, doublings) = expand(w.p, w.x, w.g, &self.s, acc, &limits, &mut self.trial);
             acc = a;
-            out.evaluations += k;
-            solver.stats.extrapolated += doublings;
+            w.out.evaluations += k;
+            self.solver.stats.extrapolated += doublings;
         }
-        pd_here = None;
-        out.iterations += 1;
+        self.pd_here = None;
+        w.out.iterations += 1;
         if !dir.chord {
-            memory.clear();
+            self.memory.clear();
         }
-        memory.record(&x_prev, x, &g_prev, g);
-        let gain = e - acc.energy;
-        let fmax_new = max_abs(g);
+        self.memory.record(&self.x_prev, w.x, &self.g_prev, w.g);
+        let gain = w.e - acc.energy;
+        let fmax_new = max_abs(w.g);
         if dir.chord {
-            solver.stats.chords += 1;
-            let contracted = fmax_new <= opt.chord_contraction * fmax;
-            chord = chord
+            self.solver.stats.chords += 1;
+            let contracted = fmax_new <= opt.chord_contraction * w.fmax;
+            self.chord = self
+                .chord
                 .map(|c| Chord {
                     left: if contracted || (!noisy && gain >= opt.chord_gain * c.gain) {
                         c.left - 1
@@ -439,83 +544,54 @@ pub(super) fn run(
                 .filter(|c| c.left > 0);
         } else {
             match dir.kind {
-                StepKind::Exact => solver.stats.exact_steps += 1,
-                StepKind::Projected => solver.stats.projected_steps += 1,
-                _ => solver.stats.modified_steps += 1,
+                StepKind::Exact => self.solver.stats.exact_steps += 1,
+                StepKind::Projected => self.solver.stats.projected_steps += 1,
+                _ => self.solver.stats.modified_steps += 1,
             }
             // Where the energy no longer resolves the step's gain, gains cannot tell a good
             // chord from a bad one: factorise (and converge quadratically) instead.
-            chord = (opt.chord_steps > 0 && !noisy && gain > 0.0).then_some(Chord {
+            self.chord = (opt.chord_steps > 0 && !noisy && gain > 0.0).then_some(Chord {
                 kind: dir.kind,
                 negative_pivots: dir.negative_pivots,
                 left: opt.chord_steps,
                 gain,
             });
         }
-        e = acc.energy;
-        fmax = fmax_new;
-        resolved = if dir.kind == StepKind::Exact && !dir.chord && noisy && acc.alpha == 1.0 {
-            resolved + 1
+        w.e = acc.energy;
+        w.fmax = fmax_new;
+        self.resolved = if dir.kind == StepKind::Exact && !dir.chord && noisy && acc.alpha == 1.0 {
+            self.resolved + 1
         } else {
             0
         };
-        report(observe, &out, e, fmax, acc, &dir, &s, evals);
-        if !progress.record(e, fmax) && progress.stalled >= opt.stall_iterations {
+        let kind = if dir.chord { StepKind::Chord } else { dir.kind };
+        w.report(&acc, kind, dir.negative_pivots, &self.s, evals);
+        if !w.progress.record(w.e, w.fmax) && w.progress.stalled >= opt.shared.stall_iterations {
             if dir.kind == StepKind::Projected {
-                next = Next::Modified;
-                continue;
+                self.next = Next::Modified;
+                return Err(Flow::Again);
             }
             // The modified step stalled too: a saddle within rounding.
-            let negative = dir.negative_pivots;
-            let escaped = escape(
-                solver,
-                p,
-                (x, g),
-                e,
-                negative,
-                &mut escapes,
-                &mut out,
-                observe,
-            );
-            let Some((energy, force)) = escaped else {
-                out.reason = StopReason::Stagnated;
-                break;
-            };
-            (e, fmax) = (energy, force);
-            pd_here = None;
-            progress.reset(e, fmax);
-            continue;
+            return Err(self.escape_or_stop(dir.negative_pivots, StopReason::Stagnated));
         }
-        let limit = opt.resolved_iterations;
-        if limit > 0 && resolved >= limit && fmax > tol {
-            out.reason = StopReason::Resolved;
-            break;
+        let limit = opt.shared.resolved_iterations;
+        if limit > 0 && self.resolved >= limit && w.fmax > self.tol {
+            return Err(Flow::Stop(StopReason::Resolved));
+        }
+        Ok(())
+    }
+
+    /// The one way out of a saddle within rounding ([`Walk::escape_or_stop`]): after a step
+    /// out, the exact Hessian is untested at the new point.
+    fn escape_or_stop(&mut self, negative: usize, otherwise: StopReason) -> Flow {
+        match self.walk.escape_or_stop(self.solver, negative, otherwise) {
+            Ok(()) => {
+                self.pd_here = None;
+                self.negative_here = 0;
+                self.failed_here = false;
+                Flow::Again
+            }
+            Err(reason) => Flow::Stop(reason),
         }
     }
-    (out, e)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn report(
-    observe: &mut dyn FnMut(&Iterate),
-    out: &Outcome,
-    e: f64,
-    fmax: f64,
-    acc: Accepted,
-    dir: &Direction,
-    s: &[f64],
-    evals: usize,
-) {
-    let (step_max, step_dof) = largest(s, acc.alpha);
-    observe(&Iterate {
-        iteration: out.iterations,
-        energy: e,
-        max_force: fmax,
-        alpha: acc.alpha,
-        kind: if dir.chord { StepKind::Chord } else { dir.kind },
-        negative_pivots: dir.negative_pivots,
-        step_max,
-        step_dof,
-        evaluations: evals,
-    });
 }

@@ -16,6 +16,54 @@ pub struct Accepted {
     pub energy: f64,
 }
 
+/// A search line: from `x` (its energy and max force) along `s`, whose slope `g.s` is `slope`.
+#[derive(Clone, Copy)]
+pub struct Line<'a> {
+    pub x: &'a [f64],
+    pub s: &'a [f64],
+    pub energy: f64,
+    pub max_force: f64,
+    pub slope: f64,
+}
+
+/// How [`backtrack`] accepts and cuts.
+#[derive(Clone, Copy)]
+pub struct Backtracking {
+    /// Armijo constant.
+    pub c1: f64,
+    /// Cuts before the search fails.
+    pub max_backtracks: usize,
+    /// Try the minimum of the parabola through a point accepted after a cut.
+    pub refine: bool,
+}
+
+/// A trial point and its gradient (storage reused across searches).
+pub struct Trial {
+    pub x: Vec<f64>,
+    pub g: Vec<f64>,
+}
+
+impl Trial {
+    pub fn new(n: usize) -> Self {
+        Trial {
+            x: vec![0.0; n],
+            g: vec![0.0; n],
+        }
+    }
+}
+
+/// How far [`expand`] doubles a step.
+#[derive(Clone, Copy)]
+pub struct Expansion {
+    /// Doublings at most.
+    pub max: usize,
+    /// Never beyond this step length.
+    pub alpha_max: f64,
+    /// The run's start and its budget in seconds: no doubling after it.
+    pub start: Instant,
+    pub max_seconds: f64,
+}
+
 /// Backtracking from `alpha0` along `s` (slope `g.s < 0`): Armijo with constant `c1`, or,
 /// when the predicted decrease `-g.s/2` is below what the energy resolves (or the trial energy
 /// equals the start's to the bit), an energy within that resolution with a lower max force
@@ -24,18 +72,27 @@ pub struct Accepted {
 /// by 10 after a non-finite energy. With `refine`, a point accepted after a cut is one past the
 /// minimum of the parabola through it (the cut to a tenth overshoots where the energy is far
 /// from quadratic along `s`): that minimum is tried too, and kept if lower. Leaves the accepted
-/// point in `xt`, `gt`; returns it (or `None`) and the evaluations made.
-#[allow(clippy::too_many_arguments)]
+/// point in `trial`; returns it (or `None`) and the evaluations made.
 pub fn backtrack(
     p: &mut dyn Problem,
-    x: &[f64],
-    s: &[f64],
-    (e, fmax, slope): (f64, f64, f64),
+    line: &Line,
     alpha0: f64,
-    (c1, max_backtracks, refine): (f64, usize, bool),
-    xt: &mut [f64],
-    gt: &mut [f64],
+    rule: &Backtracking,
+    trial: &mut Trial,
 ) -> (Option<Accepted>, usize) {
+    let Line {
+        x,
+        s,
+        energy: e,
+        max_force: fmax,
+        slope,
+    } = *line;
+    let Backtracking {
+        c1,
+        max_backtracks,
+        refine,
+    } = *rule;
+    let (xt, gt) = (&mut trial.x, &mut trial.g);
     let res = resolution(e);
     let noisy = -0.5 * slope <= res;
     let mut alpha = alpha0;
@@ -58,12 +115,10 @@ pub fn backtrack(
                 if refine && armijo && alpha < alpha0 && curv > 0.0 {
                     let (better, k) = parabola_minimum(
                         p,
-                        x,
-                        s,
+                        line,
                         acc,
                         -slope * alpha * alpha / (2.0 * curv),
-                        xt,
-                        gt,
+                        trial,
                     );
                     return (Some(better), evals + k);
                 }
@@ -83,15 +138,13 @@ pub fn backtrack(
 }
 
 /// Tries `alpha_q` (the minimum of the parabola through an accepted point) if it lies well
-/// short of the accepted `acc.alpha`; keeps whichever is lower, in `xt`, `gt`.
+/// short of the accepted `acc.alpha`; keeps whichever is lower, in `trial`.
 fn parabola_minimum(
     p: &mut dyn Problem,
-    x: &[f64],
-    s: &[f64],
+    &Line { x, s, .. }: &Line,
     acc: Accepted,
     alpha_q: f64,
-    xt: &mut [f64],
-    gt: &mut [f64],
+    trial: &mut Trial,
 ) -> (Accepted, usize) {
     if !(alpha_q > 0.05 * acc.alpha && alpha_q < 0.8 * acc.alpha) {
         return (acc, 0);
@@ -100,8 +153,8 @@ fn parabola_minimum(
     axpy(&mut xq, x, alpha_q, s);
     let eq = p.gradient(&xq, &mut gq);
     if eq.is_finite() && eq < acc.energy {
-        xt.copy_from_slice(&xq);
-        gt.copy_from_slice(&gq);
+        trial.x.copy_from_slice(&xq);
+        trial.g.copy_from_slice(&gq);
         return (
             Accepted {
                 alpha: alpha_q,
@@ -118,24 +171,22 @@ fn parabola_minimum(
 /// computed from curvature undershoots, and each doubling costs one evaluation instead of a
 /// factorisation. `x`, `g` hold the accepted point `x0 + acc.alpha s` and are moved on; returns
 /// the final point, the evaluations made and the doublings accepted.
-#[allow(clippy::too_many_arguments)]
 pub fn expand(
     p: &mut dyn Problem,
     x: &mut [f64],
     g: &mut [f64],
     s: &[f64],
     mut acc: Accepted,
-    (max, alpha_max): (usize, f64),
-    deadline: (Instant, f64),
-    xt: &mut [f64],
-    gt: &mut [f64],
+    limits: &Expansion,
+    trial: &mut Trial,
 ) -> (Accepted, usize, usize) {
+    let (xt, gt) = (&mut trial.x, &mut trial.g);
     let (mut evals, mut doublings) = (0, 0);
-    for _ in 0..max {
-        if deadline.0.elapsed().as_secs_f64() >= deadline.1 {
+    for _ in 0..limits.max {
+        if limits.start.elapsed().as_secs_f64() >= limits.max_seconds {
             break;
         }
-        let a2 = (2.0 * acc.alpha).min(alpha_max);
+        let a2 = (2.0 * acc.alpha).min(limits.alpha_max);
         if a2 <= acc.alpha {
             break;
         }
