@@ -1,4 +1,8 @@
-//! `wrinkling threshold`: the wrinkling thresholds of one network, three ways.
+//! `wrinkling threshold`: the wrinkling thresholds of one network, three ways: the paper's
+//! extrapolation of `A^2` from a sine-perturbed sweep, the exact threshold of the Hessian's
+//! out-of-plane block (marching around eq. (1)'s `gamma_c`, [`HessianSearch::around`]), and the
+//! continuum
+//! predictions.
 
 use super::args::{generate, positive, Kind};
 use super::Failure;
@@ -25,8 +29,9 @@ pub struct ThresholdArgs {
     /// Amplitude of the sine perturbation (n = 1) of the extrapolation sweep.
     #[arg(long, default_value_t = 1e-6, value_parser = positive, allow_hyphen_values = true)]
     pub eps: f64,
-    /// Largest strain searched, in units of gamma_c_cet (the sweep records 40 steps up to
-    /// it; the Hessian search marches in steps of gamma_c_cet / 8 up to it).
+    /// Largest strain of the extrapolation sweep, in units of gamma_c_cet (eq. (1)): it
+    /// records 40 equal steps from zero up to it. The Hessian search does not use it: it
+    /// marches from zero in steps of gamma_c_cet / 8 up to 8 gamma_c_cet.
     #[arg(long, default_value_t = 2.0, value_parser = positive, allow_hyphen_values = true)]
     pub range: f64,
     #[arg(long, default_value_t = 1e-10, value_parser = positive, allow_hyphen_values = true)]
@@ -53,16 +58,8 @@ pub fn run(a: ThresholdArgs) -> Result<(), Failure> {
         ftol,
         ..Settings::default()
     };
-    let search = HessianSearch {
-        gamma_start: 0.0,
-        start_halvings: 10,
-        gamma_step: gc_cet / 8.0,
-        gamma_max: range * gc_cet * 4.0,
-        rtol: 1e-6,
-        lanczos_steps: 40,
-        solver: SolverKind::Newton,
-        settings: settings.clone(),
-    };
+    let mut search = HessianSearch::around(gc_cet);
+    search.settings = settings.clone();
     let hess = threshold::hessian_threshold(&net, material, &search);
     let path: Vec<f64> = (0..=40).map(|k| range * gc_cet * k as f64 / 40.0).collect();
     let window = wrinkling::analysis::fits::OnsetWindow::relative_to_perturbation(eps, 10.0, 4)?;
