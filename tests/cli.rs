@@ -834,3 +834,36 @@ fn a_cli_range_records_the_strains_of_a_configurations_range() {
     }
     std::fs::remove_dir_all(&net).unwrap();
 }
+
+/// A `--from` state is checked like every other input: a coordinate of 1e308 (finite, but no
+/// state of the cell) or a wrong length is one line naming the node and the value, exit code 2,
+/// nothing written.
+#[test]
+fn a_bad_from_state_names_its_node_and_value() {
+    let net = lattice("from-net");
+    let up = scratch("from-up");
+    let args = ["--lb", "2e-3", "--mode", "wrinkled", "--gammas", "0.002"];
+    sweep(&net, &args, &up, None);
+    let mut state = json(&up.join("state.json"));
+    let bad = scratch("from-bad");
+    std::fs::create_dir_all(&bad).unwrap();
+    state["x"][7] = serde_json::json!(1e308);
+    std::fs::write(bad.join("state.json"), state.to_string()).unwrap();
+    let out = scratch("from-out");
+    let template = "sweep --network {net} --lb 2e-3 --mode wrinkled --gammas 0.002,0.001 \
+                    --from {state} --out {out}";
+    let subst = [
+        ("{net}", net.to_str().unwrap()),
+        ("{state}", bad.to_str().unwrap()),
+        ("{out}", out.to_str().unwrap()),
+    ];
+    assert_rejected(template, "1e308", &subst);
+    assert_rejected(template, "displacement y of node", &subst);
+    state["x"].as_array_mut().unwrap().pop();
+    std::fs::write(bad.join("state.json"), state.to_string()).unwrap();
+    assert_rejected(template, "per free node", &subst);
+    assert!(!out.exists(), "nothing written");
+    for d in [&net, &up, &bad] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}

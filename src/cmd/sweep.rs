@@ -107,7 +107,7 @@ pub fn run(a: SweepArgs) -> Result<(), Failure> {
     let mut from_hash = None;
     let start = match &from {
         Some(dir) => {
-            let (s, hash) = read_state(dir)?;
+            let (s, hash) = read_state(dir, &net)?;
             from_hash = Some(hash);
             if s.material != material {
                 return Err(Error::invalid(
@@ -258,11 +258,13 @@ fn network_record<'a>(
     })
 }
 
-/// The state in `dir/state.json` and the blake3 hash of the file.
-fn read_state(dir: &Path) -> Result<(relax::State, String), Error> {
+/// The state in `dir/state.json`, checked against `net` ([`relax::State::check`]), and the
+/// blake3 hash of the file.
+fn read_state(dir: &Path, net: &Network) -> Result<(relax::State, String), Error> {
     let path = dir.join("state.json");
     let bytes = std::fs::read(&path).map_err(|e| Error::read(&path, e))?;
     let state: relax::State = serde_json::from_slice(&bytes)
         .map_err(|e| Error::read(&path, format!("not a state file ({e})")))?;
+    state.check(net).map_err(|e| Error::read(&path, e))?;
     Ok((state, blake3::hash(&bytes).to_hex().to_string()))
 }

@@ -132,6 +132,50 @@ pub struct State {
     pub x: Vec<f64>,
 }
 
+impl State {
+    /// Checks a state read from a file against the network it is to continue on: the
+    /// network's free nodes' degrees of freedom, a finite strain, a material of finite positive
+    /// moduli, and every displacement finite and within the cell's larger side of its affine
+    /// position (a node farther away has left the cell: no state a sweep reaches, and the
+    /// energy of one at `1e308` overflows). The error names the node and the value.
+    pub fn check(&self, net: &Network) -> Result<(), Error> {
+        let per_node = self.dims.per_node();
+        let free: Vec<usize> = (0..net.nodes.len())
+            .filter(|&k| net.nodes[k].kind.is_free())
+            .collect();
+        if self.x.len() != per_node * free.len() {
+            return Err(Error::invalid(
+                "state x",
+                format!("{} values", self.x.len()),
+                &format!(
+                    "must hold {per_node} per free node of the network ({} values)",
+                    per_node * free.len()
+                ),
+            ));
+        }
+        crate::error::check_finite("state gamma", self.gamma)?;
+        crate::error::check_positive("state material mu", self.material.mu)?;
+        crate::error::check_positive("state material kappa", self.material.kappa)?;
+        let reach = net.lx.max(net.ly);
+        let axes = ["x", "y", "z"];
+        for (f, w) in self.x.chunks(per_node).enumerate() {
+            for (c, &v) in w.iter().enumerate() {
+                if !(v.is_finite() && v.abs() <= reach) {
+                    return Err(Error::invalid(
+                        &format!("state: displacement {} of node {}", axes[c], free[f]),
+                        format!("{v:?}"),
+                        &format!(
+                            "must be finite and at most the cell's larger side ({reach}) in \
+                             magnitude"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Everything `summary.json` of a relaxation holds.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RelaxSummary {
