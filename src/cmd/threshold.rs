@@ -1,8 +1,7 @@
 //! `wrinkling threshold`: the wrinkling thresholds of one network, three ways: the paper's
 //! extrapolation of `A^2` from a sine-perturbed sweep, the exact threshold of the Hessian's
 //! out-of-plane block (marching around eq. (1)'s `gamma_c`, [`HessianSearch::around`]), and the
-//! continuum
-//! predictions.
+//! continuum predictions.
 
 use super::args::{generate, positive, Kind};
 use super::Failure;
