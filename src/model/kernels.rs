@@ -165,11 +165,25 @@ impl Angle {
     }
 }
 
-/// Bending energy `kappa theta^2 / (l_a + l_b)` of the node between bonds `b1` and `b2`, with its
-/// gradients with respect to `b1` and `b2`.
+/// Below this bending angle the Hessian takes `theta / sin theta` and
+/// `(1 - theta cot theta) / sin^2 theta` from their Taylor series to `theta^2`: the closed forms
+/// cancel to rounding there, the series' next terms are below `1e-17` relative.
+const SERIES_THETA: f64 = 1e-4;
+
+/// Floor of `sin theta` in the Hessian near a fold (`theta -> pi`, where `theta^2` has a kink
+/// and no Hessian describes it): caps `theta / sin theta` at `pi / S_MIN` instead of infinity.
+const S_MIN: f64 = 1e-8;
+
+/// Below this `|t1 x t2|` a triplet counts as straight: every plane through `t1` is a bending
+/// plane, and the normal `cross / sin` would be rounding.
+const STRAIGHT_SIN: f64 = 1e-150;
+
+/// Bending energy `kappa theta^2 / (l_1 + l_2)` of the node between bonds `b1` and `b2` of rest
+/// lengths `l1`, `l2`, with its gradients with respect to `b1` and `b2`. (`l_b`, elsewhere the
+/// bending length `sqrt(kappa / mu)`, does not appear here: `kappa` is given.)
 #[inline]
-pub fn bend(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond) -> (f64, V3, V3) {
-    let k = kappa / (la + lb);
+pub fn bend(kappa: f64, l1: f64, l2: f64, b1: &Bond, b2: &Bond) -> (f64, V3, V3) {
+    let k = kappa / (l1 + l2);
     let a = angle(b1, b2);
     let f = a.f();
     // d theta^2 / d b1 = (2 f / r1)(c t1 - t2), and symmetrically for b2.
@@ -180,8 +194,8 @@ pub fn bend(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond) -> (f64, V3, V3)
 
 /// Bending energy alone (as [`bend`]).
 #[inline]
-pub fn bend_energy(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond) -> f64 {
-    let k = kappa / (la + lb);
+pub fn bend_energy(kappa: f64, l1: f64, l2: f64, b1: &Bond, b2: &Bond) -> f64 {
+    let k = kappa / (l1 + l2);
     let theta = angle(b1, b2).theta;
     k * theta * theta
 }
@@ -192,16 +206,15 @@ pub fn bend_energy(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond) -> f64 {
 /// `h = (1 - theta cot theta)/sin^2 theta`. Near a fold (theta -> pi) `f` diverges; it is capped
 /// there (the energy has a kink, no Hessian describes it).
 #[inline]
-pub fn bend_hessian(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond) -> (M3, M3, M3) {
-    let k = kappa / (la + lb);
+pub fn bend_hessian(kappa: f64, l1: f64, l2: f64, b1: &Bond, b2: &Bond) -> (M3, M3, M3) {
+    let k = kappa / (l1 + l2);
     let a = angle(b1, b2);
     let (c, t1, t2) = (a.c, b1.dir, b2.dir);
     let s2 = (1.0 - c * c).max(0.0);
-    let (f, h) = if a.theta < 1e-4 {
+    let (f, h) = if a.theta < SERIES_THETA {
         let th2 = a.theta * a.theta;
         (1.0 + th2 / 6.0, 1.0 / 3.0 + 2.0 * th2 / 15.0)
     } else {
-        const S_MIN: f64 = 1e-8;
         let s = s2.sqrt().max(S_MIN);
         let f = a.theta / s;
         (f, (1.0 - c * f) / (s * s))
@@ -237,8 +250,8 @@ pub fn bend_hessian(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond) -> (M3, 
 /// a transverse one), so every bent triplet is projected: the 4x4 block numerically, the 2x2
 /// block in closed form.
 #[inline]
-pub fn bend_hessian_projected(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond) -> (M3, M3, M3) {
-    bend_hessian_in_frames(kappa, la, lb, b1, b2, true)
+pub fn bend_hessian_projected(kappa: f64, l1: f64, l2: f64, b1: &Bond, b2: &Bond) -> (M3, M3, M3) {
+    bend_hessian_in_frames(kappa, l1, l2, b1, b2, true)
 }
 
 /// The bending Hessian assembled from its in-plane and out-of-plane blocks (see
@@ -246,29 +259,28 @@ pub fn bend_hessian_projected(kappa: f64, la: f64, lb: f64, b1: &Bond, b2: &Bond
 /// `project`. Unprojected it equals [`bend_hessian`] (tested).
 fn bend_hessian_in_frames(
     kappa: f64,
-    la: f64,
-    lb: f64,
+    l1: f64,
+    l2: f64,
     b1: &Bond,
     b2: &Bond,
     project: bool,
 ) -> (M3, M3, M3) {
     use nalgebra::{Matrix2, Matrix3x2, Matrix4};
-    let k2 = 2.0 * kappa / (la + lb);
+    let k2 = 2.0 * kappa / (l1 + l2);
     let a = angle(b1, b2);
     let (t1, t2, r1, r2, c, th) = (b1.dir, b2.dir, b1.len, b2.len, a.c, a.theta);
     let (cross, sn) = (a.cross, a.s);
     // Straight: every plane through t1 is a bending plane.
-    let n = if sn > 1e-150 {
+    let n = if sn > STRAIGHT_SIN {
         cross / sn
     } else {
         perpendicular(&t1)
     };
     let (e1, e2) = (n.cross(&t1), n.cross(&t2));
     // theta / sin(theta), smooth when straight and capped near a fold as in `bend_hessian`.
-    let f = if th < 1e-4 {
+    let f = if th < SERIES_THETA {
         1.0 + th * th / 6.0
     } else {
-        const S_MIN: f64 = 1e-8;
         th / sn.max(S_MIN)
     };
     let (q1, q2) = (1.0 / (r1 * r1), 1.0 / (r2 * r2));

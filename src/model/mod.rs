@@ -341,13 +341,13 @@ impl Model {
                 for k in 0..e.len() {
                     let t = &bends[c * CHUNK + k];
                     let (a, b) = (t.a as usize, t.b as usize);
-                    let (la, lb) = (bonds[a].l0, bonds[b].l0);
+                    let (l1, l2) = (bonds[a].l0, bonds[b].l0);
                     if grad {
-                        let (ek, g1, g2) = kernels::bend(kappa, la, lb, &bond[a], &bond[b]);
+                        let (ek, g1, g2) = kernels::bend(kappa, l1, l2, &bond[a], &bond[b]);
                         e[k] = ek;
                         g[k] = [g1, g2];
                     } else {
-                        e[k] = kernels::bend_energy(kappa, la, lb, &bond[a], &bond[b]);
+                        e[k] = kernels::bend_energy(kappa, l1, l2, &bond[a], &bond[b]);
                     }
                 }
             });

@@ -17,6 +17,14 @@ use crate::model::{Dims, Material, Model};
 use crate::network::{Network, NetworkKind, NodeKind};
 use crate::protocol::relax::State;
 
+/// How far (in lattice constants, along a row) a node may lie from its lattice site and still
+/// count as on it: the generator places sites exactly up to rounding, so anything this far off
+/// belongs to another network.
+const SITE_TOLERANCE: f64 = 1e-6;
+
+/// The same across rows, in units of `L`.
+const ROW_TOLERANCE: f64 = 1e-9;
+
 /// The lattice sites of a triangular network and the field at them.
 pub struct LatticeField {
     lx: f64,
@@ -71,7 +79,10 @@ impl LatticeField {
             let j = (p.pos[1] / h).round();
             let a = p.pos[0] / l_c - 0.5 * j;
             let i = a.round();
-            if (a - i).abs() > 1e-6 || (p.pos[1] - j * h).abs() > 1e-9 || j as usize > m {
+            if (a - i).abs() > SITE_TOLERANCE
+                || (p.pos[1] - j * h).abs() > ROW_TOLERANCE
+                || j as usize > m
+            {
                 return Err(Error::invalid(
                     "source network",
                     format!("node {k} at {:?}", p.pos),

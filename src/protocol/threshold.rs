@@ -503,10 +503,10 @@ pub fn hessian_threshold(
     // jumps inside the bracket (a planar rearrangement: lambda_min is discontinuous there, seen
     // on random networks) the line through the ends can leave the bracket; the jump is the
     // threshold then, at the bracket's midpoint.
-    let (la, lb) = (a.excess(), b.excess());
-    let interpolated = a.gamma - la * (b.gamma - a.gamma) / (lb - la);
+    let (ea, eb) = (a.excess(), b.excess());
+    let interpolated = a.gamma - ea * (b.gamma - a.gamma) / (eb - ea);
     let inside = (interpolated - a.gamma) * (interpolated - b.gamma) <= 0.0;
-    let gamma_c = if lb != la && inside {
+    let gamma_c = if eb != ea && inside {
         interpolated
     } else {
         0.5 * (a.gamma + b.gamma)

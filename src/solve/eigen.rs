@@ -7,6 +7,34 @@ use crate::numerics::add_scaled;
 use crate::solve::ldlt::{ModifiedLdlt, Ordering, PivotRule};
 use crate::sparse::SymCsc;
 
+/// The scale of "zero" for an eigenvalue, relative to `max |a_ii|`: the first shift sits this far
+/// below zero, and the second pass's shift at least this far below the first estimate (the
+/// pivot floor of the factorisation lies far below, at 1e-18).
+const ZERO_SCALE: f64 = 1e-8;
+
+/// The shift is lowered by factors of 10 from `-ZERO_SCALE max |a_ii|` down to this multiple of
+/// `-max |a_ii|`, then the search gives up ([`Error::NoDefiniteShift`]): the Gershgorin discs of
+/// a Hessian with a few neighbours per row reach only a few `max |a_ii|` below zero.
+const LOWEST_SHIFT: f64 = 1e8;
+
+/// An estimate is resolved when its error is below this fraction of its magnitude (or below the
+/// absolute resolution asked for); the second pass also keeps its shift this fraction below it.
+const RELATIVE_RESOLUTION: f64 = 1e-3;
+
+/// Lanczos runs are extended by doublings up to this multiple of the steps asked for.
+const MAX_EXTENSION: usize = 16;
+
+/// Tries of the second pass's shift, its distance quadrupled each time (`4^60`: any gap).
+const MAX_RESHIFTS: usize = 60;
+
+/// A residual below this fraction of its step's Rayleigh quotient: the Krylov space is
+/// invariant to rounding, and Lanczos stops.
+const BREAKDOWN: f64 = 1e-14;
+
+/// The irregular part of the fixed start vector: the fractional parts of multiples of the golden
+/// ratio's inverse, which no symmetry of a lattice makes orthogonal to the lowest mode.
+const GOLDEN: f64 = 0.618_033_988_75;
+
 /// Lowest eigenvalue of a symmetric matrix with a full diagonal pattern.
 pub struct LowestEigen {
     ldlt: ModifiedLdlt,
@@ -19,8 +47,9 @@ pub struct LowestEigen {
 }
 
 impl LowestEigen {
-    /// Analyses `a`'s pattern for `steps` Lanczos steps (doubled up to 16x until an estimate's
-    /// error is below `resolution` or 1e-3 of its magnitude), factorising with `ordering`.
+    /// Analyses `a`'s pattern for `steps` Lanczos steps (doubled up to [`MAX_EXTENSION`] times
+    /// until an estimate's error is below `resolution` or [`RELATIVE_RESOLUTION`] of its
+    /// magnitude), factorising with `ordering`.
     pub fn new(
         a: &SymCsc,
         steps: usize,
@@ -69,7 +98,7 @@ impl LowestEigen {
 
     /// `(lambda_min, error estimate)` of `a` (same pattern as at construction).
     ///
-    /// Shift-invert: `sigma` is lowered from `-1e-8 max|a_ii|` by factors of 10 until
+    /// Shift-invert: `sigma` is lowered from `-ZERO_SCALE max|a_ii|` by factors of 10 until
     /// `a - sigma I` is positive definite (inertia), so every eigenvalue lies above `sigma` and
     /// the largest eigenvalue `theta` of `(a - sigma I)^{-1}` gives `lambda_min = sigma +
     /// 1/theta`. `theta` comes from Lanczos with full reorthogonalisation from a fixed start
@@ -85,19 +114,19 @@ impl LowestEigen {
         if dmax == 0.0 || !dmax.is_finite() {
             return Err(Error::BadDiagonal);
         }
-        let mut sigma = -1e-8 * dmax;
+        let mut sigma = -ZERO_SCALE * dmax;
         while self.factor(a, sigma)? != 0 {
             sigma *= 10.0;
-            if sigma < -1e8 * dmax {
+            if sigma < -LOWEST_SHIFT * dmax {
                 return Err(Error::NoDefiniteShift);
             }
         }
         let (lam, err) = self.resolved_lanczos(n, sigma);
         // Second pass with the shift just below the first estimate (an upper bound of
         // lambda_min), where shift-invert separates the lowest eigenvalue far better.
-        if lam - sigma > 1e-3 * (lam.abs() + 1e-8 * dmax) {
-            let mut delta = 1e-3 * lam.abs() + 1e-8 * dmax + err;
-            for _ in 0..60 {
+        if lam - sigma > RELATIVE_RESOLUTION * (lam.abs() + ZERO_SCALE * dmax) {
+            let mut delta = RELATIVE_RESOLUTION * lam.abs() + ZERO_SCALE * dmax + err;
+            for _ in 0..MAX_RESHIFTS {
                 let s2 = lam - delta;
                 if s2 <= sigma {
                     break;
@@ -112,8 +141,8 @@ impl LowestEigen {
     }
 
     /// Lanczos on `(a - sigma I)^{-1}` (factor in store) with `steps` steps, extended (up to
-    /// `16 steps`) by doublings until the estimate is resolved: its error below `resolution` or
-    /// 1e-3 of its magnitude. One run is extended rather than restarted: the first `m` steps of
+    /// [`MAX_EXTENSION`] times) by doublings until the estimate is resolved: its error below
+    /// `resolution` or [`RELATIVE_RESOLUTION`] of its magnitude. One run is extended rather than restarted: the first `m` steps of
     /// a longer run are those of an `m`-step run, so each checkpoint's estimate is the `m`-step
     /// estimate, at the cost of the longest run only.
     fn resolved_lanczos(&mut self, n: usize, sigma: f64) -> (f64, f64) {
@@ -122,9 +151,9 @@ impl LowestEigen {
         loop {
             run.extend_to(&mut self.ldlt, m);
             let (lam, err) = run.estimate(sigma);
-            if err <= self.resolution.max(1e-3 * lam.abs())
+            if err <= self.resolution.max(RELATIVE_RESOLUTION * lam.abs())
                 || m >= n
-                || m >= 16 * self.steps
+                || m >= MAX_EXTENSION * self.steps
                 || run.broke_down
             {
                 return (lam, err);
@@ -152,7 +181,7 @@ impl Lanczos {
         // Fixed start vector: smooth plus a deterministic irregular part, so it is not
         // orthogonal to the lowest mode by symmetry.
         let mut v: Vec<f64> = (0..n)
-            .map(|i| 1.0 + 0.5 * ((i as f64) * 0.618_033_988_75).fract())
+            .map(|i| 1.0 + 0.5 * ((i as f64) * GOLDEN).fract())
             .collect();
         normalize(&mut v);
         Lanczos {
@@ -199,7 +228,7 @@ impl Lanczos {
             }
             let bj = norm2.sqrt();
             self.beta.push(bj);
-            if bj <= 1e-14 * aj.abs() {
+            if bj <= BREAKDOWN * aj.abs() {
                 self.broke_down = true;
             } else {
                 self.next = Some(w);
