@@ -145,7 +145,7 @@ impl State {
             .collect();
         if self.x.len() != per_node * free.len() {
             return Err(Error::invalid(
-                "state x",
+                "start state x",
                 format!("{} values", self.x.len()),
                 &format!(
                     "must hold {per_node} per free node of the network ({} values)",
@@ -153,16 +153,16 @@ impl State {
                 ),
             ));
         }
-        crate::error::check_finite("state gamma", self.gamma)?;
-        crate::error::check_positive("state material mu", self.material.mu)?;
-        crate::error::check_positive("state material kappa", self.material.kappa)?;
+        crate::error::check_finite("start state gamma", self.gamma)?;
+        crate::error::check_positive("start state material mu", self.material.mu)?;
+        crate::error::check_positive("start state material kappa", self.material.kappa)?;
         let reach = net.lx.max(net.ly);
         let axes = ["x", "y", "z"];
         for (f, w) in self.x.chunks(per_node).enumerate() {
             for (c, &v) in w.iter().enumerate() {
                 if !(v.is_finite() && v.abs() <= reach) {
                     return Err(Error::invalid(
-                        &format!("state: displacement {} of node {}", axes[c], free[f]),
+                        &format!("start state: displacement {} of node {}", axes[c], free[f]),
                         format!("{v:?}"),
                         &format!(
                             "must be finite and at most the cell's larger side ({reach}) in \
