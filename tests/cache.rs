@@ -1,5 +1,7 @@
 //! Task cache and Parquet tables: keys, verification, crash safety.
 
+mod common;
+
 use serde::Serialize;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -10,10 +12,7 @@ use wrinkling::protocol::sweep::SweepRow;
 
 /// A fresh directory per test (tests run in parallel in one process).
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wrinkling-cache-{name}-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("cache", name)
 }
 
 #[derive(Clone, Serialize)]

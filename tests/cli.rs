@@ -1,6 +1,8 @@
 //! The `wrinkling` command line: outputs, bad input (one line, exit code 2, nothing written),
 //! and bit-identical results with one and two threads.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -9,9 +11,7 @@ fn bin() -> Command {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("wrinkling-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+    common::scratch("cli", name)
 }
 
 fn run(args: &[&str], threads: Option<usize>) -> Output {

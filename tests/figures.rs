@@ -2,6 +2,8 @@
 //! SIGKILL, damaged entries, thread-count independence, the task list, and the quick preset's
 //! headline numbers (snapshots and physics invariants).
 
+mod common;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -11,9 +13,7 @@ const FIG2A: &str = env!("CARGO_BIN_EXE_fig2a_critical_shear");
 const TINY: &str = "tests/fixtures/fig2a_tiny.toml";
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wrinkling-figtest-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch("figtest", name)
 }
 
 fn tiny(data: &Path, out: &Path, extra: &[&str]) -> Command {

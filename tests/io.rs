@@ -1,6 +1,8 @@
 //! Exports: LAMMPS data round trip (energy recomputed from the file), LAMMPS itself where
 //! installed, VTK counts, bad files, atomic writes.
 
+mod common;
+
 use std::fs;
 use std::path::{Path, PathBuf};
 use wrinkling::io::{lammps, vtk};
@@ -8,10 +10,7 @@ use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network::{build, triangular, Network, NetworkKind, Node, NodeKind, RawFilament};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wrinkling-io-{name}-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("io", name)
 }
 
 /// A small sheared triangular network with a deterministic, non-trivial state: every free

@@ -1,6 +1,8 @@
 //! The energy model against finite differences, a slow reference path, symmetries and the
 //! affine limit of the triangular lattice (docs/model.md, "Energy" and "Checks of the model").
 
+mod common;
+
 use proptest::prelude::*;
 use wrinkling::model::{Dims, Material, Model};
 use wrinkling::network::{triangular, Network};
@@ -58,49 +60,12 @@ fn small_net() -> Network {
 }
 
 fn check_gradient(model: &mut Model, x: &[f64]) {
-    let n = x.len();
-    let mut g = vec![0.0; n];
-    model.gradient(x, &mut g);
-    let gmax = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let h = 1e-7;
-    let mut y = x.to_vec();
-    for i in 0..n {
-        y[i] = x[i] + h;
-        let ep = model.energy(&y);
-        y[i] = x[i] - h;
-        let em = model.energy(&y);
-        y[i] = x[i];
-        let fd = (ep - em) / (2.0 * h);
-        assert!(
-            (fd - g[i]).abs() <= 1e-5 * gmax + 1e-12,
-            "dof {i}: analytic {} vs fd {fd}",
-            g[i]
-        );
-    }
+    common::fd::assert_gradient(model, x, 1e-7, (1e-5, 1e-12), "model");
 }
 
 fn check_hessian(model: &mut Model, x: &[f64], columns: &[usize]) {
-    let n = x.len();
     let hess = model.hessian(x).clone();
-    let hmax = hess.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let h = 1e-7;
-    let (mut gp, mut gm) = (vec![0.0; n], vec![0.0; n]);
-    let mut y = x.to_vec();
-    for &j in columns {
-        y[j] = x[j] + h;
-        model.gradient(&y, &mut gp);
-        y[j] = x[j] - h;
-        model.gradient(&y, &mut gm);
-        y[j] = x[j];
-        for i in 0..n {
-            let fd = (gp[i] - gm[i]) / (2.0 * h);
-            let an = hess.get(i, j);
-            assert!(
-                (fd - an).abs() <= 1e-5 * hmax,
-                "H[{i},{j}]: analytic {an} vs fd {fd}"
-            );
-        }
-    }
+    common::fd::assert_hessian_columns(model, &hess, x, columns, 1e-7, 1e-5);
 }
 
 proptest! {

@@ -3,6 +3,9 @@
 //! wrinkling of a small triangular network above its threshold. Every behaviour both methods
 //! share is tested for both (`newton`, the projected default, and `newton-ldlt`).
 
+mod common;
+
+use common::problems::Rosenbrock;
 use proptest::prelude::*;
 use wrinkling::model::{Curvature, Dims, Material, Model};
 use wrinkling::network::{random, triangular};
@@ -70,71 +73,6 @@ impl Problem for Quadratic {
     fn hessian(&mut self, _x: &[f64]) -> Option<&SymCsc> {
         Some(&self.a)
     }
-}
-
-/// Rosenbrock `(1 - x)^2 + 100 (y - x^2)^2`, minimum 0 at `(1, 1)`; indefinite away from the
-/// valley.
-#[derive(Default)]
-struct Rosenbrock {
-    h: SymCsc,
-}
-
-impl Problem for Rosenbrock {
-    fn dim(&self) -> usize {
-        2
-    }
-    fn energy(&mut self, x: &[f64]) -> f64 {
-        (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2)
-    }
-    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
-        let r = x[1] - x[0] * x[0];
-        g[0] = -2.0 * (1.0 - x[0]) - 400.0 * x[0] * r;
-        g[1] = 200.0 * r;
-        self.energy(x)
-    }
-    fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
-        self.h = SymCsc {
-            n: 2,
-            col_ptr: vec![0, 1, 3],
-            row_idx: vec![0, 0, 1],
-            values: vec![
-                2.0 - 400.0 * (x[1] - 3.0 * x[0] * x[0]),
-                -400.0 * x[0],
-                200.0,
-            ],
-        };
-        Some(&self.h)
-    }
-    /// The two terms' Hessians, each with its negative eigenvalues set to zero.
-    fn projected_hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
-        // (1 - x)^2: [[2, 0], [0, 0]]; 100 r^2 with r = y - x^2:
-        // 200 [[4x^2 - 2r, -2x], [-2x, 1]].
-        let r = x[1] - x[0] * x[0];
-        let [a, b, c] = psd2(200.0 * (4.0 * x[0] * x[0] - 2.0 * r), -400.0 * x[0], 200.0);
-        self.h = SymCsc {
-            n: 2,
-            col_ptr: vec![0, 1, 3],
-            row_idx: vec![0, 0, 1],
-            values: vec![2.0 + a, b, c],
-        };
-        Some(&self.h)
-    }
-}
-
-/// The positive semidefinite part of `[[a, b], [b, c]]`, as `[a', b', c']`.
-fn psd2(a: f64, b: f64, c: f64) -> [f64; 3] {
-    let mid = 0.5 * (a + c);
-    let rad = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-    let (l1, l2) = (mid + rad, mid - rad);
-    if l2 >= 0.0 {
-        return [a, b, c];
-    }
-    if l1 <= 0.0 {
-        return [0.0; 3];
-    }
-    let t = 0.5 * (2.0 * b).atan2(a - c);
-    let (sn, cs) = t.sin_cos();
-    [l1 * cs * cs, l1 * cs * sn, l1 * sn * sn]
 }
 
 /// Coupled double wells `sum (x_i^2 - 1)^2 + c sum (x_{i+1} - x_i)^2`: the origin is a
@@ -286,7 +224,7 @@ fn quadratic_is_solved_in_one_step() {
 #[test]
 fn rosenbrock_reaches_its_minimum() {
     for method in METHODS {
-        let mut p = Rosenbrock::default();
+        let mut p = Rosenbrock::new(2);
         let mut x = vec![-1.2, 1.0];
         let (r, seen) = run_observed(method, &mut p, &mut x, &tight());
         assert!(r.converged, "{method:?}: {r:?}");
@@ -339,7 +277,7 @@ fn negative_curvature_is_followed_out_of_a_maximum() {
 #[test]
 fn impossible_budgets_are_reported() {
     for method in METHODS {
-        let mut p = Rosenbrock::default();
+        let mut p = Rosenbrock::new(2);
         let mut x = vec![-1.2, 1.0];
         let budget = Settings {
             max_iter: 2,
@@ -383,7 +321,7 @@ proptest! {
     #[test]
     fn energy_never_increases(x0 in -2.0f64..2.0, y0 in -1.0f64..3.0, seed in 0u64..1000) {
         for method in METHODS {
-            let mut p = Rosenbrock::default();
+            let mut p = Rosenbrock::new(2);
             let mut x = vec![x0, y0];
             let (r, seen) = run_observed(method, &mut p, &mut x, &tight());
             prop_assert!(r.converged, "{:?} {:?}", method, r);
@@ -658,16 +596,9 @@ fn model_hessian_matches_gradient_differences() {
     let v: Vec<f64> = (0..n).map(|k| wobble(k + 17, 1.0)).collect();
     let mut hv = vec![0.0; n];
     model.hessian(&x).mul_vec(&v, &mut hv);
-    let h = 1e-6;
-    let (mut gp, mut gm) = (vec![0.0; n], vec![0.0; n]);
-    let xp: Vec<f64> = x.iter().zip(&v).map(|(a, b)| a + h * b).collect();
-    let xm: Vec<f64> = x.iter().zip(&v).map(|(a, b)| a - h * b).collect();
-    model.gradient(&xp, &mut gp);
-    model.gradient(&xm, &mut gm);
+    let fd = common::fd::hessian_times(&mut model, &x, &v, 1e-6);
     let scale = hv.iter().fold(0.0f64, |m, a| m.max(a.abs()));
-    let err = (0..n)
-        .map(|k| ((gp[k] - gm[k]) / (2.0 * h) - hv[k]).abs())
-        .fold(0.0f64, f64::max);
+    let err = (0..n).map(|k| (fd[k] - hv[k]).abs()).fold(0.0f64, f64::max);
     assert!(err <= 1e-6 * scale, "max error {err} vs scale {scale}");
 }
 

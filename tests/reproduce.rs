@@ -3,14 +3,14 @@
 //! everything but the `cost` block (wall-clock seconds). Minutes per figure, so ignored by
 //! `cargo test`; CI runs it (`cargo test --release --test reproduce -- --ignored`).
 
+mod common;
+
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Command;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wrinkling-repro-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch("repro", name)
 }
 
 fn without_cost(path: &std::path::Path) -> Value {

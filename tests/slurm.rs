@@ -4,6 +4,8 @@
 //! failure paths; and that the jobs' `run-tasks` fill the cache so that the figures equal a
 //! local run. `tests/slurm/run.sh` (`just test-slurm`) does the same against a real Slurm.
 
+mod common;
+
 use serde_json::Value;
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -15,9 +17,7 @@ const TINY: &str = "tests/fixtures/fig2a_tiny.toml";
 const NAME: &str = "fig2a_critical_shear";
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wrinkling-slurm-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch("slurm", name)
 }
 
 /// sbatch: appends its arguments to `$FAKE_SLURM/sbatch.log`, prints `<1000 + call>;fake`.

@@ -6,6 +6,9 @@
 //! `|x - x*|_2 <= |g|_2 / lambda_min` and `E - E* <= |g|_2^2 / (2 lambda_min)` (exact for a
 //! quadratic; for a non-quadratic problem we allow a factor 2 for the nonlinearity).
 
+mod common;
+
+use common::problems::Rosenbrock;
 use nalgebra::{DMatrix, SymmetricEigen};
 use proptest::prelude::*;
 use wrinkling::model::{Dims, Material, Model};
@@ -95,43 +98,6 @@ impl Problem for Quadratic {
             f += 0.5 * d[i] * *gi;
         }
         f
-    }
-}
-
-/// `sum_i 100 (x_{i+1} - x_i^2)^2 + (1 - x_i)^2`, minimum 0 at `x = 1`.
-struct Rosenbrock(usize);
-
-impl Rosenbrock {
-    fn hessian(&self, x: &[f64]) -> Vec<Vec<f64>> {
-        let n = self.0;
-        let mut h = vec![vec![0.0; n]; n];
-        for i in 0..n - 1 {
-            h[i][i] += 1200.0 * x[i] * x[i] - 400.0 * x[i + 1] + 2.0;
-            h[i + 1][i + 1] += 200.0;
-            h[i][i + 1] -= 400.0 * x[i];
-            h[i + 1][i] -= 400.0 * x[i];
-        }
-        h
-    }
-}
-
-impl Problem for Rosenbrock {
-    fn dim(&self) -> usize {
-        self.0
-    }
-    fn energy(&mut self, x: &[f64]) -> f64 {
-        (0..self.0 - 1)
-            .map(|i| 100.0 * (x[i + 1] - x[i] * x[i]).powi(2) + (1.0 - x[i]).powi(2))
-            .sum()
-    }
-    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
-        g.iter_mut().for_each(|v| *v = 0.0);
-        for i in 0..self.0 - 1 {
-            let t = x[i + 1] - x[i] * x[i];
-            g[i] += -400.0 * x[i] * t - 2.0 * (1.0 - x[i]);
-            g[i + 1] += 200.0 * t;
-        }
-        self.energy(x)
     }
 }
 
@@ -238,13 +204,13 @@ fn rosenbrock_reaches_its_minimum() {
     let settings = tight(1e-10);
     for n in [2usize, 6] {
         let ones = vec![1.0; n];
-        let lmin = smallest_eigenvalue(&Rosenbrock(n).hessian(&ones));
+        let lmin = smallest_eigenvalue(&Rosenbrock::new(n).hessian(&ones).unwrap().to_dense());
         assert!(lmin > 0.0);
         for (name, solver) in SOLVERS {
             let mut x: Vec<f64> = (0..n)
                 .map(|i| if i % 2 == 0 { -1.2 } else { 1.0 })
                 .collect();
-            let (r, mut p) = solve_counted(solver, Rosenbrock(n), &mut x, &settings);
+            let (r, mut p) = solve_counted(solver, Rosenbrock::new(n), &mut x, &settings);
             check_report(&mut p, &x, &r, name, &settings);
             assert!(r.converged, "{name} on Rosenbrock {n}: {r:?}");
             let mut g = vec![0.0; n];
@@ -262,7 +228,7 @@ fn rosenbrock_reaches_its_minimum() {
             let mut x2: Vec<f64> = (0..n)
                 .map(|i| if i % 2 == 0 { -1.2 } else { 1.0 })
                 .collect();
-            let r2 = solver(&mut Rosenbrock(n), &mut x2, &settings);
+            let r2 = solver(&mut Rosenbrock::new(n), &mut x2, &settings);
             assert_eq!(x, x2, "{name}: deterministic");
             assert_eq!(
                 (r.iterations, r.evaluations),
@@ -314,7 +280,7 @@ proptest! {
     ) {
         for (name, solver) in SOLVERS {
             let k = if name == "fire" { 120 } else { 40 };
-            let e = prefix_energies(solver, &mut Rosenbrock(6), &start, k);
+            let e = prefix_energies(solver, &mut Rosenbrock::new(6), &start, k);
             assert_monotone(&e, &format!("{name} on Rosenbrock 6 from {start:?}"));
             let mut q = Quadratic::diagonal(6);
             let e = prefix_energies(solver, &mut q, &start, k);
@@ -332,7 +298,7 @@ fn impossible_budgets_are_reported_as_such() {
             ..Settings::default()
         };
         let mut x = x0.clone();
-        let (r, mut p) = solve_counted(solver, Rosenbrock(2), &mut x, &s);
+        let (r, mut p) = solve_counted(solver, Rosenbrock::new(2), &mut x, &s);
         check_report(&mut p, &x, &r, name, &s);
         assert!(!r.converged);
         assert_eq!(r.stop_reason, StopReason::MaxIterations, "{name}");
@@ -343,7 +309,7 @@ fn impossible_budgets_are_reported_as_such() {
             ..Settings::default()
         };
         let mut x = x0.clone();
-        let (r, mut p) = solve_counted(solver, Rosenbrock(2), &mut x, &s);
+        let (r, mut p) = solve_counted(solver, Rosenbrock::new(2), &mut x, &s);
         check_report(&mut p, &x, &r, name, &s);
         assert!(!r.converged);
         assert_eq!(r.stop_reason, StopReason::TimeLimit, "{name}");
@@ -562,11 +528,12 @@ fn energy_never_increases_on_the_network() {
 fn solver_parameters_are_checked_and_honoured() {
     let settings = tight(1e-10);
     assert!(
-        lbfgs::minimize_with_memory(&mut Rosenbrock(2), &mut [0.0, 0.0], &settings, 0).is_err()
+        lbfgs::minimize_with_memory(&mut Rosenbrock::new(2), &mut [0.0, 0.0], &settings, 0)
+            .is_err()
     );
     for m in [1, 3, 30] {
         let mut x = vec![-1.2, 1.0];
-        let r = lbfgs::minimize_with_memory(&mut Rosenbrock(2), &mut x, &settings, m).unwrap();
+        let r = lbfgs::minimize_with_memory(&mut Rosenbrock::new(2), &mut x, &settings, m).unwrap();
         assert!(r.converged, "memory {m}: {r:?}");
         println!(
             "Rosenbrock 2, lbfgs memory {m:2}: iterations {}",
@@ -577,7 +544,9 @@ fn solver_parameters_are_checked_and_honoured() {
         f_dec: 1.5,
         ..Default::default()
     };
-    assert!(fire::minimize_with(&mut Rosenbrock(2), &mut [0.0, 0.0], &settings, &bad).is_err());
+    assert!(
+        fire::minimize_with(&mut Rosenbrock::new(2), &mut [0.0, 0.0], &settings, &bad).is_err()
+    );
     // An explicit time step replaces the curvature estimate (and its evaluations).
     let params = fire::FireParams {
         dt_max: Some(0.02),
@@ -585,7 +554,7 @@ fn solver_parameters_are_checked_and_honoured() {
     };
     let mut x = vec![-1.2, 1.0];
     let mut c = Counted {
-        inner: Rosenbrock(2),
+        inner: Rosenbrock::new(2),
         calls: 0,
     };
     let r = fire::minimize_with(&mut c, &mut x, &settings, &params).unwrap();

@@ -4,6 +4,8 @@
 //! segments far shorter than `1e-6 L`; folded angles (theta -> pi) stay finite; a solver that
 //! cannot make progress stops and says so; sums of 10^5 terms are accurate to 1e-13.
 
+mod common;
+
 use proptest::prelude::*;
 use wrinkling::model::kernels::{bend, bend_hessian, Bond, V3};
 use wrinkling::model::{Dims, Material, Model};
@@ -129,24 +131,8 @@ fn gradients_stay_accurate_on_segments_shorter_than_1e6() {
             let x: Vec<f64> = (0..model.dim())
                 .map(|k| 0.3 * gap * ((k as f64) * 2.3).sin())
                 .collect();
-            let mut g = vec![0.0; x.len()];
-            model.gradient(&x, &mut g);
-            let gmax = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let h = 1e-4 * gap;
-            let mut y = x.clone();
-            for i in 0..x.len() {
-                y[i] = x[i] + h;
-                let ep = model.energy(&y);
-                y[i] = x[i] - h;
-                let em = model.energy(&y);
-                y[i] = x[i];
-                let fd = (ep - em) / (2.0 * h);
-                assert!(
-                    (fd - g[i]).abs() <= 1e-4 * gmax,
-                    "gap {gap} {dims:?} dof {i}: {} vs {fd}",
-                    g[i]
-                );
-            }
+            let label = format!("gap {gap} {dims:?}");
+            common::fd::assert_gradient(&mut model, &x, 1e-4 * gap, (1e-4, 0.0), &label);
         }
     }
 }
