@@ -123,11 +123,12 @@ impl Perturbation {
         }
     }
 
+    /// As the command line and the configurations write it: `random:1e-10`, `sine:1e-6:1`.
     pub fn label(&self) -> String {
         match self {
             Perturbation::None => "none".into(),
-            Perturbation::Random { eps } => format!("random:{eps}"),
-            Perturbation::Sine { eps, n } => format!("sine:{eps}:{n}"),
+            Perturbation::Random { eps } => format!("random:{eps:?}"),
+            Perturbation::Sine { eps, n } => format!("sine:{eps:?}:{n}"),
         }
     }
 }

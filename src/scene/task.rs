@@ -12,6 +12,7 @@ use crate::model::{Dims, Material};
 use crate::protocol::precondition;
 use crate::protocol::sweep::{self, SweepRow, SweepSpec};
 use crate::protocol::threshold::{self, HessianSearch};
+use crate::solve::{Settings, SolverKind};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -97,7 +98,8 @@ impl Task {
         }
     }
 
-    /// One line for progress bars and task lists.
+    /// One line for progress bars and task lists: the network, `l_b`, what the task does and
+    /// the minimiser that does it (not part of the key, which is the whole description).
     pub fn label(&self) -> String {
         match self {
             Task::Sweep(t) => {
@@ -115,13 +117,19 @@ impl Task {
                     Start::Precondition(_) => " (preconditioned)",
                 };
                 format!(
-                    "{} l_b={} {dims} {} sweep {a}..{b}{start}",
+                    "{} l_b={} {dims} {} sweep {a}..{b}{start} by {}",
                     t.network.label(),
                     t.lb,
-                    t.sweep.perturb.label()
+                    t.sweep.perturb.label(),
+                    minimiser(t.sweep.solver, &t.sweep.settings)
                 )
             }
-            Task::Hessian(t) => format!("{} l_b={} Hessian threshold", t.network.label(), t.lb),
+            Task::Hessian(t) => format!(
+                "{} l_b={} Hessian threshold by {}",
+                t.network.label(),
+                t.lb,
+                minimiser(t.search.solver, &t.search.settings)
+            ),
         }
     }
 
@@ -181,6 +189,17 @@ impl Task {
                 )
             }
         }
+    }
+}
+
+/// `newton ftol 1e-8`, `cg ftol 1e-2 cap 300`: the minimiser, its tolerance and (for the
+/// first-order ones, which the paper ran with a cap) its iteration cap.
+fn minimiser(kind: SolverKind, settings: &Settings) -> String {
+    let name = kind.name();
+    if kind.is_newton() {
+        format!("{name} ftol {:e}", settings.ftol)
+    } else {
+        format!("{name} ftol {:e} cap {}", settings.ftol, settings.max_iter)
     }
 }
 
