@@ -1,5 +1,5 @@
 //! Binary of the figure `fig1_snapshots`: the figure itself is [`wrinkling::figures::fig1_snapshots`].
 
 fn main() -> std::process::ExitCode {
-    wrinkling::scene::figure::main::<wrinkling::figures::fig1_snapshots::Fig>()
+    wrinkling::figures::main::<wrinkling::figures::fig1_snapshots::Fig>()
 }

@@ -1,5 +1,5 @@
 //! Binary of the figure `fig2b_hysteresis`: the figure itself is [`wrinkling::figures::fig2b_hysteresis`].
 
 fn main() -> std::process::ExitCode {
-    wrinkling::scene::figure::main::<wrinkling::figures::fig2b_hysteresis::Fig>()
+    wrinkling::figures::main::<wrinkling::figures::fig2b_hysteresis::Fig>()
 }

@@ -1,5 +1,5 @@
 //! Binary of the figure `fig2c_energy_ratio`: the figure itself is [`wrinkling::figures::fig2c_energy_ratio`].
 
 fn main() -> std::process::ExitCode {
-    wrinkling::scene::figure::main::<wrinkling::figures::fig2c_energy_ratio::Fig>()
+    wrinkling::figures::main::<wrinkling::figures::fig2c_energy_ratio::Fig>()
 }

@@ -1,5 +1,5 @@
 //! Binary of the figure `fig3a_collapse_regular`: the figure itself is [`wrinkling::figures::fig3a_collapse_regular`].
 
 fn main() -> std::process::ExitCode {
-    wrinkling::scene::figure::main::<wrinkling::figures::fig3a_collapse_regular::Fig>()
+    wrinkling::figures::main::<wrinkling::figures::fig3a_collapse_regular::Fig>()
 }

@@ -1,5 +1,5 @@
 //! Binary of the figure `figB_barrier`: the figure itself is [`wrinkling::figures::figB_barrier`].
 
 fn main() -> std::process::ExitCode {
-    wrinkling::scene::figure::main::<wrinkling::figures::figB_barrier::Fig>()
+    wrinkling::figures::main::<wrinkling::figures::figB_barrier::Fig>()
 }

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use wrinkling::figures::{self, Entry};
 use wrinkling::io::cache::{Cache, Lookup};
 use wrinkling::scene::costs::{CostTable, TaskCost};
+use wrinkling::scene::figure;
 use wrinkling::scene::graph::Graph;
 use wrinkling::scene::output::decode;
 use wrinkling::scene::runner::Runner;
@@ -129,16 +130,14 @@ pub fn figures(args: &FiguresArgs) -> Result<Option<Report>, Error> {
         let (outputs, cost) = outcome.of(tasks)?;
         let r = (entry.draw)(config, &sel.preset, &outputs, &cost, &out)?;
         computed += cost.computed;
-        println!(
-            "{} [{}]: {}",
-            r.figure,
-            r.preset,
-            serde_json::to_string(&r.headline).unwrap_or_default()
-        );
+        println!("{}", figure::summary(entry.title, &r, &out));
     }
     let wall = outcome.of(&[])?.1.wall_seconds;
     println!(
-        "cost: {wall:.1} s wall, {} distinct tasks ({computed} computed for some figure)",
+        "{} figures of the {} preset in {wall:.1} s: {} distinct tasks ({computed} computed now); \
+         the headline numbers are in each figure's JSON",
+        figs.len(),
+        sel.preset,
         graph.nodes.len()
     );
     if args.no_report || sel.only.is_some() {

@@ -26,10 +26,12 @@ use crate::scene::task::Task;
 use std::path::Path;
 use std::sync::Arc;
 
-/// One figure, its type erased: its name, its task list and its drawing.
+/// One figure, its type erased: its name, what it shows, its task list and its drawing.
 pub struct Entry {
     /// File stem, also the name of its binary and of its configuration `figures/<name>.toml`.
     pub name: &'static str,
+    /// What it shows, in a few words (the line `wrinkling figures` prints for it).
+    pub title: &'static str,
     /// The tasks of the figure from its configuration file and preset ([`figure::tasks`]).
     pub tasks: fn(config: &Path, preset: &str) -> Result<Vec<Task>, Error>,
     /// Draws the figure from its tasks' outputs into a directory ([`figure::draw`]).
@@ -39,9 +41,10 @@ pub struct Entry {
 /// Draws a figure: configuration, preset, its tasks' outputs, their cost, output directory.
 pub type Draw = fn(&Path, &str, &[Arc<Output>], &Cost, &Path) -> Result<Record, Error>;
 
-const fn entry<F: Figure>() -> Entry {
+const fn entry<F: Figure>(title: &'static str) -> Entry {
     Entry {
         name: F::NAME,
+        title,
         tasks: figure::tasks::<F>,
         draw: figure::draw::<F>,
     }
@@ -50,20 +53,42 @@ const fn entry<F: Figure>() -> Entry {
 /// Every figure of the paper, in the paper's order, then the replay of its minimiser and
 /// the search for the barrier behind hysteresis.
 pub const ALL: &[Entry] = &[
-    entry::<fig1_snapshots::Fig>(),
-    entry::<fig2a_critical_shear::Fig>(),
-    entry::<fig2b_hysteresis::Fig>(),
-    entry::<fig2c_energy_ratio::Fig>(),
-    entry::<fig3a_collapse_regular::Fig>(),
-    entry::<fig3b_collapse_random::Fig>(),
-    entry::<figS_crossover::Fig>(),
+    entry::<fig1_snapshots::Fig>("a random network wrinkled at two strains"),
+    entry::<fig2a_critical_shear::Fig>("critical shear against l_b, random and triangular"),
+    entry::<fig2b_hysteresis::Fig>("E_wr/E_pl swept up and down, preconditioned, kicked"),
+    entry::<fig2c_energy_ratio::Fig>("E_wr/E_pl against strain for four densities"),
+    entry::<fig3a_collapse_regular::Fig>("amplitude collapse of triangular networks"),
+    entry::<fig3b_collapse_random::Fig>("amplitudes of preconditioned random networks"),
+    entry::<figS_crossover::Fig>("bending over stretching energy, wrinkled and planar"),
     // Not a figure of the paper: its protocol replayed with the paper's minimiser.
-    entry::<figR_cg_replay::Fig>(),
+    entry::<figR_cg_replay::Fig>("Figs. 2(b)/(c) replayed with capped CG"),
     // Not a figure of the paper: the barrier its explanation of hysteresis needs.
-    entry::<figB_barrier::Fig>(),
+    entry::<figB_barrier::Fig>("reverse sweeps near the exact threshold"),
 ];
 
 /// The figure named `name`.
 pub fn find(name: &str) -> Option<&'static Entry> {
     ALL.iter().find(|e| e.name == name)
+}
+
+/// `main` of the binary of figure `F`: runs it ([`figure::run`]) and prints one line
+/// ([`figure::summary`]); an error is one line, exit code 2 for bad input.
+pub fn main<F: Figure>() -> std::process::ExitCode {
+    use clap::Parser;
+    let args = figure::FigureArgs::parse();
+    match figure::run::<F>(&args) {
+        Ok(Some((record, out))) => {
+            let title = find(F::NAME).map_or("", |e| e.title);
+            println!("{}", figure::summary(title, &record, &out));
+            std::process::ExitCode::SUCCESS
+        }
+        Ok(None) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::from(match e {
+                Error::Invalid { .. } | Error::Read { .. } | Error::Config(_) => 2,
+                _ => 1,
+            })
+        }
+    }
 }

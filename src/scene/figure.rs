@@ -1,6 +1,7 @@
 //! What every figure binary shares: the command line, loading the preset, running
-//! the tasks through the cache, writing `<out>/<name>.{svg,png,json}` and printing the headline
-//! numbers. A figure itself only says which tasks it needs and how to draw their results.
+//! the tasks through the cache and writing `<out>/<name>.{svg,png,json}` (the headline numbers
+//! in the JSON). A figure itself only says which tasks it needs and how to draw their results;
+//! [`crate::figures::main`] is a figure binary's `main`.
 //!
 //! `--list-tasks` prints one line per task (key and label) and `--task KEY` runs just that
 //! task into the cache, so the same tasks can be handed to a cluster scheduler unchanged (one
@@ -16,7 +17,6 @@ use clap::Parser;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 use std::sync::Arc;
 
 #[derive(Parser, Debug)]
@@ -133,8 +133,9 @@ fn to_json<T: Serialize>(v: &T) -> Result<serde_json::Value, Error> {
     serde_json::to_value(v).map_err(|e| Error::Other(e.to_string()))
 }
 
-/// Runs figure `F` with `args`; returns the record written.
-pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<Record>, Error> {
+/// Runs figure `F` with `args`; returns the record written and the output directory (`None`
+/// for `--list-tasks` and `--task`).
+pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<(Record, PathBuf)>, Error> {
     let config_path = args
         .config
         .clone()
@@ -185,7 +186,27 @@ pub fn run<F: Figure>(args: &FigureArgs) -> Result<Option<Record>, Error> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("figures/{}", args.preset)));
     let (outputs, cost) = runner.run(&tasks)?;
-    draw::<F>(&config_path, &args.preset, &outputs, &cost, &out).map(Some)
+    let record = draw::<F>(&config_path, &args.preset, &outputs, &cost, &out)?;
+    Ok(Some((record, out)))
+}
+
+/// One line about a drawn figure: what it shows, how many of its tasks were computed now (the
+/// others came from the cache), and where its files are.
+pub fn summary(title: &str, record: &Record, out: &Path) -> String {
+    let c = &record.cost;
+    let computed = match (c.computed, c.tasks) {
+        (0, _) => "all cached".to_string(),
+        (k, n) if k as usize == n => "all computed".to_string(),
+        (k, _) => format!("{k} computed"),
+    };
+    let dir = out.display().to_string();
+    format!(
+        "{}: {title} ({} tasks, {computed}) -> {}/{}.{{svg,png,json}}",
+        record.figure,
+        c.tasks,
+        dir.trim_end_matches('/'),
+        record.figure
+    )
 }
 
 /// The figure's footer: what its data cost in machine-independent units, cached or not (so a
@@ -197,39 +218,4 @@ fn footer(name: &str, preset: &str, cost: &Cost) -> String {
         cost.tasks,
         cost.data_factorizations,
     )
-}
-
-/// `main` of a figure binary: one line per error, exit code 2 for bad input.
-pub fn main<F: Figure>() -> ExitCode {
-    let args = FigureArgs::parse();
-    match run::<F>(&args) {
-        Ok(Some(r)) => {
-            println!(
-                "{} [{}]: {}",
-                r.figure,
-                r.preset,
-                serde_json::to_string(&r.headline).unwrap_or_default()
-            );
-            println!(
-                "cost: {:.1} s wall, {} tasks ({} cached, {} computed), {:.1} s in minimisers, {} evaluations; the data cost {:.1} s in minimisers, {} factorisations",
-                r.cost.wall_seconds,
-                r.cost.tasks,
-                r.cost.cache_hits,
-                r.cost.computed,
-                r.cost.solver_seconds,
-                r.cost.evaluations,
-                r.cost.data_solver_seconds,
-                r.cost.data_factorizations
-            );
-            ExitCode::SUCCESS
-        }
-        Ok(None) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(match e {
-                Error::Invalid { .. } | Error::Read { .. } | Error::Config(_) => 2,
-                _ => 1,
-            })
-        }
-    }
 }
