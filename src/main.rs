@@ -39,13 +39,17 @@ enum Command {
     Relax(cmd::relax::RelaxArgs),
     #[command(allow_negative_numbers = true)]
     /// Quasi-static shear sweep; writes DIR/rows.parquet (one row per strain, every parameter
-    /// of the run in the file metadata) and state.json (the end state, as `relax` writes it).
+    /// of the run in the file's and the Arrow schema's metadata) and state.json (the end
+    /// state, as `relax` writes it).
     Sweep(cmd::sweep::SweepArgs),
     /// Every figure of a preset in one run: the union of their tasks as one graph on all
     /// cores (critical path first by the recorded costs), then every figure and the report.
     Figures(cmd::schedule::FiguresArgs),
     /// Writes the table of recorded task costs of a preset from a cache.
     Costs(cmd::schedule::CostsArgs),
+    /// Lists the entries of a task cache with their labels (directory, label, files), those
+    /// whose label has every word given: `wrinkling cache eta 47 seed 3 3D`.
+    Cache(cmd::cache::CacheArgs),
     /// Prints the critical path and the expected wall time per core count (markdown).
     Plan(cmd::schedule::PlanArgs),
     /// Submits every figure of a preset to Slurm: one job array per level of the task graph,
@@ -117,6 +121,7 @@ fn run(command: Command) -> Result<(), Failure> {
             None => Ok(()),
         },
         Command::Costs(a) => Ok(cmd::schedule::costs(&a)?),
+        Command::Cache(a) => Ok(cmd::cache::run(&a)?),
         Command::Plan(a) => Ok(cmd::schedule::plan(&a)?),
         Command::Slurm(a) => Ok(cmd::slurm::submit(&a)?),
         Command::RunTasks(a) => Ok(cmd::run_tasks::run(&a)?),

@@ -575,3 +575,31 @@ fn assert_same_dir(a: &Path, b: &Path) {
         );
     }
 }
+
+/// A table's parameters are in its Arrow schema's metadata too (what pyarrow shows as
+/// `schema.metadata` and pandas as `DataFrame.attrs`), the same as in the file's key-value
+/// metadata, read back from the file.
+#[test]
+fn a_tables_parameters_are_in_its_arrow_schema_metadata() {
+    let dir = scratch("arrow-md");
+    let path = dir.join("rows.parquet");
+    let params = serde_json::json!({"lb": 2.5e-3, "spec": {"solver": "cg", "ftol": 1e-2}});
+    parquet::write_rows(&path, &sweep_rows(4), &params).unwrap();
+    let t = parquet::read(&path).unwrap();
+    let schema = &t.schema_metadata;
+    assert_eq!(
+        schema.get(parquet::PARAMS_KEY),
+        t.metadata.get(parquet::PARAMS_KEY)
+    );
+    assert_eq!(
+        schema.get(parquet::MODEL_VERSION_KEY).map(String::as_str),
+        Some(MODEL_VERSION)
+    );
+    let attrs: serde_json::Value =
+        serde_json::from_str(&schema[parquet::PANDAS_ATTRS_KEY]).unwrap();
+    assert_eq!(attrs[parquet::PARAMS_KEY], params);
+    assert_eq!(attrs[parquet::MODEL_VERSION_KEY], MODEL_VERSION);
+    assert_eq!(t.params().unwrap(), params);
+    assert_eq!(t.frame.height(), 4);
+    fs::remove_dir_all(&dir).unwrap();
+}

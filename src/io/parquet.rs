@@ -11,7 +11,9 @@
 //!
 //! Metadata keys: [`PARAMS_KEY`] holds the parameters as canonical JSON (see
 //! [`crate::io::cache::canonical_json`]), [`MODEL_VERSION_KEY`] the
-//! [`crate::io::cache::MODEL_VERSION`]. The bytes of a file are a function of its rows and
+//! [`crate::io::cache::MODEL_VERSION`]; both are in the file's key-value metadata and in its
+//! Arrow schema's, which is what pyarrow and pandas keep (pandas: `DataFrame.attrs`, from
+//! [`PANDAS_ATTRS_KEY`]). The bytes of a file are a function of its rows and
 //! parameters only (tested: two writes compare equal), which the task cache relies on.
 
 use crate::error::Error;
@@ -26,12 +28,20 @@ use std::path::Path;
 pub const PARAMS_KEY: &str = "wrinkling.params";
 /// Metadata key of the model version the rows were computed with.
 pub const MODEL_VERSION_KEY: &str = "wrinkling.model_version";
+/// Arrow schema metadata key pandas reads into `DataFrame.attrs` (a JSON object).
+pub const PANDAS_ATTRS_KEY: &str = "PANDAS_ATTRS";
+/// The file-level key of the Arrow schema (base64 of its IPC message) in a Parquet file.
+const ARROW_SCHEMA_KEY: &str = "ARROW:schema";
 
-/// A table read back: the frame and every file-level key-value pair.
+/// A table read back: the frame, every file-level key-value pair, and the Arrow schema's
+/// metadata.
 #[derive(Debug)]
 pub struct Table {
     pub frame: DataFrame,
     pub metadata: BTreeMap<String, String>,
+    /// The metadata of the Arrow schema stored in the file (what pyarrow shows as
+    /// `schema.metadata`, pandas as `DataFrame.attrs` from [`PANDAS_ATTRS_KEY`]).
+    pub schema_metadata: BTreeMap<String, String>,
 }
 
 impl Table {
@@ -89,12 +99,23 @@ pub fn to_bytes<T: Serialize>(rows: &[T], params: &serde_json::Value) -> Result<
     frame_to_bytes(&mut df, params)
 }
 
-/// Parquet bytes of a frame with `params` and the model version as metadata.
+/// Parquet bytes of a frame with `params` and the model version as metadata, both in the file's
+/// key-value metadata and in its Arrow schema's (with a [`PANDAS_ATTRS_KEY`] for pandas): a
+/// reader that keeps only one of the two still sees them.
 pub fn frame_to_bytes(df: &mut DataFrame, params: &serde_json::Value) -> Result<Vec<u8>, Error> {
-    let kv = KeyValueMetadata::from_static(vec![
+    let pairs = vec![
         (PARAMS_KEY.to_string(), canonical_json(params)),
         (MODEL_VERSION_KEY.to_string(), MODEL_VERSION.to_string()),
-    ]);
+    ];
+    let attrs = serde_json::json!({ PARAMS_KEY: params, MODEL_VERSION_KEY: MODEL_VERSION });
+    let mut schema_pairs = pairs.clone();
+    schema_pairs.push((PANDAS_ATTRS_KEY.to_string(), canonical_json(&attrs)));
+    let mut kv = vec![(
+        ARROW_SCHEMA_KEY.to_string(),
+        arrow_schema_with(df, &schema_pairs)?,
+    )];
+    kv.extend(pairs);
+    let kv = KeyValueMetadata::from_static(kv);
     let mut buf = Vec::new();
     ParquetWriter::new(&mut buf)
         .with_compression(ParquetCompression::Zstd(None))
@@ -102,6 +123,54 @@ pub fn frame_to_bytes(df: &mut DataFrame, params: &serde_json::Value) -> Result<
         .finish(df)
         .map_err(|e| Error::Other(format!("parquet encoding: {e}")))?;
     Ok(buf)
+}
+
+/// The `ARROW:schema` value polars writes for `df` (base64 of the length-prefixed IPC schema
+/// message), with `metadata` as the schema's metadata; polars itself writes none there.
+fn arrow_schema_with(df: &DataFrame, metadata: &[(String, String)]) -> Result<String, Error> {
+    use base64::Engine;
+    use polars_arrow::io::ipc::write::{default_ipc_fields, schema_to_bytes};
+    let schema = polars::io::schema_to_arrow_checked(df.schema(), CompatLevel::newest(), "parquet")
+        .map_err(|e| Error::Other(format!("arrow schema: {e}")))?;
+    let md: polars_arrow::datatypes::Metadata = metadata
+        .iter()
+        .map(|(k, v)| (k.as_str().into(), v.as_str().into()))
+        .collect();
+    let ipc = schema_to_bytes(
+        &schema,
+        &default_ipc_fields(schema.iter_values()),
+        Some(&md),
+    );
+    // The legacy IPC framing Parquet's readers expect: continuation marker, then the length.
+    let mut framed = Vec::with_capacity(ipc.len() + 8);
+    framed.extend_from_slice(&[0xff; 4]);
+    framed.extend_from_slice(&(ipc.len() as u32).to_le_bytes());
+    framed.extend_from_slice(&ipc);
+    Ok(base64::engine::general_purpose::STANDARD.encode(framed))
+}
+
+/// The metadata of the Arrow schema in a file's `ARROW:schema` entry (empty without one).
+fn arrow_schema_metadata(encoded: Option<&String>) -> Result<BTreeMap<String, String>, Error> {
+    use base64::Engine;
+    let Some(encoded) = encoded else {
+        return Ok(BTreeMap::new());
+    };
+    let bad = |why: String| Error::Other(format!("{ARROW_SCHEMA_KEY}: {why}"));
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(encoded)
+        .map_err(|e| bad(e.to_string()))?;
+    let message = match bytes.get(..4) {
+        Some([0xff, 0xff, 0xff, 0xff]) => bytes.get(8..),
+        _ => bytes.get(4..),
+    }
+    .ok_or_else(|| bad("truncated".into()))?;
+    let (_, _, md) =
+        polars_arrow::io::ipc::read::deserialize_schema(message).map_err(|e| bad(e.to_string()))?;
+    Ok(md
+        .into_iter()
+        .flatten()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect())
 }
 
 /// Writes `rows` to `path` as Parquet, atomically (see [`crate::io::atomic`]).
@@ -120,16 +189,21 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Table, Error> {
     let md = reader
         .get_metadata()
         .map_err(|e| Error::Other(format!("parquet metadata: {e}")))?;
-    let metadata = md
+    let metadata: BTreeMap<String, String> = md
         .key_value_metadata
         .iter()
         .flatten()
         .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
         .collect();
+    let schema_metadata = arrow_schema_metadata(metadata.get(ARROW_SCHEMA_KEY))?;
     let frame = reader
         .finish()
         .map_err(|e| Error::Other(format!("parquet data: {e}")))?;
-    Ok(Table { frame, metadata })
+    Ok(Table {
+        frame,
+        metadata,
+        schema_metadata,
+    })
 }
 
 /// Reads a table written by [`write_rows`].
