@@ -508,3 +508,35 @@ fn quick_preset_headlines_and_invariants() {
     let _ = std::fs::remove_dir_all(data);
     let _ = std::fs::remove_dir_all(out);
 }
+
+/// `wrinkling cache` finds a computed task by the words of its label, with its directory and
+/// files; a cache without the words lists nothing.
+#[test]
+fn the_cache_lists_its_tasks_by_label() {
+    let (data, out) = (tmp("listing-d"), tmp("listing-o"));
+    let o = tiny(&data, &out, &["--list-tasks"]).output().unwrap();
+    let list = String::from_utf8_lossy(&o.stdout).into_owned();
+    let (key, label) = list.lines().next().unwrap().split_once(' ').unwrap();
+    let o = tiny(&data, &out, &["--task", key]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cache = |words: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_wrinkling"))
+            .arg("cache")
+            .arg("--data")
+            .arg(&data)
+            .args(words)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let words: Vec<&str> = label.split([' ', '=']).take(4).collect();
+    let found = cache(&words);
+    let lines: Vec<Vec<&str>> = found.lines().map(|l| l.split('\t').collect()).collect();
+    assert_eq!(lines.len(), 1, "{found}");
+    assert_eq!(lines[0][0], data.join(key).to_str().unwrap());
+    assert_eq!(lines[0][1], label);
+    assert!(data.join(key).join("MANIFEST.json").exists());
+    assert!(cache(&["no-such-word"]).is_empty());
+    let _ = std::fs::remove_dir_all(data);
+}

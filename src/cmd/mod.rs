@@ -2,6 +2,7 @@
 //! mapping of their errors to exit codes.
 
 pub mod args;
+pub mod cache;
 pub mod network;
 pub mod relax;
 pub mod run_tasks;

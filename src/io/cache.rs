@@ -157,6 +157,17 @@ pub struct Stats {
     pub corrupt: Vec<(String, String)>,
 }
 
+/// One entry of [`Cache::list`].
+#[derive(Clone, Debug)]
+pub struct Listed {
+    pub key: String,
+    pub model_version: String,
+    /// `{"model_version": ..., "task": ...}`, as hashed.
+    pub description: serde_json::Value,
+    /// Payload file names and sizes.
+    pub files: Vec<(String, u64)>,
+}
+
 #[derive(Serialize, Deserialize)]
 struct Manifest {
     key: String,
@@ -410,6 +421,34 @@ impl Cache {
             }
         }
     }
+}
+
+/// Every entry of the cache at `dir`: key, description and payload files from its manifest, in
+/// key order. Read only (no [`Cache::open`], which cleans up): a listing, not a lookup, so
+/// entries are not verified, and directories without a readable manifest are left out.
+pub fn list(dir: &Path) -> Result<Vec<Listed>, Error> {
+    let rd = fs::read_dir(dir).map_err(|e| Error::read(dir, e))?;
+    let mut out = Vec::new();
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.len() != 64 || !name.bytes().all(|b| b.is_ascii_hexdigit()) {
+            continue;
+        }
+        let Ok(bytes) = fs::read(e.path().join(MANIFEST)) else {
+            continue;
+        };
+        let Ok(m) = serde_json::from_slice::<Manifest>(&bytes) else {
+            continue;
+        };
+        out.push(Listed {
+            key: m.key,
+            model_version: m.model_version,
+            description: m.task,
+            files: m.files.into_iter().map(|f| (f.name, f.bytes)).collect(),
+        });
+    }
+    out.sort_by(|a, b| a.key.cmp(&b.key));
+    Ok(out)
 }
 
 /// `<pid>@<host>`: names the process owning a temporary directory, unique across the nodes

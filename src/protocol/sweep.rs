@@ -45,7 +45,13 @@ pub fn perturbation_stream(seed: u64, first: f64, step: u64) -> u64 {
 pub struct Stepping {
     pub max_step: f64,
     pub min_step: f64,
+    /// Infinite (no refinement) is written as `null`, JSON having no infinity, and read back.
+    #[serde(deserialize_with = "infinite_if_null")]
     pub max_dz: f64,
+}
+
+fn infinite_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
 }
 
 impl Stepping {

@@ -359,3 +359,40 @@ impl Precondition {
             .collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A task read back from its description (a cache entry's manifest, where an infinite
+    /// `max_dz` is `null`) is the same task, so the entries of a cache can be listed by label.
+    #[test]
+    fn a_task_is_read_back_from_its_description() {
+        let cfg: SweepConfig = toml::from_str(
+            "lb = 2.5e-3\nperturb = \"random:1e-10\"\nn_max = 4\n\
+             gammas = { from = 0.01, to = 0.03, step = 0.01 }\n\
+             solver = { kind = \"newton\", ftol = 1e-8, max_iter = 10, max_seconds = 5.0, \
+             confirm_minimum = true }",
+        )
+        .unwrap();
+        let net = NetworkSpec::random(47.0, 1.5, 1.5, 3);
+        let [up, planar] = cfg.pair(&net).unwrap();
+        let Task::Sweep(up_task) = &up else {
+            panic!("a sweep")
+        };
+        let down = Task::Sweep(cfg.continued(&net, vec![0.03, 0.02], up_task).unwrap());
+        let hessian = Task::Hessian(HessianTask::around_plate(net, 2.5e-3, &cfg.solver).unwrap());
+        for t in [up, planar, down, hessian] {
+            let description = serde_json::to_value(&t).unwrap();
+            if matches!(t, Task::Sweep(_)) {
+                assert!(description.to_string().contains("\"max_dz\":null"));
+            }
+            let back: Task = serde_json::from_value(description).unwrap();
+            assert_eq!(back, t);
+            assert_eq!(
+                crate::io::cache::Key::of(&back).unwrap().hex(),
+                crate::io::cache::Key::of(&t).unwrap().hex()
+            );
+        }
+    }
+}
