@@ -4,7 +4,7 @@
 //! polymer networks*: random (Mikado) and triangular networks of semiflexible rods in a shear
 //! cell, embedded in 3D, sheared quasi-statically and relaxed by energy minimisation.
 //!
-//! Data flows one way through the layers (see `DESIGN.md` in the shared spec):
+//! Data flows one way through the layers:
 //! [`network`] (generation) -> [`model`] (energy, gradient, sparse Hessian) -> [`solve`]
 //! (minimisers over any [`solve::Problem`]) -> [`protocol`] (relaxation, sweeps, thresholds),
 //! which fits its states with [`analysis`] -> [`scene`] (tasks, the task cache, the figures'

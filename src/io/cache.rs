@@ -34,7 +34,7 @@ use std::sync::Mutex;
 
 /// Version of the model and of everything else that shapes a cached result. Bump it when a
 /// change to the code changes results: every key changes, so nothing stale is reused. The
-/// versions and why each changed are listed in docs/runs.md.
+/// versions and why each changed are listed in docs/history/runs.md.
 pub const MODEL_VERSION: &str = "wrinkling-14";
 
 /// Name of the manifest inside an entry.

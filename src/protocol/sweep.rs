@@ -106,7 +106,7 @@ pub struct SweepSpec {
     /// Wrinkle modes `n = 1..n_max` tried by the fit.
     pub n_max: u32,
     /// Start each minimisation with the [`Predictor`] step (the minimiser's counts include it).
-    /// Off in every figure configuration: see the README, "The tangent predictor".
+    /// Off in every figure configuration: see docs/solvers.md, "The tangent predictor".
     pub tangent_predictor: bool,
 }
 

@@ -133,7 +133,7 @@ pub struct SolverConfig {
     pub ftol: f64,
     pub max_iter: usize,
     pub max_seconds: f64,
-    /// Start each increment with the tangent predictor (README, "The tangent predictor"); off
+    /// Start each increment with the tangent predictor (docs/solvers.md, "The tangent predictor"); off
     /// unless set, and then absent from the written configuration.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub tangent_predictor: bool,

@@ -1,4 +1,4 @@
-//! From configurations to figures (DESIGN.md, "The flow"): [`config`] reads a figure's preset,
+//! From configurations to figures: [`config`] reads a figure's preset,
 //! [`task`] describes and computes one unit of work and [`output`] holds what it produced,
 //! [`runner`] obtains tasks through the content-addressed cache in parallel, [`plot`] holds the
 //! shared plotting style, and [`figure`] is the harness every figure binary (`figures/*.rs`)

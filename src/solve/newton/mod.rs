@@ -58,7 +58,7 @@ pub struct NewtonSettings {
     /// not taken for a minimum. Measured: just above a wrinkling threshold a sine-kicked flat
     /// state is left with forces of 5e-11 < `ftol` after one step along the negative curvature,
     /// and the tangent predictor's linear step leaves 8e-12. Off unless set, and then not
-    /// written (see the README, "Saddles below ftol").
+    /// written (docs/solvers.md, "Saddles below `ftol`").
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub confirm_minimum: bool,
     /// The fill-reducing ordering of every factorisation (and the tangent predictor's); unset,
