@@ -4,58 +4,62 @@
 default:
     @just --list
 
-# Install what the pipeline uses beyond cargo (LAMMPS for the energy cross-check, DejaVu Sans
-# for plot labels) with apt, as root or through sudo, whichever is available; then build the
-# binaries the main job runs.
-setup:
+# Install what the main job uses beyond cargo (the DejaVu Sans font for plot labels) with apt,
+# as root or through sudo, whichever is available; then build the one binary it runs.
+setup: (apt "fonts-dejavu-core" "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf") main
+
+# Install a Debian package with apt unless `path` exists (a file, or a command on PATH), as
+# root or through sudo; a one-line message without either.
+apt package path:
     #!/usr/bin/env bash
     set -euo pipefail
-    need=()
-    command -v lmp >/dev/null || need+=(lammps)
-    test -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf || need+=(fonts-dejavu-core)
-    if [ ${#need[@]} -gt 0 ]; then
-        if [ "$(id -u)" -eq 0 ]; then sudo=""
-        elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then sudo="sudo -n"
-        elif command -v sudo >/dev/null; then sudo="sudo"
-        else echo "setup: installing ${need[*]} needs root or sudo; install them, then rerun" >&2; exit 2
-        fi
-        $sudo apt-get update -qq
-        $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need[@]}"
+    if [ -e "{{path}}" ] || command -v "{{path}}" >/dev/null 2>&1; then exit 0; fi
+    if [ "$(id -u)" -eq 0 ]; then sudo=""
+    elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then sudo="sudo -n"
+    elif command -v sudo >/dev/null; then sudo="sudo"
+    else echo "installing {{package}} needs root or sudo; install it, then rerun" >&2; exit 2
     fi
-    cargo build --release --bins
+    $sudo apt-get update -qq
+    $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends {{package}}
 
 # The main job: every figure with the quick preset as one run on all cores, then the
 # reproduction report (figures/quick/REPORT.md).
-all: build
+all: main
     ./target/release/wrinkling figures --preset quick
 
 # Every figure with the paper preset (figures/paper/, long) as one run on all cores, critical
 # path first by paper/task_costs/paper.json, then paper/REPORT.md.
-figures: build
+figures: main
     ./target/release/wrinkling figures --preset paper
 
 # Every figure with the quick preset (figures/quick/), no report.
-figures-quick: build
+figures-quick: main
     ./target/release/wrinkling figures --preset quick --no-report
 
 # Expected wall time of a preset on more cores, from its recorded task costs.
-plan preset="paper" cores="2,16,64,256": build
+plan preset="paper" cores="2,16,64,256": main
     ./target/release/wrinkling plan --preset {{preset}} --cores {{cores}}
 
-# One figure: just fig fig2a_critical_shear [quick|paper]
-fig name preset="quick": build
+# One figure by its own binary: just fig fig2a_critical_shear [quick|paper]
+fig name preset="quick":
+    cargo build --release --bin {{name}}
     ./target/release/{{name}} --preset {{preset}}
 
 # The reproduction report of a preset (paper: paper/REPORT.md; quick: figures/quick/REPORT.md).
-verify preset="paper": build
+verify preset="paper": main
     ./target/release/wrinkling verify --preset {{preset}}
 
-# Build the binaries (the `wrinkling` command line and one per figure), optimised.
+# Build the `wrinkling` command line, the one binary the main job and the recipes above run.
+main:
+    cargo build --release --bin wrinkling
+
+# Build every binary (the `wrinkling` command line and one per figure), optimised.
 build:
     cargo build --release --bins
 
-# The test suite (the same command CI runs).
-test:
+# The test suite (the same command CI runs), with LAMMPS for the energy cross-check
+# (tests/io.rs; it is skipped where `lmp` is missing) and the font.
+test: (apt "lammps" "lmp") (apt "fonts-dejavu-core" "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf")
     cargo test --release
 
 # `wrinkling slurm` against a real Slurm on this machine: installs slurm-wlm and munge (apt, as
@@ -65,13 +69,18 @@ test-slurm:
     tests/slurm/run.sh
 
 # Submit every figure of a preset to Slurm (see docs/cluster.md); `just slurm quick --dry-run`.
-slurm preset="paper" *args: build
+slurm preset="paper" *args: main
     ./target/release/wrinkling slurm --preset {{preset}} {{args}}
 
 # Formatting and lints, as CI checks them.
 lint:
     cargo fmt --all -- --check
     cargo clippy --release --all-targets -- -D warnings
+
+# What the build, the quick preset and each paper figure cost on this machine, with its commit
+# and model version, into docs/costs.md (`tools/cost-table.sh --help` for the options).
+cost-table *args:
+    tools/cost-table.sh {{args}}
 
 # Criterion benchmark of one energy/gradient/Hessian evaluation, per term and per network.
 bench-energy:
