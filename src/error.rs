@@ -40,6 +40,23 @@ pub enum Error {
         gamma: f64,
         max_force: f64,
     },
+    /// A stored result that does not decode (a cache payload file, a Parquet table): which
+    /// file, and why. A cache entry with one is damaged, however its checksums look.
+    #[error("{file}: {reason}")]
+    Payload { file: String, reason: String },
+    /// Rows that do not make a table (not a flat struct, a column of mixed types).
+    #[error("table {0}")]
+    Table(String),
+    /// The output of a task that failed (a failure is a result too, cached like any other):
+    /// its message. Figures leave such a task out and say so.
+    #[error("the task failed: {0}")]
+    TaskFailed(String),
+    /// A task's output asked for what its kind does not hold (a threshold search's rows).
+    #[error("a {task} task has no {what}")]
+    WrongOutput {
+        task: &'static str,
+        what: &'static str,
+    },
     /// A batch scheduler that is missing or refused the work (`sbatch` not on PATH, a
     /// submission it rejected); bad input like a wrong parameter.
     #[error("{0}")]
@@ -59,6 +76,12 @@ impl Error {
     pub fn read(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
         Error::Read {
             path: path.into(),
+            reason: reason.to_string(),
+        }
+    }
+    pub fn payload(file: impl std::fmt::Display, reason: impl std::fmt::Display) -> Self {
+        Error::Payload {
+            file: file.to_string(),
             reason: reason.to_string(),
         }
     }

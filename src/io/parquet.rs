@@ -50,8 +50,8 @@ impl Table {
         let s = self
             .metadata
             .get(PARAMS_KEY)
-            .ok_or_else(|| Error::Other(format!("table has no {PARAMS_KEY} metadata")))?;
-        serde_json::from_str(s).map_err(|e| Error::Other(format!("{PARAMS_KEY}: {e}")))
+            .ok_or_else(|| Error::payload("parquet table", format!("no {PARAMS_KEY} metadata")))?;
+        serde_json::from_str(s).map_err(|e| Error::payload(PARAMS_KEY, e))
     }
 
     /// The model version stored under [`MODEL_VERSION_KEY`].
@@ -68,7 +68,7 @@ pub fn frame<T: Serialize>(rows: &[T]) -> Result<DataFrame, Error> {
     for (r, row) in rows.iter().enumerate() {
         let fields = row
             .serialize(RowSerializer)
-            .map_err(|e| Error::Other(format!("table row {r}: {}", e.0)))?;
+            .map_err(|e| Error::Table(format!("row {r}: {}", e.0)))?;
         if r == 0 {
             names = fields.iter().map(|(n, _)| *n).collect();
             cols = names
@@ -77,8 +77,8 @@ pub fn frame<T: Serialize>(rows: &[T]) -> Result<DataFrame, Error> {
                 .collect();
         }
         if fields.len() != names.len() || fields.iter().zip(&names).any(|((a, _), b)| a != b) {
-            return Err(Error::Other(format!(
-                "table row {r} has different fields from row 0"
+            return Err(Error::Table(format!(
+                "row {r} has different fields from row 0"
             )));
         }
         for (c, (_, cell)) in cols.iter_mut().zip(fields) {
@@ -90,7 +90,7 @@ pub fn frame<T: Serialize>(rows: &[T]) -> Result<DataFrame, Error> {
         .zip(cols)
         .map(|(name, cells)| column(name, cells))
         .collect::<Result<Vec<_>, _>>()?;
-    DataFrame::new(rows.len(), columns).map_err(|e| Error::Other(format!("table: {e}")))
+    DataFrame::new(rows.len(), columns).map_err(|e| Error::Table(e.to_string()))
 }
 
 /// Parquet bytes of `rows` with `params` (canonical JSON) and the model version as metadata.
@@ -121,7 +121,7 @@ pub fn frame_to_bytes(df: &mut DataFrame, params: &serde_json::Value) -> Result<
         .with_compression(ParquetCompression::Zstd(None))
         .with_key_value_metadata(Some(kv))
         .finish(df)
-        .map_err(|e| Error::Other(format!("parquet encoding: {e}")))?;
+        .map_err(|e| Error::Table(format!("parquet encoding: {e}")))?;
     Ok(buf)
 }
 
@@ -131,7 +131,7 @@ fn arrow_schema_with(df: &DataFrame, metadata: &[(String, String)]) -> Result<St
     use base64::Engine;
     use polars_arrow::io::ipc::write::{default_ipc_fields, schema_to_bytes};
     let schema = polars::io::schema_to_arrow_checked(df.schema(), CompatLevel::newest(), "parquet")
-        .map_err(|e| Error::Other(format!("arrow schema: {e}")))?;
+        .map_err(|e| Error::Table(format!("arrow schema: {e}")))?;
     let md: polars_arrow::datatypes::Metadata = metadata
         .iter()
         .map(|(k, v)| (k.as_str().into(), v.as_str().into()))
@@ -155,7 +155,7 @@ fn arrow_schema_metadata(encoded: Option<&String>) -> Result<BTreeMap<String, St
     let Some(encoded) = encoded else {
         return Ok(BTreeMap::new());
     };
-    let bad = |why: String| Error::Other(format!("{ARROW_SCHEMA_KEY}: {why}"));
+    let bad = |why: String| Error::payload(ARROW_SCHEMA_KEY, why);
     let bytes = base64::engine::general_purpose::STANDARD
         .decode(encoded)
         .map_err(|e| bad(e.to_string()))?;
@@ -188,7 +188,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Table, Error> {
     let mut reader = ParquetReader::new(Cursor::new(bytes));
     let md = reader
         .get_metadata()
-        .map_err(|e| Error::Other(format!("parquet metadata: {e}")))?;
+        .map_err(|e| Error::payload("parquet metadata", e))?;
     let metadata: BTreeMap<String, String> = md
         .key_value_metadata
         .iter()
@@ -198,7 +198,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Table, Error> {
     let schema_metadata = arrow_schema_metadata(metadata.get(ARROW_SCHEMA_KEY))?;
     let frame = reader
         .finish()
-        .map_err(|e| Error::Other(format!("parquet data: {e}")))?;
+        .map_err(|e| Error::payload("parquet data", e))?;
     Ok(Table {
         frame,
         metadata,
@@ -234,9 +234,7 @@ fn column(name: &str, cells: Vec<Cell>) -> Result<Column, Error> {
             .iter()
             .any(|c| !matches!(c, Cell::Null) && std::mem::discriminant(c) != k)
         {
-            return Err(Error::Other(format!(
-                "table column {name} mixes value types"
-            )));
+            return Err(Error::Table(format!("column {name} mixes value types")));
         }
     }
     let name = PlSmallStr::from(name);
@@ -552,7 +550,7 @@ pub fn rows<T: serde::de::DeserializeOwned>(df: &DataFrame) -> Result<Vec<T>, Er
             for c in cols {
                 let v = c
                     .get(r)
-                    .map_err(|e| Error::Other(format!("table row {r}: {e}")))?;
+                    .map_err(|e| Error::payload("parquet table", format!("row {r}: {e}")))?;
                 let cell = match v {
                     AnyValue::Null => Cell::Null,
                     AnyValue::Float64(x) => Cell::F64(x),
@@ -562,11 +560,10 @@ pub fn rows<T: serde::de::DeserializeOwned>(df: &DataFrame) -> Result<Vec<T>, Er
                     AnyValue::String(s) => Cell::Str(s.to_string()),
                     AnyValue::StringOwned(s) => Cell::Str(s.to_string()),
                     other => {
-                        return Err(Error::Other(format!(
-                            "table column {}: unsupported type {}",
-                            c.name(),
-                            other.dtype()
-                        )))
+                        return Err(Error::payload(
+                            "parquet table",
+                            format!("column {}: unsupported type {}", c.name(), other.dtype()),
+                        ))
                     }
                 };
                 fields.push((c.name().to_string(), cell));
@@ -575,7 +572,7 @@ pub fn rows<T: serde::de::DeserializeOwned>(df: &DataFrame) -> Result<Vec<T>, Er
                 _,
                 serde::de::value::Error,
             >::new(fields.into_iter()))
-            .map_err(|e| Error::Other(format!("table row {r}: {e}")))
+            .map_err(|e| Error::payload("parquet table", format!("row {r}: {e}")))
         })
         .collect()
 }

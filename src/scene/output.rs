@@ -25,26 +25,33 @@ impl Output {
     pub fn rows(&self) -> Result<&[SweepRow], Error> {
         match self {
             Output::Sweep { rows, .. } => Ok(rows),
-            Output::Failed(e) => Err(Error::Other(format!("the task failed: {e}"))),
-            Output::Hessian(_) => Err(Error::Other("a threshold task has no sweep rows".into())),
+            Output::Failed(e) => Err(Error::TaskFailed(e.clone())),
+            Output::Hessian(_) => Err(Error::WrongOutput {
+                task: "threshold",
+                what: "sweep rows",
+            }),
         }
     }
 
     pub fn end(&self) -> Result<&State, Error> {
         match self {
             Output::Sweep { end, .. } => Ok(end),
-            Output::Failed(e) => Err(Error::Other(format!("the task failed: {e}"))),
-            Output::Hessian(_) => Err(Error::Other("a threshold task has no end state".into())),
+            Output::Failed(e) => Err(Error::TaskFailed(e.clone())),
+            Output::Hessian(_) => Err(Error::WrongOutput {
+                task: "threshold",
+                what: "end state",
+            }),
         }
     }
 
     pub fn threshold(&self) -> Result<&HessianThreshold, Error> {
         match self {
             Output::Hessian(t) => Ok(t),
-            Output::Failed(e) => Err(Error::Other(format!("the task failed: {e}"))),
-            Output::Sweep { .. } => {
-                Err(Error::Other("a sweep task has no Hessian threshold".into()))
-            }
+            Output::Failed(e) => Err(Error::TaskFailed(e.clone())),
+            Output::Sweep { .. } => Err(Error::WrongOutput {
+                task: "sweep",
+                what: "Hessian threshold",
+            }),
         }
     }
 }
@@ -69,8 +76,8 @@ pub fn encode(out: &Output, params: &serde_json::Value) -> Result<Vec<(String, V
             (STATE_FILE.into(), encode_state(end)),
         ],
         Output::Hessian(t) => {
-            let mut b = serde_json::to_vec_pretty(t)
-                .map_err(|e| Error::Other(format!("threshold encoding: {e}")))?;
+            let mut b =
+                serde_json::to_vec_pretty(t).map_err(|e| Error::payload(THRESHOLD_FILE, e))?;
             b.push(b'\n');
             vec![(THRESHOLD_FILE.into(), b)]
         }
@@ -84,18 +91,17 @@ pub fn decode(entry: &crate::io::cache::Entry) -> Result<Output, Error> {
         return Ok(Output::Failed(String::from_utf8_lossy(b).into_owned()));
     }
     if let Some(b) = entry.file(THRESHOLD_FILE) {
-        let t = serde_json::from_slice(b)
-            .map_err(|e| Error::Other(format!("{THRESHOLD_FILE}: {e}")))?;
+        let t = serde_json::from_slice(b).map_err(|e| Error::payload(THRESHOLD_FILE, e))?;
         return Ok(Output::Hessian(t));
     }
     let rows = entry
         .file(ROWS_FILE)
-        .ok_or_else(|| Error::Other(format!("cache entry without {ROWS_FILE}")))?;
+        .ok_or_else(|| Error::payload(ROWS_FILE, "missing from the cache entry"))?;
     let table = crate::io::parquet::from_bytes(rows)?;
     let rows = crate::io::parquet::rows(&table.frame)?;
     let state = entry
         .file(STATE_FILE)
-        .ok_or_else(|| Error::Other(format!("cache entry without {STATE_FILE}")))?;
+        .ok_or_else(|| Error::payload(STATE_FILE, "missing from the cache entry"))?;
     Ok(Output::Sweep {
         rows,
         end: decode_state(state)?,
@@ -120,7 +126,7 @@ fn encode_state(s: &State) -> Vec<u8> {
 
 /// Decodes [`STATE_FILE`] as written by [`encode`]; a malformed file is an error naming it.
 pub fn decode_state(b: &[u8]) -> Result<State, Error> {
-    let bad = |why: &str| Error::Other(format!("{STATE_FILE}: {why}"));
+    let bad = |why: &str| Error::payload(STATE_FILE, why);
     if b.len() < 41 || &b[..8] != STATE_MAGIC {
         return Err(bad("not a state (magic or length)"));
     }
