@@ -4,13 +4,12 @@
 default:
     @just --list
 
-# Install what the main job uses beyond cargo (the DejaVu Sans font for plot labels) with apt,
-# as root or through sudo, whichever is available; then build the one binary it runs.
-setup: (apt "fonts-dejavu-core" "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf") main
+# (apt, as root or through sudo, whichever is available; a one-line message without either)
+# Install what the main job uses beyond cargo (the plot font), then build its one binary.
+setup: (_apt "fonts-dejavu-core" "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf") main
 
-# Install a Debian package with apt unless `path` exists (a file, or a command on PATH), as
-# root or through sudo; a one-line message without either.
-apt package path:
+# Installs a Debian package with apt unless `path` exists (a file, or a command on PATH).
+_apt package path:
     #!/usr/bin/env bash
     set -euo pipefail
     if [ -e "{{path}}" ] || command -v "{{path}}" >/dev/null 2>&1; then exit 0; fi
@@ -22,13 +21,14 @@ apt package path:
     $sudo apt-get update -qq
     $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends {{package}}
 
-# The main job: every figure with the quick preset as one run on all cores, then the
-# reproduction report (figures/quick/REPORT.md).
+# (one run on all cores, then the reproduction report figures/quick/REPORT.md)
+# The main job: every figure with the quick preset.
 all: main
     ./target/release/wrinkling figures --preset quick
 
-# Every figure with the paper preset (figures/paper/, long) as one run on all cores, critical
-# path first by paper/task_costs/paper.json, then paper/REPORT.md.
+# (one run on all cores, critical path first by paper/task_costs/paper.json, then
+# paper/REPORT.md)
+# Every figure with the paper preset (figures/paper/, long).
 figures: main
     ./target/release/wrinkling figures --preset paper
 
@@ -57,9 +57,9 @@ main:
 build:
     cargo build --release --bins
 
-# The test suite (the same command CI runs), with LAMMPS for the energy cross-check
-# (tests/io.rs; it is skipped where `lmp` is missing) and the font.
-test: (apt "lammps" "lmp") (apt "fonts-dejavu-core" "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf")
+# (LAMMPS serves the energy cross-check of tests/io.rs, skipped where `lmp` is missing.)
+# The test suite as CI runs it, after installing LAMMPS and the font with apt.
+test: (_apt "lammps" "lmp") (_apt "fonts-dejavu-core" "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf")
     cargo test --release
 
 # `wrinkling slurm` against a real Slurm on this machine: installs slurm-wlm and munge (apt, as
@@ -77,8 +77,8 @@ lint:
     cargo fmt --all -- --check
     cargo clippy --release --all-targets -- -D warnings
 
-# What the build, the quick preset and each paper figure cost on this machine, with its commit
-# and model version, into docs/costs.md (`tools/cost-table.sh --help` for the options).
+# (options: --no-build, --paper, --out FILE; see tools/cost-table.sh)
+# Measure what the build, the quick preset and each paper figure cost into docs/costs.md.
 cost-table *args:
     tools/cost-table.sh {{args}}
 
@@ -90,8 +90,8 @@ bench-energy:
 network kind eta seed out:
     cargo run --release -- network --kind {{kind}} --eta {{eta}} --seed {{seed}} --out {{out}}
 
-# Work-precision benchmark of all solvers on the reference problems (a)-(g) of
-# benches/work_precision.rs (paper/work_precision.*); long (hours).
+# (the reference problems (a)-(g) of benches/work_precision.rs, into paper/work_precision.*)
+# Work-precision benchmark of all solvers; long (hours).
 bench:
     cargo bench --bench work_precision -- --out paper
 
