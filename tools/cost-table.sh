@@ -47,7 +47,7 @@ if [ "$build" = 1 ]; then
 else
     cargo build --release --bin wrinkling >/dev/null 2>&1
 fi
-measure "quick preset from an empty cache (\`wrinkling figures --preset quick\`, all nine figures)" \
+measure "quick preset from an empty cache, all nine figures, no report (\`wrinkling figures --preset quick --no-report\`)" \
     "$bin" figures --preset quick --data "$work/quick-data" --out "$work/quick" --no-report --quiet
 if [ "$paper" = 1 ]; then
     measure "paper preset from an empty cache (\`wrinkling figures --preset paper\`)" \
