@@ -1,6 +1,8 @@
 //! The `wrinkling` command line: outputs, bad input (one line, exit code 2, nothing written),
 //! and bit-identical results with one and two threads.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -9,9 +11,7 @@ fn bin() -> Command {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("wrinkling-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+    common::scratch("cli", name)
 }
 
 fn run(args: &[&str], threads: Option<usize>) -> Output {
@@ -631,8 +631,8 @@ fn sweep_writes_parquet_with_its_parameters_and_continues_from_its_state() {
 fn a_cli_sweep_repeats_a_figure_task_bit_for_bit() {
     use wrinkling::io::parquet;
     use wrinkling::model::{Dims, Material};
+    use wrinkling::network::NetworkSpec;
     use wrinkling::scene::config::{sweep_spec, SolverConfig};
-    use wrinkling::scene::task::NetworkSpec;
     use wrinkling::solve::SolverKind;
     let solver = SolverConfig {
         kind: SolverKind::Newton,
@@ -789,4 +789,82 @@ fn a_kick_that_folded_the_shortest_bond_reaches_the_gentle_minimum() {
         "kick 1e-7: E = {folded:e}, kick 1e-10: E = {gentle:e}"
     );
     std::fs::remove_dir_all(&net).unwrap();
+}
+
+/// A sweep's `FROM:TO:STEP` records the strains a figure configuration's range of the same
+/// numbers gives, to the bit (`0.01 + 5 x 0.01` is 0.06 in both), up or down.
+#[test]
+fn a_cli_range_records_the_strains_of_a_configurations_range() {
+    use wrinkling::io::parquet;
+    use wrinkling::scene::config::Range;
+    let net = lattice("range-net");
+    let want: Vec<u64> = Range {
+        from: 0.01,
+        to: 0.07,
+        step: 0.01,
+    }
+    .values()
+    .unwrap()
+    .iter()
+    .map(|v| v.to_bits())
+    .collect();
+    for down in [false, true] {
+        let out = scratch(&format!("range-sweep-{down}"));
+        let mut args = vec![
+            "--lb",
+            "2e-3",
+            "--mode",
+            "planar",
+            "--gammas",
+            "0.01:0.07:0.01",
+        ];
+        if down {
+            args.push("--down");
+        }
+        sweep(&net, &args, &out, None);
+        let t = parquet::read(&out.join("rows.parquet")).unwrap();
+        let mut got: Vec<u64> = f64_column(&t, "gamma")
+            .iter()
+            .map(|v| v.to_bits())
+            .collect();
+        if down {
+            got.reverse();
+        }
+        assert_eq!(got, want, "down {down}");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+    std::fs::remove_dir_all(&net).unwrap();
+}
+
+/// A `--from` state is checked like every other input: a coordinate of 1e308 (finite, but no
+/// state of the cell) or a wrong length is one line naming the node and the value, exit code 2,
+/// nothing written.
+#[test]
+fn a_bad_from_state_names_its_node_and_value() {
+    let net = lattice("from-net");
+    let up = scratch("from-up");
+    let args = ["--lb", "2e-3", "--mode", "wrinkled", "--gammas", "0.002"];
+    sweep(&net, &args, &up, None);
+    let mut state = json(&up.join("state.json"));
+    let bad = scratch("from-bad");
+    std::fs::create_dir_all(&bad).unwrap();
+    state["x"][7] = serde_json::json!(1e308);
+    std::fs::write(bad.join("state.json"), state.to_string()).unwrap();
+    let out = scratch("from-out");
+    let template = "sweep --network {net} --lb 2e-3 --mode wrinkled --gammas 0.002,0.001 \
+                    --from {state} --out {out}";
+    let subst = [
+        ("{net}", net.to_str().unwrap()),
+        ("{state}", bad.to_str().unwrap()),
+        ("{out}", out.to_str().unwrap()),
+    ];
+    assert_rejected(template, "1e308", &subst);
+    assert_rejected(template, "displacement y of node", &subst);
+    state["x"].as_array_mut().unwrap().pop();
+    std::fs::write(bad.join("state.json"), state.to_string()).unwrap();
+    assert_rejected(template, "per free node", &subst);
+    assert!(!out.exists(), "nothing written");
+    for d in [&net, &up, &bad] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
 }

@@ -11,6 +11,7 @@ use wrinkling::protocol::threshold::WrinkleCriterion;
 use wrinkling::scene::config::SolverConfig;
 use wrinkling::scene::continuum::Continuum;
 use wrinkling::scene::task::{HessianTask, KickTask, NetworkSpec, Output, Task};
+use wrinkling::solve::newton::NewtonSettings;
 use wrinkling::solve::report::Preconditioner;
 use wrinkling::solve::{Problem, Settings, SolverKind, StopReason};
 
@@ -40,7 +41,10 @@ fn newton() -> Minimiser {
         solver: SolverKind::Newton,
         settings: Settings {
             ftol: 1e-8,
-            confirm_minimum: true,
+            newton: NewtonSettings {
+                confirm_minimum: true,
+                ..NewtonSettings::default()
+            },
             ..Settings::default()
         },
     }
@@ -336,7 +340,10 @@ fn a_kick_loop_checks_its_input() {
                 planar: Minimiser {
                     solver: SolverKind::Lbfgs,
                     settings: Settings {
-                        confirm_minimum: true,
+                        newton: NewtonSettings {
+                            confirm_minimum: true,
+                            ..NewtonSettings::default()
+                        },
                         ..Settings::default()
                     },
                 },
@@ -365,8 +372,8 @@ fn a_kick_loop_round_trips_through_the_cache() {
         ),
     });
     let out = task.compute(None, &mut |_| {}).unwrap();
-    let files = wrinkling::scene::task::encode(&out, &serde_json::json!({"t": 1})).unwrap();
-    let back = wrinkling::scene::task::decode(&wrinkling::io::cache::Entry { files }).unwrap();
+    let files = wrinkling::scene::output::encode(&out, &serde_json::json!({"t": 1})).unwrap();
+    let back = wrinkling::scene::output::decode(&wrinkling::io::cache::Entry { files }).unwrap();
     let (Output::Kick { result: a, end: ea }, Output::Kick { result: b, end: eb }) = (&out, &back)
     else {
         panic!("not kick loops")

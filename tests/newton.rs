@@ -3,21 +3,23 @@
 //! wrinkling of a small triangular network above its threshold. Every behaviour both methods
 //! share is tested for both (`newton`, the projected default, and `newton-ldlt`).
 
+mod common;
+
+use common::problems::Rosenbrock;
 use proptest::prelude::*;
 use wrinkling::model::{Curvature, Dims, Material, Model};
 use wrinkling::network::{random, triangular};
 use wrinkling::solve::ldlt::{ModifiedLdlt, Ordering, PivotRule};
-use wrinkling::solve::newton::{Iterate, Method, NewtonOptions, NewtonSolver, StepKind};
+use wrinkling::solve::newton::{
+    Iterate, Method, NewtonOptions, NewtonSettings, NewtonSolver, ProjectedOptions, StepKind,
+};
 use wrinkling::solve::{Problem, Settings, StopReason};
 use wrinkling::sparse::SymCsc;
 
 const METHODS: [Method; 2] = [Method::Projected, Method::ModifiedLdlt];
 
 fn solver(method: Method) -> NewtonSolver {
-    NewtonSolver::new(NewtonOptions {
-        method,
-        ..NewtonOptions::default()
-    })
+    NewtonSolver::new(NewtonOptions::of(method))
 }
 
 /// `E = x^T A x / 2 - b^T x` with a tridiagonal SPD `A` and `b = A x*`.
@@ -71,71 +73,6 @@ impl Problem for Quadratic {
     fn hessian(&mut self, _x: &[f64]) -> Option<&SymCsc> {
         Some(&self.a)
     }
-}
-
-/// Rosenbrock `(1 - x)^2 + 100 (y - x^2)^2`, minimum 0 at `(1, 1)`; indefinite away from the
-/// valley.
-#[derive(Default)]
-struct Rosenbrock {
-    h: SymCsc,
-}
-
-impl Problem for Rosenbrock {
-    fn dim(&self) -> usize {
-        2
-    }
-    fn energy(&mut self, x: &[f64]) -> f64 {
-        (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2)
-    }
-    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
-        let r = x[1] - x[0] * x[0];
-        g[0] = -2.0 * (1.0 - x[0]) - 400.0 * x[0] * r;
-        g[1] = 200.0 * r;
-        self.energy(x)
-    }
-    fn hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
-        self.h = SymCsc {
-            n: 2,
-            col_ptr: vec![0, 1, 3],
-            row_idx: vec![0, 0, 1],
-            values: vec![
-                2.0 - 400.0 * (x[1] - 3.0 * x[0] * x[0]),
-                -400.0 * x[0],
-                200.0,
-            ],
-        };
-        Some(&self.h)
-    }
-    /// The two terms' Hessians, each with its negative eigenvalues set to zero.
-    fn projected_hessian(&mut self, x: &[f64]) -> Option<&SymCsc> {
-        // (1 - x)^2: [[2, 0], [0, 0]]; 100 r^2 with r = y - x^2:
-        // 200 [[4x^2 - 2r, -2x], [-2x, 1]].
-        let r = x[1] - x[0] * x[0];
-        let [a, b, c] = psd2(200.0 * (4.0 * x[0] * x[0] - 2.0 * r), -400.0 * x[0], 200.0);
-        self.h = SymCsc {
-            n: 2,
-            col_ptr: vec![0, 1, 3],
-            row_idx: vec![0, 0, 1],
-            values: vec![2.0 + a, b, c],
-        };
-        Some(&self.h)
-    }
-}
-
-/// The positive semidefinite part of `[[a, b], [b, c]]`, as `[a', b', c']`.
-fn psd2(a: f64, b: f64, c: f64) -> [f64; 3] {
-    let mid = 0.5 * (a + c);
-    let rad = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-    let (l1, l2) = (mid + rad, mid - rad);
-    if l2 >= 0.0 {
-        return [a, b, c];
-    }
-    if l1 <= 0.0 {
-        return [0.0; 3];
-    }
-    let t = 0.5 * (2.0 * b).atan2(a - c);
-    let (sn, cs) = t.sin_cos();
-    [l1 * cs * cs, l1 * cs * sn, l1 * sn * sn]
 }
 
 /// Coupled double wells `sum (x_i^2 - 1)^2 + c sum (x_{i+1} - x_i)^2`: the origin is a
@@ -287,7 +224,7 @@ fn quadratic_is_solved_in_one_step() {
 #[test]
 fn rosenbrock_reaches_its_minimum() {
     for method in METHODS {
-        let mut p = Rosenbrock::default();
+        let mut p = Rosenbrock::new(2);
         let mut x = vec![-1.2, 1.0];
         let (r, seen) = run_observed(method, &mut p, &mut x, &tight());
         assert!(r.converged, "{method:?}: {r:?}");
@@ -340,7 +277,7 @@ fn negative_curvature_is_followed_out_of_a_maximum() {
 #[test]
 fn impossible_budgets_are_reported() {
     for method in METHODS {
-        let mut p = Rosenbrock::default();
+        let mut p = Rosenbrock::new(2);
         let mut x = vec![-1.2, 1.0];
         let budget = Settings {
             max_iter: 2,
@@ -384,7 +321,7 @@ proptest! {
     #[test]
     fn energy_never_increases(x0 in -2.0f64..2.0, y0 in -1.0f64..3.0, seed in 0u64..1000) {
         for method in METHODS {
-            let mut p = Rosenbrock::default();
+            let mut p = Rosenbrock::new(2);
             let mut x = vec![x0, y0];
             let (r, seen) = run_observed(method, &mut p, &mut x, &tight());
             prop_assert!(r.converged, "{:?} {:?}", method, r);
@@ -432,7 +369,10 @@ fn both_methods_reach_a_wrinkled_minimum() {
         model.gamma = 0.05;
         let mut x = pseudo_random_z(&model);
         let settings = Settings {
-            confirm_minimum: true,
+            newton: NewtonSettings {
+                confirm_minimum: true,
+                ..NewtonSettings::default()
+            },
             ..tight()
         };
         let (r, seen) = run_observed(method, &mut model, &mut x, &settings);
@@ -455,7 +395,7 @@ fn both_methods_reach_a_wrinkled_minimum() {
 /// pseudo-random `z` with `options`, the minimum confirmed; checks that it converged to a
 /// minimum with the energy never raised, and returns the report and the solver's counters.
 fn relax_small_triangular(
-    options: NewtonOptions,
+    options: ProjectedOptions,
     label: &str,
 ) -> (
     wrinkling::solve::Report,
@@ -463,7 +403,10 @@ fn relax_small_triangular(
 ) {
     let net = triangular::generate(10, 1.5, 1.5).unwrap();
     let settings = Settings {
-        confirm_minimum: true,
+        newton: NewtonSettings {
+            confirm_minimum: true,
+            ..NewtonSettings::default()
+        },
         ..tight()
     };
     let mut model = Model::new(&net, Material::from_lb(5e-3), Dims::Spatial);
@@ -486,9 +429,9 @@ fn quasi_newton_chords_reach_the_minimum_of_plain_chords() {
     let mut runs = Vec::new();
     for memory in [0, 8] {
         let label = format!("memory {memory}");
-        let options = NewtonOptions {
+        let options = ProjectedOptions {
             chord_memory: memory,
-            ..NewtonOptions::default()
+            ..ProjectedOptions::default()
         };
         let (r, stats) = relax_small_triangular(options, &label);
         assert!(stats.chords > 0, "{label}: no chord step");
@@ -505,9 +448,9 @@ fn quasi_newton_chords_reach_the_minimum_of_plain_chords() {
 fn chords_kept_up_by_a_falling_force_reach_the_same_minimum() {
     let mut runs = Vec::new();
     for contraction in [0.0, 0.25] {
-        let options = NewtonOptions {
+        let options = ProjectedOptions {
             chord_contraction: contraction,
-            ..NewtonOptions::default()
+            ..ProjectedOptions::default()
         };
         let (r, stats) = relax_small_triangular(options, &format!("contraction {contraction}"));
         runs.push((r.energy, r.factorizations, stats.chords));
@@ -531,13 +474,16 @@ fn an_unstable_start_hint_saves_the_failing_test_and_keeps_the_path() {
         if !hint {
             let negative = negative_pivots(&mut model, &x);
             assert!(
-                negative > NewtonOptions::default().few_negative,
+                negative > ProjectedOptions::default().few_negative,
                 "{negative}"
             );
         }
         let settings = Settings {
-            confirm_minimum: true,
-            unstable_start: hint,
+            newton: NewtonSettings {
+                confirm_minimum: true,
+                unstable_start: hint,
+                ..NewtonSettings::default()
+            },
             ..tight()
         };
         let mut seen = Vec::new();
@@ -650,16 +596,9 @@ fn model_hessian_matches_gradient_differences() {
     let v: Vec<f64> = (0..n).map(|k| wobble(k + 17, 1.0)).collect();
     let mut hv = vec![0.0; n];
     model.hessian(&x).mul_vec(&v, &mut hv);
-    let h = 1e-6;
-    let (mut gp, mut gm) = (vec![0.0; n], vec![0.0; n]);
-    let xp: Vec<f64> = x.iter().zip(&v).map(|(a, b)| a + h * b).collect();
-    let xm: Vec<f64> = x.iter().zip(&v).map(|(a, b)| a - h * b).collect();
-    model.gradient(&xp, &mut gp);
-    model.gradient(&xm, &mut gm);
+    let fd = common::fd::hessian_times(&mut model, &x, &v, 1e-6);
     let scale = hv.iter().fold(0.0f64, |m, a| m.max(a.abs()));
-    let err = (0..n)
-        .map(|k| ((gp[k] - gm[k]) / (2.0 * h) - hv[k]).abs())
-        .fold(0.0f64, f64::max);
+    let err = (0..n).map(|k| (fd[k] - hv[k]).abs()).fold(0.0f64, f64::max);
     assert!(err <= 1e-6 * scale, "max error {err} vs scale {scale}");
 }
 
@@ -897,7 +836,10 @@ fn the_automatic_ordering_keeps_the_one_with_less_fill() {
             .nnz_l();
         let settings = Settings {
             ftol: 1e-10,
-            ordering: Some(ordering),
+            newton: NewtonSettings {
+                ordering: Some(ordering),
+                ..NewtonSettings::default()
+            },
             ..Settings::default()
         };
         let mut solver = solver(Method::ModifiedLdlt);
@@ -1076,7 +1018,10 @@ fn a_saddle_within_rounding_is_left_along_negative_curvature() {
         let mut p = Saddle::with_offset(1.0);
         let mut x = vec![1e-20, 0.5];
         let settings = Settings {
-            confirm_minimum: true,
+            newton: NewtonSettings {
+                confirm_minimum: true,
+                ..NewtonSettings::default()
+            },
             ..tight()
         };
         let mut seen = Vec::new();
@@ -1115,7 +1060,10 @@ fn a_saddle_below_ftol_is_left_when_the_minimum_must_be_confirmed() {
         assert!(r.converged && r.iterations == 0, "{method:?}: {r:?}");
         assert_eq!(x, start, "accepted where it started");
         let settings = Settings {
-            confirm_minimum: true,
+            newton: NewtonSettings {
+                confirm_minimum: true,
+                ..NewtonSettings::default()
+            },
             ..tight()
         };
         let mut x = start.clone();

@@ -11,7 +11,9 @@
 //!
 //! Metadata keys: [`PARAMS_KEY`] holds the parameters as canonical JSON (see
 //! [`crate::io::cache::canonical_json`]), [`MODEL_VERSION_KEY`] the
-//! [`crate::io::cache::MODEL_VERSION`]. The bytes of a file are a function of its rows and
+//! [`crate::io::cache::MODEL_VERSION`]; both are in the file's key-value metadata and in its
+//! Arrow schema's, which is what pyarrow and pandas keep (pandas: `DataFrame.attrs`, from
+//! [`PANDAS_ATTRS_KEY`]). The bytes of a file are a function of its rows and
 //! parameters only (tested: two writes compare equal), which the task cache relies on.
 
 use crate::error::Error;
@@ -26,12 +28,20 @@ use std::path::Path;
 pub const PARAMS_KEY: &str = "wrinkling.params";
 /// Metadata key of the model version the rows were computed with.
 pub const MODEL_VERSION_KEY: &str = "wrinkling.model_version";
+/// Arrow schema metadata key pandas reads into `DataFrame.attrs` (a JSON object).
+pub const PANDAS_ATTRS_KEY: &str = "PANDAS_ATTRS";
+/// The file-level key of the Arrow schema (base64 of its IPC message) in a Parquet file.
+const ARROW_SCHEMA_KEY: &str = "ARROW:schema";
 
-/// A table read back: the frame and every file-level key-value pair.
+/// A table read back: the frame, every file-level key-value pair, and the Arrow schema's
+/// metadata.
 #[derive(Debug)]
 pub struct Table {
     pub frame: DataFrame,
     pub metadata: BTreeMap<String, String>,
+    /// The metadata of the Arrow schema stored in the file (what pyarrow shows as
+    /// `schema.metadata`, pandas as `DataFrame.attrs` from [`PANDAS_ATTRS_KEY`]).
+    pub schema_metadata: BTreeMap<String, String>,
 }
 
 impl Table {
@@ -40,8 +50,8 @@ impl Table {
         let s = self
             .metadata
             .get(PARAMS_KEY)
-            .ok_or_else(|| Error::Other(format!("table has no {PARAMS_KEY} metadata")))?;
-        serde_json::from_str(s).map_err(|e| Error::Other(format!("{PARAMS_KEY}: {e}")))
+            .ok_or_else(|| Error::payload("parquet table", format!("no {PARAMS_KEY} metadata")))?;
+        serde_json::from_str(s).map_err(|e| Error::payload(PARAMS_KEY, e))
     }
 
     /// The model version stored under [`MODEL_VERSION_KEY`].
@@ -58,7 +68,7 @@ pub fn frame<T: Serialize>(rows: &[T]) -> Result<DataFrame, Error> {
     for (r, row) in rows.iter().enumerate() {
         let fields = row
             .serialize(RowSerializer)
-            .map_err(|e| Error::Other(format!("table row {r}: {}", e.0)))?;
+            .map_err(|e| Error::Table(format!("row {r}: {}", e.0)))?;
         if r == 0 {
             names = fields.iter().map(|(n, _)| *n).collect();
             cols = names
@@ -67,8 +77,8 @@ pub fn frame<T: Serialize>(rows: &[T]) -> Result<DataFrame, Error> {
                 .collect();
         }
         if fields.len() != names.len() || fields.iter().zip(&names).any(|((a, _), b)| a != b) {
-            return Err(Error::Other(format!(
-                "table row {r} has different fields from row 0"
+            return Err(Error::Table(format!(
+                "row {r} has different fields from row 0"
             )));
         }
         for (c, (_, cell)) in cols.iter_mut().zip(fields) {
@@ -80,7 +90,7 @@ pub fn frame<T: Serialize>(rows: &[T]) -> Result<DataFrame, Error> {
         .zip(cols)
         .map(|(name, cells)| column(name, cells))
         .collect::<Result<Vec<_>, _>>()?;
-    DataFrame::new(rows.len(), columns).map_err(|e| Error::Other(format!("table: {e}")))
+    DataFrame::new(rows.len(), columns).map_err(|e| Error::Table(e.to_string()))
 }
 
 /// Parquet bytes of `rows` with `params` (canonical JSON) and the model version as metadata.
@@ -89,19 +99,78 @@ pub fn to_bytes<T: Serialize>(rows: &[T], params: &serde_json::Value) -> Result<
     frame_to_bytes(&mut df, params)
 }
 
-/// Parquet bytes of a frame with `params` and the model version as metadata.
+/// Parquet bytes of a frame with `params` and the model version as metadata, both in the file's
+/// key-value metadata and in its Arrow schema's (with a [`PANDAS_ATTRS_KEY`] for pandas): a
+/// reader that keeps only one of the two still sees them.
 pub fn frame_to_bytes(df: &mut DataFrame, params: &serde_json::Value) -> Result<Vec<u8>, Error> {
-    let kv = KeyValueMetadata::from_static(vec![
+    let pairs = vec![
         (PARAMS_KEY.to_string(), canonical_json(params)),
         (MODEL_VERSION_KEY.to_string(), MODEL_VERSION.to_string()),
-    ]);
+    ];
+    let attrs = serde_json::json!({ PARAMS_KEY: params, MODEL_VERSION_KEY: MODEL_VERSION });
+    let mut schema_pairs = pairs.clone();
+    schema_pairs.push((PANDAS_ATTRS_KEY.to_string(), canonical_json(&attrs)));
+    let mut kv = vec![(
+        ARROW_SCHEMA_KEY.to_string(),
+        arrow_schema_with(df, &schema_pairs)?,
+    )];
+    kv.extend(pairs);
+    let kv = KeyValueMetadata::from_static(kv);
     let mut buf = Vec::new();
     ParquetWriter::new(&mut buf)
         .with_compression(ParquetCompression::Zstd(None))
         .with_key_value_metadata(Some(kv))
         .finish(df)
-        .map_err(|e| Error::Other(format!("parquet encoding: {e}")))?;
+        .map_err(|e| Error::Table(format!("parquet encoding: {e}")))?;
     Ok(buf)
+}
+
+/// The `ARROW:schema` value polars writes for `df` (base64 of the length-prefixed IPC schema
+/// message), with `metadata` as the schema's metadata; polars itself writes none there.
+fn arrow_schema_with(df: &DataFrame, metadata: &[(String, String)]) -> Result<String, Error> {
+    use base64::Engine;
+    use polars_arrow::io::ipc::write::{default_ipc_fields, schema_to_bytes};
+    let schema = polars::io::schema_to_arrow_checked(df.schema(), CompatLevel::newest(), "parquet")
+        .map_err(|e| Error::Table(format!("arrow schema: {e}")))?;
+    let md: polars_arrow::datatypes::Metadata = metadata
+        .iter()
+        .map(|(k, v)| (k.as_str().into(), v.as_str().into()))
+        .collect();
+    let ipc = schema_to_bytes(
+        &schema,
+        &default_ipc_fields(schema.iter_values()),
+        Some(&md),
+    );
+    // The legacy IPC framing Parquet's readers expect: continuation marker, then the length.
+    let mut framed = Vec::with_capacity(ipc.len() + 8);
+    framed.extend_from_slice(&[0xff; 4]);
+    framed.extend_from_slice(&(ipc.len() as u32).to_le_bytes());
+    framed.extend_from_slice(&ipc);
+    Ok(base64::engine::general_purpose::STANDARD.encode(framed))
+}
+
+/// The metadata of the Arrow schema in a file's `ARROW:schema` entry (empty without one).
+fn arrow_schema_metadata(encoded: Option<&String>) -> Result<BTreeMap<String, String>, Error> {
+    use base64::Engine;
+    let Some(encoded) = encoded else {
+        return Ok(BTreeMap::new());
+    };
+    let bad = |why: String| Error::payload(ARROW_SCHEMA_KEY, why);
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(encoded)
+        .map_err(|e| bad(e.to_string()))?;
+    let message = match bytes.get(..4) {
+        Some([0xff, 0xff, 0xff, 0xff]) => bytes.get(8..),
+        _ => bytes.get(4..),
+    }
+    .ok_or_else(|| bad("truncated".into()))?;
+    let (_, _, md) =
+        polars_arrow::io::ipc::read::deserialize_schema(message).map_err(|e| bad(e.to_string()))?;
+    Ok(md
+        .into_iter()
+        .flatten()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect())
 }
 
 /// Writes `rows` to `path` as Parquet, atomically (see [`crate::io::atomic`]).
@@ -119,17 +188,22 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Table, Error> {
     let mut reader = ParquetReader::new(Cursor::new(bytes));
     let md = reader
         .get_metadata()
-        .map_err(|e| Error::Other(format!("parquet metadata: {e}")))?;
-    let metadata = md
+        .map_err(|e| Error::payload("parquet metadata", e))?;
+    let metadata: BTreeMap<String, String> = md
         .key_value_metadata
         .iter()
         .flatten()
         .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
         .collect();
+    let schema_metadata = arrow_schema_metadata(metadata.get(ARROW_SCHEMA_KEY))?;
     let frame = reader
         .finish()
-        .map_err(|e| Error::Other(format!("parquet data: {e}")))?;
-    Ok(Table { frame, metadata })
+        .map_err(|e| Error::payload("parquet data", e))?;
+    Ok(Table {
+        frame,
+        metadata,
+        schema_metadata,
+    })
 }
 
 /// Reads a table written by [`write_rows`].
@@ -160,9 +234,7 @@ fn column(name: &str, cells: Vec<Cell>) -> Result<Column, Error> {
             .iter()
             .any(|c| !matches!(c, Cell::Null) && std::mem::discriminant(c) != k)
         {
-            return Err(Error::Other(format!(
-                "table column {name} mixes value types"
-            )));
+            return Err(Error::Table(format!("column {name} mixes value types")));
         }
     }
     let name = PlSmallStr::from(name);
@@ -478,7 +550,7 @@ pub fn rows<T: serde::de::DeserializeOwned>(df: &DataFrame) -> Result<Vec<T>, Er
             for c in cols {
                 let v = c
                     .get(r)
-                    .map_err(|e| Error::Other(format!("table row {r}: {e}")))?;
+                    .map_err(|e| Error::payload("parquet table", format!("row {r}: {e}")))?;
                 let cell = match v {
                     AnyValue::Null => Cell::Null,
                     AnyValue::Float64(x) => Cell::F64(x),
@@ -488,11 +560,10 @@ pub fn rows<T: serde::de::DeserializeOwned>(df: &DataFrame) -> Result<Vec<T>, Er
                     AnyValue::String(s) => Cell::Str(s.to_string()),
                     AnyValue::StringOwned(s) => Cell::Str(s.to_string()),
                     other => {
-                        return Err(Error::Other(format!(
-                            "table column {}: unsupported type {}",
-                            c.name(),
-                            other.dtype()
-                        )))
+                        return Err(Error::payload(
+                            "parquet table",
+                            format!("column {}: unsupported type {}", c.name(), other.dtype()),
+                        ))
                     }
                 };
                 fields.push((c.name().to_string(), cell));
@@ -501,7 +572,7 @@ pub fn rows<T: serde::de::DeserializeOwned>(df: &DataFrame) -> Result<Vec<T>, Er
                 _,
                 serde::de::value::Error,
             >::new(fields.into_iter()))
-            .map_err(|e| Error::Other(format!("table row {r}: {e}")))
+            .map_err(|e| Error::payload("parquet table", format!("row {r}: {e}")))
         })
         .collect()
 }

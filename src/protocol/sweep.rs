@@ -45,7 +45,13 @@ pub fn perturbation_stream(seed: u64, first: f64, step: u64) -> u64 {
 pub struct Stepping {
     pub max_step: f64,
     pub min_step: f64,
+    /// Infinite (no refinement) is written as `null`, JSON having no infinity, and read back.
+    #[serde(deserialize_with = "infinite_if_null")]
     pub max_dz: f64,
+}
+
+fn infinite_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
 }
 
 impl Stepping {
@@ -100,7 +106,7 @@ pub struct SweepSpec {
     /// Wrinkle modes `n = 1..n_max` tried by the fit.
     pub n_max: u32,
     /// Start each minimisation with the [`Predictor`] step (the minimiser's counts include it).
-    /// Off in every figure configuration: see the README, "The tangent predictor".
+    /// Off in every figure configuration: see docs/solvers.md, "The tangent predictor".
     pub tangent_predictor: bool,
 }
 
@@ -136,7 +142,7 @@ pub struct SweepRow {
 pub struct SweepResult {
     pub rows: Vec<SweepRow>,
     pub end: State,
-    /// The hint the next increment would get ([`Settings::unstable_start`]).
+    /// The hint the next increment would get ([`crate::solve::newton::NewtonSettings::unstable_start`]).
     pub unstable_start: bool,
 }
 
@@ -183,7 +189,7 @@ pub fn run(
     let mut step_index: u64 = 0;
     let mut step = spec.stepping.max_step;
     let mut dz_prev = crate::numerics::max_abs(&model.z(&x));
-    let mut predictor = Predictor::with_ordering(spec.settings.ordering.unwrap_or_default());
+    let mut predictor = Predictor::with_ordering(spec.settings.newton.ordering());
     // Whether the last start the minimiser tested was unstable: after an affine step the next
     // start most likely is too (3D random networks: 42-76 negative pivots at every start).
     let mut unstable_start = false;
@@ -216,11 +222,9 @@ pub fn run(
             if predicted {
                 acc.add_prediction(&predictor.apply(&mut model, &mut x, gamma0));
             }
-            let settings = Settings {
-                confirm_minimum: predicted || spec.settings.confirm_minimum,
-                unstable_start,
-                ..spec.settings.clone()
-            };
+            let mut settings = spec.settings.clone();
+            settings.newton.confirm_minimum |= predicted;
+            settings.newton.unstable_start = unstable_start;
             let mut report = spec.solver.minimize(&mut model, &mut x, &settings);
             unstable_start = report.unstable_start.unwrap_or(unstable_start);
             flag_collapse(&model, &x, &mut report);

@@ -2,10 +2,12 @@
 //! table per preset (`[paper]`, `[quick]`), every parameter spelled out, unknown keys refused.
 //!
 //! Shared pieces of a configuration ([`Range`], [`SolverConfig`]) live here so every figure
-//! spells strains and solver settings the same way.
+//! spells strains and solver settings the same way; the command line reads its strains
+//! through the same [`Range`] ([`strains`]), so a range gives the same bits there.
 
 use crate::error::{check_positive, Error};
 use crate::solve::ldlt::Ordering;
+use crate::solve::newton::NewtonSettings;
 use crate::solve::report::Preconditioner;
 use crate::solve::{Settings, SolverKind};
 use serde::de::DeserializeOwned;
@@ -56,7 +58,27 @@ pub struct Range {
     pub step: f64,
 }
 
+/// Most strains a range may hold.
+pub const MAX_STRAINS: usize = 100_000;
+
 impl Range {
+    /// `FROM:TO:STEP`, as the command line writes a range (checked by [`Range::values`]).
+    pub fn parse(s: &str) -> Result<Range, Error> {
+        let num = |name: &str, t: &str| -> Result<f64, Error> {
+            t.trim()
+                .parse()
+                .map_err(|_| Error::invalid(name, format!("'{t}'"), "must be a number"))
+        };
+        match s.split(':').collect::<Vec<_>>().as_slice() {
+            [from, to, step] => Ok(Range {
+                from: num("range from", from)?,
+                to: num("range to", to)?,
+                step: num("range step", step)?,
+            }),
+            _ => Err(Error::invalid("range", s, "must be FROM:TO:STEP")),
+        }
+    }
+
     pub fn values(&self) -> Result<Vec<f64>, Error> {
         crate::error::check_finite("range from", self.from)?;
         crate::error::check_finite("range to", self.to)?;
@@ -65,17 +87,18 @@ impl Range {
             return Err(Error::invalid(
                 "range to",
                 self.to,
-                "must not be below `from`",
+                "must not be below `from` (a sweep visits a range downwards with --down)",
             ));
         }
-        let n = ((self.to - self.from) / self.step + 1e-9).floor() as usize;
-        if n > 100_000 {
+        let n = ((self.to - self.from) / self.step + 1e-9).floor();
+        if n >= MAX_STRAINS as f64 {
             return Err(Error::invalid(
                 "range step",
                 self.step,
                 "gives more than 1e5 strains",
             ));
         }
+        let n = n as usize;
         // Snapped to 12 decimals below the step's, so that 0.01 + 5 x 0.01 is 0.06 (not
         // 0.060000000000000005) and configured strains such as a `gamma0` can name it.
         let scale = 10f64.powi(12 - self.step.log10().floor() as i32);
@@ -83,6 +106,24 @@ impl Range {
             .map(|k| ((self.from + k as f64 * self.step) * scale).round() / scale)
             .collect())
     }
+}
+
+/// Strains as the command line gives them: a range `FROM:TO:STEP` ([`Range::values`], the
+/// strains a configuration's range gives) or a comma-separated list, in the order given; every
+/// value finite.
+pub fn strains(s: &str) -> Result<Vec<f64>, Error> {
+    if s.contains(':') {
+        return Range::parse(s)?.values();
+    }
+    s.split(',')
+        .map(|t| {
+            let v: f64 = t
+                .trim()
+                .parse()
+                .map_err(|_| Error::invalid("strain", format!("'{t}'"), "must be a number"))?;
+            crate::error::check_finite("strain", v)
+        })
+        .collect()
 }
 
 /// The minimiser and its stopping criteria.
@@ -93,14 +134,14 @@ pub struct SolverConfig {
     pub ftol: f64,
     pub max_iter: usize,
     pub max_seconds: f64,
-    /// Start each increment with the tangent predictor (README, "The tangent predictor"); off
+    /// Start each increment with the tangent predictor (docs/solvers.md, "The tangent predictor"); off
     /// unless set, and then absent from the written configuration.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub tangent_predictor: bool,
-    /// [`Settings::confirm_minimum`] for every relaxation (the predictor implies it).
+    /// [`NewtonSettings::confirm_minimum`] for every relaxation (the predictor implies it).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub confirm_minimum: bool,
-    /// [`Settings::ordering`]: `"metis"`, `"nested_dissection"`, `"fine_dissection"`, `"amd"`
+    /// [`NewtonSettings::ordering`]: `"metis"`, `"nested_dissection"`, `"fine_dissection"`, `"amd"`
     /// or `"auto"`; unset, Newton's default (`auto`), and then absent from the written
     /// configuration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -122,8 +163,11 @@ impl SolverConfig {
             ftol: self.ftol,
             max_iter: self.max_iter,
             max_seconds: self.max_seconds,
-            confirm_minimum: self.confirm_minimum,
-            ordering: self.ordering,
+            newton: NewtonSettings {
+                confirm_minimum: self.confirm_minimum,
+                ordering: self.ordering,
+                ..NewtonSettings::default()
+            },
             preconditioner: self.preconditioner,
             ..Settings::default()
         };
@@ -172,7 +216,7 @@ mod tests {
     use super::{sweep_spec, Range, SolverConfig};
 
     /// The predictor is off unless a configuration asks for it, and a configuration that does
-    /// not name it writes the same text as before the option existed.
+    /// not name it writes nothing about it.
     #[test]
     fn the_tangent_predictor_is_opt_in_and_invisible_when_off() {
         let off: SolverConfig =
@@ -204,7 +248,7 @@ mod tests {
         let off: SolverConfig =
             toml::from_str("kind = \"newton\"\nftol = 1e-8\nmax_iter = 10\nmax_seconds = 5.0")
                 .unwrap();
-        assert_eq!(off.settings().unwrap().ordering, None);
+        assert_eq!(off.settings().unwrap().newton.ordering, None);
         assert!(!serde_json::to_string(&off.settings().unwrap())
             .unwrap()
             .contains("ordering"));
@@ -213,7 +257,7 @@ mod tests {
         )
         .unwrap();
         let s = on.settings().unwrap();
-        assert_eq!(s.ordering, Some(crate::solve::ldlt::Ordering::Auto));
+        assert_eq!(s.newton.ordering, Some(crate::solve::ldlt::Ordering::Auto));
         assert!(serde_json::to_string(&s)
             .unwrap()
             .contains("\"ordering\":\"auto\""));
@@ -248,5 +292,36 @@ mod tests {
             .iter()
             .enumerate()
             .all(|(k, &x)| x == 1.0 + 0.5 * k as f64));
+    }
+
+    /// The command line's `FROM:TO:STEP` is a configuration's range: the same strains, to
+    /// the bit; lists are kept in their order; bad ranges are refused with the rule they break.
+    #[test]
+    fn command_line_strains_are_a_configurations_range() {
+        use super::strains;
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (text, range) in [
+            ("0.01:0.2:0.01", (0.01, 0.2, 0.01)),
+            ("0.0025:0.2:0.0025", (0.0025, 0.2, 0.0025)),
+            ("0:0.002:0.001", (0.0, 0.002, 0.001)),
+            ("0.01:0.065:0.01", (0.01, 0.065, 0.01)),
+        ] {
+            let (from, to, step) = range;
+            let cfg = Range { from, to, step }.values().unwrap();
+            assert_eq!(bits(&strains(text).unwrap()), bits(&cfg), "{text}");
+        }
+        assert_eq!(strains("0.01:0.07:0.01").unwrap()[5], 0.06);
+        assert_eq!(strains("0.004, 0,0.002").unwrap(), vec![0.004, 0.0, 0.002]);
+        for (bad, why) in [
+            ("0.05:0.02:0.01", "--down"),
+            ("0:0.002:0", "> 0"),
+            ("0:1e9:1e-3", "1e5"),
+            ("0:0.002", "FROM:TO:STEP"),
+            ("0,nan", "finite"),
+            ("0:x:1", "number"),
+        ] {
+            let e = strains(bad).unwrap_err().to_string();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
     }
 }

@@ -17,7 +17,7 @@
 //! Without a preconditioner every step is the same as before the option existed.
 
 use super::ldlt::{ModifiedLdlt, PivotRule};
-use super::linesearch::{LineSearch, Run, WolfeParams};
+use super::linesearch::{Line, LineSearch, Run, WolfeParams};
 use super::report::Preconditioner;
 use super::{Problem, Report, Settings, StopReason};
 use crate::numerics::{dot, max_abs};
@@ -155,13 +155,18 @@ pub fn minimize(p: &mut dyn Problem, x: &mut [f64], settings: &Settings) -> Repo
             None => (1.0 / fmax).min(1.0),
         };
         let alpha0 = guess(dphi0);
-        let mut r = ls.search(p, x, f, &d, dphi0, alpha0, &WolfeParams::CG);
+        let mut r = ls.search(p, &Line::new(x, f, &d, dphi0), alpha0, &WolfeParams::CG);
         run.evaluations += r.evaluations;
         if !r.outcome.accepted() && !steepest {
             restart(&mut d, &y);
             dphi0 = -gg;
             steepest = true;
-            r = ls.search(p, x, f, &d, dphi0, guess(dphi0), &WolfeParams::CG);
+            r = ls.search(
+                p,
+                &Line::new(x, f, &d, dphi0),
+                guess(dphi0),
+                &WolfeParams::CG,
+            );
             run.evaluations += r.evaluations;
         }
         if let Some(reason) = r.outcome.stop_reason() {
