@@ -107,7 +107,7 @@ pub fn run(net: &Network, material: Material, spec: &KickSpec) -> Result<(KickLo
         return Err(Error::invalid("grid", "empty", "needs at least one strain"));
     }
     for w in spec.grid.windows(2) {
-        if !(w[1] > w[0]) {
+        if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
             return Err(Error::invalid("grid", w[1], "must be ascending"));
         }
     }

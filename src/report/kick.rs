@@ -110,7 +110,7 @@ fn point(statement: Statement, f: &KickFamily, p: &KickPoint, gain_tol: [f64; 2]
                 })
                 .collect();
             let ok = r.iter().all(|x| match (x.last_flat, x.onset) {
-                (Some(a), Some(_)) => a >= 1.0 && a < 100.0,
+                (Some(a), Some(_)) => (1.0..100.0).contains(&a),
                 _ => false,
             });
             (
@@ -243,6 +243,100 @@ fn series(f: &KickFamily) -> Vec<Reading> {
         .collect()
 }
 
+/// The scan as a Markdown table: one row per scan point, what it measured and which of the
+/// statements it shows (yes, no, or `-` where it is not a measurement or has no data; the
+/// statements are read on random kicks only).
+pub fn table(h: &KickScan, gain_tol: [f64; 2]) -> String {
+    let mark = |r: Option<bool>| match r {
+        Some(true) => "yes",
+        Some(false) => "no",
+        None => "-",
+    };
+    let mut s = String::from(
+        "| network | minimiser | kick | ftol (applied), mu | converged | gamma_c,r / gamma_c (bracket) | later | reverse sweep: wrinkle kept down to / gamma_c | loop | gain at the onset | gain |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for f in &h.families {
+        for p in &f.points {
+            let onsets: Vec<String> = p
+                .realisations
+                .iter()
+                .map(|x| match (x.last_flat, x.onset) {
+                    (Some(a), Some(b)) => format!("({}, {}]", sig(a), sig(b)),
+                    _ => format!("flat to {}", sig(x.top)),
+                })
+                .collect();
+            let lows: Vec<String> = p
+                .realisations
+                .iter()
+                .filter(|x| x.onset.is_some())
+                .map(|x| x.loop_low.map_or("flat at once".into(), sig))
+                .collect();
+            let gains: Vec<String> = p
+                .realisations
+                .iter()
+                .filter_map(|x| x.gain.map(sig))
+                .collect();
+            let (later, lp, gain) = if is_random(p) {
+                (
+                    point(Statement::Later, f, p, gain_tol).holds,
+                    point(Statement::Loop, f, p, gain_tol).holds,
+                    point(Statement::Gain, f, p, gain_tol).holds,
+                )
+            } else {
+                (None, None, None)
+            };
+            s += &format!(
+                "| {} | {} | {} | {:e} ({} .. {}) | {:.0}% | {} | {} | {} | {} | {} | {} |\n",
+                f.label,
+                minimiser(p),
+                p.kick,
+                p.ftol,
+                sig(p.effective_tol.0),
+                sig(p.effective_tol.1),
+                100.0 * p.converged_fraction,
+                onsets.join(", "),
+                mark(later),
+                if lows.is_empty() {
+                    "-".into()
+                } else {
+                    lows.join(", ")
+                },
+                mark(lp),
+                if gains.is_empty() {
+                    "-".into()
+                } else {
+                    gains.join(", ")
+                },
+                mark(gain),
+            );
+        }
+    }
+    let series: Vec<String> = h
+        .families
+        .iter()
+        .flat_map(series)
+        .map(|r| {
+            format!(
+                "- {}, {}: {} ({})",
+                r.family,
+                r.method,
+                r.value,
+                match r.holds {
+                    Some(true) => "larger kicks earlier",
+                    Some(false) => "not larger kicks earlier",
+                    None => "not a measurement",
+                }
+            )
+        })
+        .collect();
+    if !series.is_empty() {
+        s += "\nLarger kicks earlier, per minimiser and tolerance:\n\n";
+        s += &series.join("\n");
+        s += "\n";
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -365,98 +459,4 @@ mod tests {
             None
         );
     }
-}
-
-/// The scan as a Markdown table: one row per scan point, what it measured and which of the
-/// statements it shows (yes, no, or `-` where it is not a measurement or has no data; the
-/// statements are read on random kicks only).
-pub fn table(h: &KickScan, gain_tol: [f64; 2]) -> String {
-    let mark = |r: Option<bool>| match r {
-        Some(true) => "yes",
-        Some(false) => "no",
-        None => "-",
-    };
-    let mut s = String::from(
-        "| network | minimiser | kick | ftol (applied), mu | converged | gamma_c,r / gamma_c (bracket) | later | reverse sweep: wrinkle kept down to / gamma_c | loop | gain at the onset | gain |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
-    );
-    for f in &h.families {
-        for p in &f.points {
-            let onsets: Vec<String> = p
-                .realisations
-                .iter()
-                .map(|x| match (x.last_flat, x.onset) {
-                    (Some(a), Some(b)) => format!("({}, {}]", sig(a), sig(b)),
-                    _ => format!("flat to {}", sig(x.top)),
-                })
-                .collect();
-            let lows: Vec<String> = p
-                .realisations
-                .iter()
-                .filter(|x| x.onset.is_some())
-                .map(|x| x.loop_low.map_or("flat at once".into(), sig))
-                .collect();
-            let gains: Vec<String> = p
-                .realisations
-                .iter()
-                .filter_map(|x| x.gain.map(sig))
-                .collect();
-            let (later, lp, gain) = if is_random(p) {
-                (
-                    point(Statement::Later, f, p, gain_tol).holds,
-                    point(Statement::Loop, f, p, gain_tol).holds,
-                    point(Statement::Gain, f, p, gain_tol).holds,
-                )
-            } else {
-                (None, None, None)
-            };
-            s += &format!(
-                "| {} | {} | {} | {:e} ({} .. {}) | {:.0}% | {} | {} | {} | {} | {} | {} |\n",
-                f.label,
-                minimiser(p),
-                p.kick,
-                p.ftol,
-                sig(p.effective_tol.0),
-                sig(p.effective_tol.1),
-                100.0 * p.converged_fraction,
-                onsets.join(", "),
-                mark(later),
-                if lows.is_empty() {
-                    "-".into()
-                } else {
-                    lows.join(", ")
-                },
-                mark(lp),
-                if gains.is_empty() {
-                    "-".into()
-                } else {
-                    gains.join(", ")
-                },
-                mark(gain),
-            );
-        }
-    }
-    let series: Vec<String> = h
-        .families
-        .iter()
-        .flat_map(series)
-        .map(|r| {
-            format!(
-                "- {}, {}: {} ({})",
-                r.family,
-                r.method,
-                r.value,
-                match r.holds {
-                    Some(true) => "larger kicks earlier",
-                    Some(false) => "not larger kicks earlier",
-                    None => "not a measurement",
-                }
-            )
-        })
-        .collect();
-    if !series.is_empty() {
-        s += "\nLarger kicks earlier, per minimiser and tolerance:\n\n";
-        s += &series.join("\n");
-        s += "\n";
-    }
-    s
 }

@@ -106,6 +106,26 @@ pub fn measure(c: &Claim, h: &KickScan) -> Result<Measurement, String> {
         .collect();
     let mut vars = BTreeMap::new();
     vars.insert("reproduced_by".to_string(), reproduced_by.clone());
+    // Every reading of each network kind with its value, for explanations that name what the
+    // points that do not show the statement measured (`{random}`, `{regular}`).
+    for (k, name) in [
+        (NetworkKind::Triangular, "regular"),
+        (NetworkKind::Random, "random"),
+    ] {
+        let v: Vec<String> = readings
+            .iter()
+            .filter(|r| r.kind == k)
+            .map(|r| format!("{} {}: {}", r.family, short(r), r.value))
+            .collect();
+        vars.insert(
+            name.to_string(),
+            if v.is_empty() {
+                "none".to_string()
+            } else {
+                v.join("; ")
+            },
+        );
+    }
     Ok(Measurement {
         text,
         short: format!("shown by {}", per_kind.join(", ")),

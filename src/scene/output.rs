@@ -19,7 +19,7 @@ pub enum Output {
     },
     Hessian(HessianThreshold),
     Kick {
-        result: KickLoop,
+        result: Box<KickLoop>,
         end: State,
     },
     /// The task failed with this error (deterministically: a failure is a result too, cached
@@ -71,7 +71,7 @@ impl Output {
 
     pub fn kick_loop(&self) -> Result<&KickLoop, Error> {
         match self {
-            Output::Kick { result, .. } => Ok(result),
+            Output::Kick { result, .. } => Ok(result.as_ref()),
             Output::Failed(e) => Err(Error::TaskFailed(e.clone())),
             Output::Sweep { .. } | Output::Hessian(_) => Err(Error::WrongOutput {
                 task: "sweep or threshold",
@@ -168,14 +168,14 @@ pub fn decode(entry: &crate::io::cache::Entry) -> Result<Output, Error> {
             .file(STATE_FILE)
             .ok_or_else(|| Error::payload(STATE_FILE, "missing from the cache entry"))?;
         return Ok(Output::Kick {
-            result: KickLoop {
+            result: Box::new(KickLoop {
                 up: table(KICK_UP_FILE)?,
                 planar: table(KICK_PLANAR_FILE)?,
                 onset: rest.onset,
                 escape: rest.escape,
                 down: table(KICK_DOWN_FILE)?,
                 kick_amplitude: rest.kick_amplitude,
-            },
+            }),
             end: decode_state(state)?,
         });
     }

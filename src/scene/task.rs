@@ -224,7 +224,10 @@ impl Task {
                 let net = t.network.build()?;
                 let material = Material::from_lb(check_positive("l_b", t.lb)?);
                 Ok(match kick::run(&net, material, &t.spec) {
-                    Ok((result, end)) => Output::Kick { result, end },
+                    Ok((result, end)) => Output::Kick {
+                        result: Box::new(result),
+                        end,
+                    },
                     Err(e) => Output::Failed(e.to_string()),
                 })
             }

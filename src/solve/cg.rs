@@ -40,7 +40,7 @@ const JACOBI_FLOOR: f64 = 1e-12;
 enum Precond {
     Identity,
     Diagonal(Vec<f64>),
-    Factor(ModifiedLdlt),
+    Factor(Box<ModifiedLdlt>),
 }
 
 impl Precond {
@@ -79,7 +79,7 @@ impl Precond {
                     _ => ModifiedLdlt::analyse(h, PivotRule::BunchKaufman).ok()?,
                 };
                 f.factorize(h).ok()?;
-                Some((Precond::Factor(f), 1))
+                Some((Precond::Factor(Box::new(f)), 1))
             }
         }
     }
@@ -101,7 +101,7 @@ impl Precond {
 
     fn into_factor(self) -> Option<ModifiedLdlt> {
         match self {
-            Precond::Factor(f) => Some(f),
+            Precond::Factor(f) => Some(*f),
             _ => None,
         }
     }
