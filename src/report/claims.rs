@@ -242,9 +242,9 @@ pub struct History {
 pub struct FigureNote {
     pub name: String,
     pub shows: String,
-    /// A preset whose run of this figure holds more than the one being reported on (a scan
-    /// too long for the paper preset): its JSON, `figures/<fuller>/<name>.json`, is read where
-    /// it exists, and the report says which was read.
+    /// A preset whose run of this figure holds more than the paper preset's (a scan too long
+    /// for it): the paper report reads its JSON, `figures/<fuller>/<name>.json`, where it
+    /// exists, and says which run it read or that the fuller one is missing.
     #[serde(default)]
     pub fuller: Option<String>,
 }

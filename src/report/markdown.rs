@@ -177,6 +177,13 @@ fn by_figure(md: &mut String, ctx: &Context) {
                 f.preset, f.preset, f.name, ctx.preset
             );
         }
+        if let Some(p) = &f.fuller_missing {
+            let _ = writeln!(
+                md,
+                "The `{p}` preset's run, which holds more than the {} preset's, is missing (`figures/{p}/{}.json`; `{} --preset {p}` computes it): read from the {} preset's run.\n",
+                ctx.preset, f.name, f.name, ctx.preset
+            );
+        }
         if f.record.is_some() {
             let _ = writeln!(md, "![{}]({})\n", f.name, f.image);
         } else {

@@ -50,6 +50,9 @@ pub struct FigureData {
     /// path of its image from the report.
     pub preset: String,
     pub image: String,
+    /// The figure's fuller preset, where it has one and its run is missing (then this preset's
+    /// subset is read, and the report says what is missing).
+    pub fuller_missing: Option<String>,
     pub record: Option<Record>,
     pub headline: Option<Result<Headline, String>>,
 }
@@ -138,8 +141,10 @@ pub fn report(
         .figure
         .iter()
         .map(|f| {
-            // The fuller preset's run lies beside this preset's directory.
-            let fuller = f.fuller.as_ref().and_then(|p| {
+            // The fuller preset's run lies beside the paper preset's directory; it stands for
+            // the paper preset only (a quick report reads the quick run).
+            let wanted = f.fuller.as_ref().filter(|_| preset == "paper");
+            let fuller = wanted.and_then(|p| {
                 let dir = fig_dir.parent()?.join(p);
                 dir.join(format!("{}.json", f.name))
                     .exists()
@@ -166,6 +171,7 @@ pub fn report(
                 shows: f.shows.clone(),
                 preset: read_preset,
                 image,
+                fuller_missing: wanted.filter(|_| fuller.is_none()).cloned(),
                 record,
                 headline,
             })

@@ -173,6 +173,7 @@ mod tests {
                     "window_steps": steps, "a2_zero_over_gamma_c": 0.99, "a2_zero_se": 0.01,
                     "up_last_flat": 1e-3, "up_first_wrinkled": 1.2e-3,
                     "down_lowest_wrinkled": gamma_c - steps * 5e-5, "persists": persists,
+                    "onset_amplitude": 5e-4,
                 }],
             }),
         )
@@ -201,7 +202,9 @@ mod tests {
     }
 
     /// Hysteresis at the threshold is a strain where the up-sweep was flat and the reverse
-    /// sweep is wrinkled; a reverse sweep that flattens within the onset's bracket is none.
+    /// sweep still carries the wrinkle (a tenth of its onset amplitude or more); a reverse
+    /// sweep that flattens within the onset's bracket is none, and a remnant below a tenth is
+    /// counted beside the verdict, not in it.
     #[test]
     fn hysteresis_needs_wrinkles_where_the_up_sweep_was_flat() {
         let c = test_claim(ClaimId::Hysteresis, None);
@@ -210,7 +213,20 @@ mod tests {
         assert!(m.text.contains("at no strain where the up-sweep was flat"));
         assert_eq!(
             m.short,
-            "wrinkles persist below the onset in 0 of 1 realisations (0 with max|z| above 1.00e-6 L)"
+            "the wrinkle persists below the onset in 0 of 1 realisations (0 more keep only a remnant)"
+        );
+        // Only a remnant (A 2e-9 L against 5e-4 L at the onset): not a loop.
+        let remnant = barrier(
+            5.0,
+            serde_json::json!([
+                { "gamma": 1e-3, "amplitude": 2e-9, "max_z": 3e-9, "e_up_minus_down": 0.0 },
+            ]),
+        );
+        let m = crate::report::measure(&c, &remnant).unwrap();
+        assert_eq!(m.verdict(&c), Verdict::Differs, "{}", m.text);
+        assert_eq!(
+            m.short,
+            "the wrinkle persists below the onset in 0 of 1 realisations (1 more keep only a remnant)"
         );
         let h = barrier(
             5.0,
@@ -228,11 +244,15 @@ mod tests {
             "{}",
             m.text
         );
-        // Out of plane by max|z| as well: counted beside the verdict.
         assert!(
-            m.short.ends_with("(1 with max|z| above 1.00e-6 L)"),
+            m.text
+                .contains("1 of them with a tenth of the onset amplitude (5.00e-4 L) or more"),
             "{}",
-            m.short
+            m.text
+        );
+        assert_eq!(
+            m.short,
+            "the wrinkle persists below the onset in 1 of 1 realisations (0 more keep only a remnant)"
         );
         // A renamed key is a parse error, not a missing measurement.
         let mut v = serde_json::to_value(match h {
