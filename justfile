@@ -32,6 +32,13 @@ all: main
 figures: main
     ./target/release/wrinkling figures --preset paper
 
+# (every point of the paper preset's scan and more; the paper report reads its JSON)
+# The fuller kick scan of figK_kick_scan (figures/kick/), then paper/REPORT.md.
+kick: main
+    cargo build --release --bin figK_kick_scan
+    ./target/release/figK_kick_scan --preset kick
+    ./target/release/wrinkling verify --preset paper
+
 # Every figure with the quick preset (figures/quick/), no report.
 figures-quick: main
     ./target/release/wrinkling figures --preset quick --no-report
