@@ -73,12 +73,20 @@ pub fn measure(c: &Claim, h: &KickScan) -> Result<Measurement, String> {
             )
         })
         .collect();
+    // The reproducing points, grouped by family: `family: point, point; family: point`.
     let reproduced_by = if by(None).is_empty() {
         "none".to_string()
     } else {
-        by(None)
+        families
             .iter()
-            .map(|r| format!("{} {}", r.family, short(r)))
+            .filter_map(|f| {
+                let yes: Vec<String> = by(None)
+                    .iter()
+                    .filter(|r| r.family == *f)
+                    .map(|r| short(r))
+                    .collect();
+                (!yes.is_empty()).then(|| format!("{f}: {}", yes.join(", ")))
+            })
             .collect::<Vec<_>>()
             .join("; ")
     };
@@ -115,7 +123,7 @@ pub fn measure(c: &Claim, h: &KickScan) -> Result<Measurement, String> {
         let v: Vec<String> = readings
             .iter()
             .filter(|r| r.kind == k)
-            .map(|r| format!("{} {}: {}", r.family, short(r), r.value))
+            .map(|r| format!("{}, {}: {}", r.family, short(r), r.value))
             .collect();
         vars.insert(
             name.to_string(),
