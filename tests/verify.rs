@@ -129,9 +129,15 @@ fn each_figure_is_shown_above_its_claims() {
             .find(&format!("### {}\n", f.name))
             .unwrap_or_else(|| panic!("no section for {}", f.name));
         let rest = &md[head..];
+        // A figure whose fuller preset's run is committed shows that run's image.
+        let dir = f
+            .fuller
+            .as_ref()
+            .filter(|p| Path::new(&format!("figures/{p}/{}.json", f.name)).exists())
+            .map_or("paper", |p| p.as_str());
         let image = rest
-            .find(&format!("![{}](../figures/paper/{}.svg)", f.name, f.name))
-            .unwrap_or_else(|| panic!("no image of {}", f.name));
+            .find(&format!("![{}](../figures/{dir}/{}.svg)", f.name, f.name))
+            .unwrap_or_else(|| panic!("no image of {} in figures/{dir}", f.name));
         if claims.claim.iter().any(|c| c.figure == f.name) {
             let table = rest.find("| claim | source |").unwrap();
             assert!(image < table, "{}: image below its claims", f.name);

@@ -154,7 +154,11 @@ pub fn report(
                 Some((p, dir)) => (
                     p.clone(),
                     dir.clone(),
-                    format!("{image_prefix}../{p}/{}.svg", f.name),
+                    // `../figures/paper/` -> `../figures/kick/`.
+                    match image_prefix.strip_suffix(&format!("{preset}/")) {
+                        Some(base) => format!("{base}{p}/{}.svg", f.name),
+                        None => format!("{image_prefix}../{p}/{}.svg", f.name),
+                    },
                 ),
                 None => (
                     preset.to_string(),
