@@ -23,7 +23,7 @@
 //!   at least its gain at the strains recorded after the onset.
 
 use super::verdict::sig;
-use crate::headlines::{KickFamily, KickPoint, KickScan};
+use crate::headlines::{KickFamily, KickPoint, KickResult, KickScan};
 use crate::network::NetworkKind;
 
 /// Which statement.
@@ -77,6 +77,14 @@ pub fn short(r: &Reading) -> String {
         .replace(", ftol", " ftol")
 }
 
+/// A realisation's onset bracket `(last flat, first wrinkled]`, or how far it stayed flat.
+fn bracket(x: &KickResult) -> String {
+    match (x.last_flat, x.onset) {
+        (Some(a), Some(b)) => format!("({}, {}]", sig(a), sig(b)),
+        _ => format!("flat to {}", sig(x.top)),
+    }
+}
+
 fn is_random(p: &KickPoint) -> bool {
     p.kick.starts_with("random")
 }
@@ -102,13 +110,7 @@ fn point(statement: Statement, f: &KickFamily, p: &KickPoint, gain_tol: [f64; 2]
     let measured = !r.is_empty() && r.iter().all(|x| x.measured);
     let (value, holds) = match statement {
         Statement::Later => {
-            let v: Vec<String> = r
-                .iter()
-                .map(|x| match (x.last_flat, x.onset) {
-                    (Some(a), Some(b)) => format!("({}, {}]", sig(a), sig(b)),
-                    _ => format!("flat to {}", sig(x.top)),
-                })
-                .collect();
+            let v: Vec<String> = r.iter().map(bracket).collect();
             let ok = r.iter().all(|x| match (x.last_flat, x.onset) {
                 (Some(a), Some(_)) => (1.0..100.0).contains(&a),
                 _ => false,
@@ -257,14 +259,7 @@ pub fn table(h: &KickScan, gain_tol: [f64; 2]) -> String {
     );
     for f in &h.families {
         for p in &f.points {
-            let onsets: Vec<String> = p
-                .realisations
-                .iter()
-                .map(|x| match (x.last_flat, x.onset) {
-                    (Some(a), Some(b)) => format!("({}, {}]", sig(a), sig(b)),
-                    _ => format!("flat to {}", sig(x.top)),
-                })
-                .collect();
+            let onsets: Vec<String> = p.realisations.iter().map(bracket).collect();
             let lows: Vec<String> = p
                 .realisations
                 .iter()
@@ -340,7 +335,6 @@ pub fn table(h: &KickScan, gain_tol: [f64; 2]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::headlines::KickResult;
 
     fn result(
         last_flat: Option<f64>,

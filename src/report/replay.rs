@@ -73,23 +73,6 @@ pub fn measure(c: &Claim, h: &KickScan) -> Result<Measurement, String> {
             )
         })
         .collect();
-    // The reproducing points, grouped by family: `family: point, point; family: point`.
-    let reproduced_by = if by(None).is_empty() {
-        "none".to_string()
-    } else {
-        families
-            .iter()
-            .filter_map(|f| {
-                let yes: Vec<String> = by(None)
-                    .iter()
-                    .filter(|r| r.family == *f)
-                    .map(|r| short(r))
-                    .collect();
-                (!yes.is_empty()).then(|| format!("{f}: {}", yes.join(", ")))
-            })
-            .collect::<Vec<_>>()
-            .join("; ")
-    };
     let counted: Vec<&Reading> = readings.iter().filter(|r| r.holds.is_some()).collect();
     let text = format!(
         "scan points that show it, of those that are measurements: {} (every point's reading: the table under figK_kick_scan)",
@@ -112,32 +95,10 @@ pub fn measure(c: &Claim, h: &KickScan) -> Result<Measurement, String> {
             })
         })
         .collect();
-    let mut vars = BTreeMap::new();
-    vars.insert("reproduced_by".to_string(), reproduced_by.clone());
-    // Every reading of each network kind with its value, for explanations that name what the
-    // points that do not show the statement measured (`{random}`, `{regular}`).
-    for (k, name) in [
-        (NetworkKind::Triangular, "regular"),
-        (NetworkKind::Random, "random"),
-    ] {
-        let v: Vec<String> = readings
-            .iter()
-            .filter(|r| r.kind == k)
-            .map(|r| format!("{}, {}: {}", r.family, short(r), r.value))
-            .collect();
-        vars.insert(
-            name.to_string(),
-            if v.is_empty() {
-                "none".to_string()
-            } else {
-                v.join("; ")
-            },
-        );
-    }
     Ok(Measurement {
         text,
         short: format!("shown by {}", per_kind.join(", ")),
         outcome: Outcome::Graded(holds(ok)),
-        vars,
+        vars: BTreeMap::new(),
     })
 }
